@@ -1,0 +1,234 @@
+"""`benchrig sim ...`: the five-bar model from the command line (workspace, point, stance)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import typer
+
+from benchrig.cli.output import console, print_json
+from benchrig.errors import InputError
+
+if TYPE_CHECKING:
+    from benchrig.model import LinkLengths
+
+sim_app = typer.Typer(help="Explore the five-bar leg model (no hardware).", no_args_is_help=True)
+
+CONFIG_HELP = "A preset: baseline, retracted-AD, elongated-AD, ... elongated-N."
+LENGTHS_HELP = "Override single lengths, e.g. 'A=0.12,N=5 cm' (metres unless a unit is given)."
+
+
+def register(app: typer.Typer) -> None:
+    """Add the `sim` group to the root app."""
+    from benchrig.cli import sim_view
+
+    sim_view.register(sim_app)
+    app.add_typer(sim_app, name="sim")
+
+
+def _lengths(config: str, lengths: str | None) -> LinkLengths:
+    from benchrig.model import resolve_lengths
+    from benchrig.units import parse_assignments
+
+    overrides = parse_assignments(lengths, "length") if lengths else None
+    return resolve_lengths(config, overrides)
+
+
+def _lengths_dict(lengths: LinkLengths) -> dict[str, float]:
+    return {k: round(v, 9) for k, v in lengths.as_dict().items()}
+
+
+@sim_app.command("workspace")
+def workspace_cmd(
+    config: list[str] = typer.Option(None, "--config", "-c", help=CONFIG_HELP + " Repeatable."),
+    resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05, help="Grid step."),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    plot_dir: Path | None = typer.Option(None, "--plot-dir", help="Write one PNG per preset."),
+) -> None:
+    """Usable workspace area of the presets beside the paper's table, with max-|F_x| maps."""
+    import numpy as np
+
+    from benchrig.model import PAPER_WORKSPACE_AREAS_M2, PRESET_ORDER, preset, workspace
+
+    names = list(config) if config else list(PRESET_ORDER)
+    geometries = [(name, preset(name)) for name in names]  # validate all before computing
+    resolution_m = resolution_mm / 1000.0
+    rows: list[dict[str, Any]] = []
+    for name, lengths in geometries:
+        grid = workspace(lengths, resolution_m)
+        fx = grid.max_fx_per_nm[grid.usable]
+        rows.append(
+            {
+                "name": name,
+                "lengths_m": _lengths_dict(lengths),
+                "area_m2": round(grid.area_m2, 6),
+                "paper_area_m2": PAPER_WORKSPACE_AREAS_M2.get(name),
+                "median_max_fx_per_nm": round(float(np.median(fx)), 3) if fx.size else None,
+            }
+        )
+        if plot_dir is not None:
+            from benchrig.plots import save_workspace_plot
+
+            save_workspace_plot(grid, name, plot_dir / f"workspace-{name}.png")
+    if json_out:
+        print_json({"resolution_m": resolution_m, "configurations": rows})
+        return
+    from rich.table import Table
+
+    table = Table(title=f"Usable workspace at {resolution_mm:g} mm (mode -+, elbows above foot)")
+    for column in (
+        "configuration",
+        "A B C D E N (cm)",
+        "area (m²)",
+        "paper (m²)",
+        "Δ (m²)",
+        "median max|F_x| (N/N·m)",
+    ):
+        table.add_column(column, justify="right" if column != "configuration" else "left")
+    for row in rows:
+        cm = " ".join(f"{v * 100:g}" for v in row["lengths_m"].values())
+        paper = row["paper_area_m2"]
+        delta = f"{row['area_m2'] - paper:+.4f}" if paper is not None else "-"
+        table.add_row(
+            row["name"],
+            cm,
+            f"{row['area_m2']:.4f}",
+            f"{paper:.4f}" if paper is not None else "-",
+            delta,
+            f"{row['median_max_fx_per_nm']}",
+        )
+    console.print(table)
+    if plot_dir is not None:
+        console.print(f"plots written to {plot_dir}/")
+
+
+@sim_app.command("point")
+def point_cmd(
+    x: float = typer.Option(..., "--x", help="Foot x in metres."),
+    y: float = typer.Option(..., "--y", help="Foot y in metres (below the motors: y < 0)."),
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
+    mode: str = typer.Option("-+", "--mode", help="Working mode: signs of the q_A, q_D branches."),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
+) -> None:
+    """Kinematics and statics of the leg with its foot at (x, y)."""
+    from benchrig.model import (
+        condition_number,
+        inverse_kinematics,
+        jacobian,
+        max_force_per_nm,
+    )
+
+    geometry = _lengths(config, lengths)
+    state = inverse_kinematics(geometry, x, y, mode)
+    jac = jacobian(geometry, state)
+    forces = max_force_per_nm(jac)
+    kappa = float(condition_number(jac))
+    result = {
+        "reachable": bool(state.reachable),
+        "usable": bool(state.usable),
+        "q_rad": {k: float(getattr(state, f"q_{k.lower()}")) for k in "ABCD"},
+        "elbows_m": {
+            "B": [float(v) for v in state.elbow_b],
+            "C": [float(v) for v in state.elbow_c],
+        },
+        "jacobian": [[float(v) for v in row] for row in jac],
+        "condition_number": kappa if kappa < 1e300 else None,
+        "max_force_per_nm": {"x": float(forces.fx_per_nm), "y": float(forces.fy_per_nm)},
+        "torque_signs": {
+            "x": [int(s) for s in forces.signs_x],
+            "y": [int(s) for s in forces.signs_y],
+        },
+    }
+    if json_out:
+        print_json(result)
+        return
+    console.print(
+        f"foot ({x:g}, {y:g}) m, {config}, mode {mode}: reachable, "
+        f"{'usable' if result['usable'] else 'NOT usable (an elbow is below the foot)'}"
+    )
+    q = result["q_rad"]
+    console.print("q (rad): " + ", ".join(f"{k} {v:+.4f}" for k, v in q.items()))
+    console.print(f"elbows B_o {result['elbows_m']['B']}, C_o {result['elbows_m']['C']} m")
+    console.print(f"condition number {kappa:.3f}")
+    console.print(
+        f"max |F_x| {result['max_force_per_nm']['x']:.2f} N per N·m with torque signs "
+        f"{result['torque_signs']['x']}; max |F_y| {result['max_force_per_nm']['y']:.2f} "
+        f"N per N·m with {result['torque_signs']['y']}"
+    )
+
+
+@sim_app.command("forces")
+def forces_cmd(
+    plot: Path = typer.Option(..., "--plot", help="PNG file to write."),
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
+    resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05),
+    stride_mm: float = typer.Option(80.0, "--stride-mm", help="Draw the leg at this stance start."),
+    kappa_max: float = typer.Option(10.0, "--kappa-max", help="Condition ceiling of the stance."),
+) -> None:
+    """Heat maps of max |F_x|, max |F_y| and condition number, the leg at its best stance start."""
+    from benchrig.model import best_stance, workspace
+    from benchrig.plots import save_force_maps
+
+    geometry = _lengths(config, lengths)
+    grid = workspace(geometry, resolution_mm / 1000.0)
+    stance = best_stance(geometry, stride_mm / 1000.0, kappa_max=kappa_max, grid=grid)
+    save_force_maps(grid, config, stance.start, plot)
+    console.print(f"wrote {plot}")
+
+
+@sim_app.command("stance")
+def stance_cmd(
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
+    stride_mm: float = typer.Option(80.0, "--stride-mm", help="Length of the flat stance."),
+    kappa_max: float | None = typer.Option(
+        10.0, "--kappa-max", help="Keep the stance at condition number <= this (0: no ceiling)."
+    ),
+    resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
+) -> None:
+    """The flat stance of a given stride with the greatest mean max-|F_x|, and its start pose."""
+    from benchrig.model import best_stance, jacobian, max_force_per_nm
+
+    if stride_mm <= 0:
+        raise InputError(f"--stride-mm must be > 0, got {stride_mm:g}")
+    geometry = _lengths(config, lengths)
+    ceiling = kappa_max if kappa_max else None
+    stance = best_stance(geometry, stride_mm / 1000.0, resolution_mm / 1000.0, kappa_max=ceiling)
+    start_force = max_force_per_nm(jacobian(geometry, stance.start))
+    result = {
+        "configuration": config,
+        "lengths_m": _lengths_dict(geometry),
+        "stride_m": stance.stride_m,
+        "y_m": stance.y_m,
+        "x_start_m": stance.x_start_m,
+        "x_end_m": stance.x_end_m,
+        "kappa_max": ceiling,
+        "mean_max_fx_per_nm": stance.mean_fx_per_nm,
+        "min_max_fx_per_nm": stance.min_fx_per_nm,
+        "max_condition_number": stance.max_condition,
+        "start_pose": {
+            "foot_m": [stance.x_start_m, stance.y_m],
+            "q_rad": {k: float(getattr(stance.start, f"q_{k.lower()}")) for k in "ABCD"},
+            "max_fx_per_nm": float(start_force.fx_per_nm),
+            "torque_signs_x": [int(s) for s in start_force.signs_x],
+        },
+    }
+    if json_out:
+        print_json(result)
+        return
+    console.print(
+        f"{config}: best {stance.stride_m * 1000:g} mm stance at y = {stance.y_m:.3f} m from x = "
+        f"{stance.x_start_m:.3f} to {stance.x_end_m:.3f} m; mean max|F_x| "
+        f"{stance.mean_fx_per_nm:.2f} N per N·m (min {stance.min_fx_per_nm:.2f}, κ <= "
+        f"{stance.max_condition:.2f})"
+    )
+    q = result["start_pose"]["q_rad"]
+    console.print(
+        "start pose q (rad): "
+        + ", ".join(f"{k} {v:+.4f}" for k, v in q.items())
+        + f"; max|F_x| there {float(start_force.fx_per_nm):.2f} N per N·m"
+    )

@@ -1,0 +1,89 @@
+"""The five-bar leg model: geometry, kinematics, Jacobian, statics, workspace, stance search.
+
+Pure NumPy and vectorised: every function takes scalars or arrays of any shape. This room imports
+nothing of benchrig but ``benchrig.errors``.
+"""
+
+from benchrig.errors import GeometryError, UnreachablePose
+from benchrig.model.jacobian import (
+    condition_number,
+    determinant,
+    inverse,
+    is_singular,
+    jacobian,
+    singular_values,
+)
+from benchrig.model.kinematics import (
+    ASSEMBLY_BRANCHES,
+    DEFAULT_MODE,
+    WORKING_MODES,
+    LegState,
+    assembly_branch,
+    forward_kinematics,
+    inverse_kinematics,
+    working_mode,
+    wrap_angle,
+)
+from benchrig.model.lengths import (
+    LINK_NAMES,
+    PAPER_WORKSPACE_AREAS_M2,
+    PRESET_ORDER,
+    PRESETS,
+    LinkLengths,
+    preset,
+    resolve_lengths,
+)
+from benchrig.model.stance import Stance, best_stance
+from benchrig.model.statics import (
+    MaxForce,
+    foot_force,
+    force_map_matrix,
+    joint_torques,
+    max_force_per_nm,
+)
+from benchrig.model.workspace import (
+    DEFAULT_RESOLUTION_M,
+    WorkspaceGrid,
+    bounding_box,
+    workspace,
+    workspace_area,
+)
+
+__all__ = [
+    "ASSEMBLY_BRANCHES",
+    "DEFAULT_MODE",
+    "DEFAULT_RESOLUTION_M",
+    "LINK_NAMES",
+    "PAPER_WORKSPACE_AREAS_M2",
+    "PRESETS",
+    "PRESET_ORDER",
+    "WORKING_MODES",
+    "GeometryError",
+    "LegState",
+    "LinkLengths",
+    "MaxForce",
+    "Stance",
+    "UnreachablePose",
+    "WorkspaceGrid",
+    "assembly_branch",
+    "best_stance",
+    "bounding_box",
+    "condition_number",
+    "determinant",
+    "foot_force",
+    "force_map_matrix",
+    "forward_kinematics",
+    "inverse",
+    "inverse_kinematics",
+    "is_singular",
+    "jacobian",
+    "joint_torques",
+    "max_force_per_nm",
+    "preset",
+    "resolve_lengths",
+    "singular_values",
+    "working_mode",
+    "workspace",
+    "workspace_area",
+    "wrap_angle",
+]

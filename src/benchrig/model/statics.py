@@ -1,0 +1,61 @@
+"""Statics of the clamped leg: foot force from motor torques, F = J^-T tau, and its limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from benchrig.model.jacobian import inverse
+from benchrig.model.kinematics import FloatArray
+
+
+def force_map_matrix(jac: FloatArray) -> FloatArray:
+    """J^-T per pose: foot force [F_x, F_y] (N) = J^-T [tau_A, tau_D] (N·m)."""
+    return np.swapaxes(inverse(jac), -1, -2)
+
+
+def foot_force(jac: FloatArray, tau_a: ArrayLike, tau_d: ArrayLike) -> FloatArray:
+    """Force of the foot on the ground, shape (..., 2) in N, for motor torques in N·m."""
+    jt_inv = force_map_matrix(jac)
+    ta = np.asarray(tau_a, dtype=np.float64)
+    td = np.asarray(tau_d, dtype=np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):
+        fx = jt_inv[..., 0, 0] * ta + jt_inv[..., 0, 1] * td
+        fy = jt_inv[..., 1, 0] * ta + jt_inv[..., 1, 1] * td
+    return np.stack((fx, fy), axis=-1)
+
+
+def joint_torques(jac: FloatArray, force: ArrayLike) -> FloatArray:
+    """tau = J^T F, shape (..., 2) in N·m, for a foot force (..., 2) in N."""
+    f = np.asarray(force, dtype=np.float64)
+    return np.einsum("...ji,...j->...i", jac, f)
+
+
+@dataclass(frozen=True)
+class MaxForce:
+    """Largest |F_x| and |F_y| per N·m with each |tau| <= 1 N·m, and the torque signs reaching them.
+
+    Over the torque box the largest |F_x| is the 1-norm of the first row of J^-T, reached at the
+    vertex given by that row's signs (and its negation); likewise F_y with the second row.
+    """
+
+    fx_per_nm: FloatArray
+    fy_per_nm: FloatArray
+    signs_x: FloatArray  # (..., 2): [sign tau_A, sign tau_D] giving +F_x
+    signs_y: FloatArray  # (..., 2): giving +F_y
+
+
+def max_force_per_nm(jac: FloatArray) -> MaxForce:
+    """The largest |F_x|, |F_y| (N per N·m of torque limit) per pose, with their torque signs."""
+    jt_inv = force_map_matrix(jac)
+    row_x, row_y = jt_inv[..., 0, :], jt_inv[..., 1, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        fx, fy = np.abs(row_x).sum(axis=-1), np.abs(row_y).sum(axis=-1)
+    return MaxForce(
+        fx_per_nm=fx,
+        fy_per_nm=fy,
+        signs_x=np.where(row_x >= 0.0, 1.0, -1.0),
+        signs_y=np.where(row_y >= 0.0, 1.0, -1.0),
+    )

@@ -1,0 +1,125 @@
+"""Figures of the five-bar model: workspace outline, force and condition maps, the linkage."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from benchrig.model import LegState, LinkLengths, WorkspaceGrid
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+#: The paper's colours: A red, D blue, B yellow, C green, N grey, E purple.
+LINK_COLOURS: dict[str, str] = {
+    "A": "#d62728",
+    "D": "#1f77b4",
+    "B": "#e6c619",
+    "C": "#2ca02c",
+    "N": "#7f7f7f",
+    "E": "#9467bd",
+}
+
+
+def _figure(ncols: int, width_in: float) -> tuple[Figure, list[Axes]]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, 4.2), layout="constrained")
+    axes = [fig.add_subplot(1, ncols, i + 1) for i in range(ncols)]
+    return fig, axes
+
+
+def _save(fig: Figure, path: Path) -> None:
+    """Write atomically: a temp file in the same folder, then ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110, format="png")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def draw_linkage(ax: Axes, lengths: LinkLengths, state: LegState, label: str | None = None) -> None:
+    """Draw the leg at one pose in the paper's colours (scalar ``state``)."""
+    a_o = np.array([0.0, 0.0])
+    d_o = np.array([lengths.N, 0.0])
+    b_o, c_o = np.asarray(state.elbow_b), np.asarray(state.elbow_c)
+    e_o, foot = np.asarray(state.knee_e), np.asarray(state.foot)
+    segments = {
+        "N": (a_o, d_o),
+        "A": (a_o, b_o),
+        "D": (d_o, c_o),
+        "B": (b_o, e_o),
+        "C": (c_o, e_o),
+        "E": (e_o, foot),
+    }
+    for name, (p, q) in segments.items():
+        ax.plot([p[0], q[0]], [p[1], q[1]], color=LINK_COLOURS[name], lw=3, solid_capstyle="round")
+    joints = np.array([a_o, d_o, b_o, c_o, e_o])
+    ax.plot(joints[:, 0], joints[:, 1], "o", color="black", ms=4)
+    ax.plot([foot[0]], [foot[1]], "*", color="black", ms=10, label=label)
+
+
+def _masked_map(
+    ax: Axes, grid: WorkspaceGrid, values: np.ndarray, title: str, unit: str, cmap: str
+) -> None:
+    finite = values[np.isfinite(values)]
+    vmin, vmax = np.percentile(finite, [1, 97]) if finite.size else (0.0, 1.0)
+    image = ax.imshow(
+        values,
+        origin="lower",
+        extent=grid.extent_m,
+        cmap=cmap,
+        vmin=float(vmin),
+        vmax=float(vmax),
+        interpolation="nearest",
+    )
+    bar = ax.figure.colorbar(image, ax=ax, shrink=0.85)
+    bar.set_label(unit)
+    ax.contour(
+        grid.xs, grid.ys, grid.usable.astype(float), levels=[0.5], colors="black", linewidths=0.8
+    )
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+
+
+def save_workspace_plot(grid: WorkspaceGrid, name: str, path: Path) -> None:
+    """One preset: the usable workspace outline over its max-|F_x| map (N per N·m)."""
+    fig, (ax,) = _figure(1, 6.0)
+    _masked_map(
+        ax,
+        grid,
+        grid.max_fx_per_nm,
+        f"{name}: usable workspace {grid.area_m2:.4f} m², max |F_x|",
+        "max |F_x| per N·m of torque (N/(N·m))",
+        "viridis",
+    )
+    _save(fig, path)
+
+
+def save_force_maps(grid: WorkspaceGrid, name: str, pose: LegState | None, path: Path) -> None:
+    """Max |F_x|, max |F_y| and condition-number maps side by side, the leg drawn at ``pose``."""
+    fig, axes = _figure(3, 16.0)
+    panels = (
+        (grid.max_fx_per_nm, "max |F_x| per N·m", "N/(N·m)", "viridis"),
+        (grid.max_fy_per_nm, "max |F_y| per N·m", "N/(N·m)", "viridis"),
+        (grid.condition, "condition number κ(J)", "κ (1)", "magma_r"),
+    )
+    for ax, (values, title, unit, cmap) in zip(axes, panels, strict=True):
+        _masked_map(ax, grid, values, f"{name}: {title}", unit, cmap)
+        if pose is not None:
+            draw_linkage(ax, grid.lengths, pose)
+    _save(fig, path)
