@@ -58,6 +58,7 @@ def workspace_cmd(
     for name, lengths in geometries:
         grid = workspace(lengths, resolution_m)
         fx = grid.max_fx_per_nm[grid.usable]
+        fx = fx[np.isfinite(fx)]  # exactly singular grid points have no finite force
         rows.append(
             {
                 "name": name,

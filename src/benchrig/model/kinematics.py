@@ -166,6 +166,9 @@ def _masked_state(
     foot: FloatArray,
     reachable: NDArray[np.bool_],
 ) -> LegState:
+    reachable = np.asarray(reachable, dtype=bool)
+    if reachable.all():
+        return LegState(q_a, q_b, q_c, q_d, b_o, c_o, e_o, foot, reachable)
     nan = np.nan
     mask2 = reachable[..., None]
     return LegState(
