@@ -17,16 +17,16 @@ def jacobian(lengths: LinkLengths, state: LegState) -> FloatArray:
     """
     q_a, q_b, q_c, q_d = state.q_a, state.q_b, state.q_c, state.q_d
     arm = lengths.foot_arm_m
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         denom = lengths.C * np.sin(q_b - q_c)
         k_a = lengths.A * arm * np.sin(q_a - q_b) / denom
         k_d = lengths.D * arm * np.sin(q_b - q_d) / denom
-    sin_c, cos_c = np.sin(q_c), np.cos(q_c)
-    jac = np.empty((*q_a.shape, 2, 2))
-    jac[..., 0, 0] = k_a * sin_c
-    jac[..., 0, 1] = k_d * sin_c - lengths.D * np.sin(q_d)
-    jac[..., 1, 0] = -k_a * cos_c
-    jac[..., 1, 1] = -k_d * cos_c + lengths.D * np.cos(q_d)
+        sin_c, cos_c = np.sin(q_c), np.cos(q_c)
+        jac = np.empty((*q_a.shape, 2, 2))
+        jac[..., 0, 0] = k_a * sin_c
+        jac[..., 0, 1] = k_d * sin_c - lengths.D * np.sin(q_d)
+        jac[..., 1, 0] = -k_a * cos_c
+        jac[..., 1, 1] = -k_d * cos_c + lengths.D * np.cos(q_d)
     return jac
 
 
@@ -51,7 +51,7 @@ def singular_values(jac: FloatArray) -> tuple[FloatArray, FloatArray]:
 def condition_number(jac: FloatArray) -> FloatArray:
     """kappa(J) = ||J|| ||J^-1|| in the 2-norm: 1 is isotropic, inf at a singularity."""
     s_max, s_min = singular_values(jac)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         kappa = np.where(s_min > 0.0, s_max / s_min, np.inf)
     return np.where(np.isnan(s_max), np.nan, kappa)
 
@@ -66,7 +66,7 @@ def inverse(jac: FloatArray) -> FloatArray:
     """J^-1 per pose (closed-form 2x2 inverse), NaN/inf where singular."""
     det = determinant(jac)
     inv = np.empty_like(jac)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv[..., 0, 0] = jac[..., 1, 1] / det
         inv[..., 0, 1] = -jac[..., 0, 1] / det
         inv[..., 1, 0] = -jac[..., 1, 0] / det

@@ -79,7 +79,7 @@ def _cosine_angle(
     Returns the angle (NaN where the triangle cannot close), the closing mask and the excess
     distance by which it fails to close (0 where it closes).
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cos_arg = (near**2 + dist**2 - far**2) / (2.0 * near * dist)
     closes = np.abs(cos_arg) <= 1.0 + _COS_SLACK
     angle = np.where(closes, np.arccos(np.clip(cos_arg, -1.0, 1.0)), np.nan)
