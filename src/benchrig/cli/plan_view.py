@@ -1,0 +1,66 @@
+"""The plan as a rich table (for `benchrig validate` and `benchrig run --dry-run`)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from rich.table import Table
+
+if TYPE_CHECKING:
+    from benchrig.protocol.plan import Plan
+
+
+def _lengths_cm(values: dict[str, float]) -> str:
+    return " ".join(f"{k}{v * 100:g}" for k, v in values.items())
+
+
+def configurations_table(plan: Plan) -> Table:
+    """One row per configuration: lengths, how the bench gets there, tolerance."""
+    table = Table(title=f"{plan.protocol} on {plan.rig}: configurations", title_justify="left")
+    for column in ("configuration", "lengths (cm)", "axes (mm)", "by hand", "tolerance"):
+        table.add_column(column)
+    for config in plan.configurations:
+        axes = " ".join(f"{k}→{v:.1f}" for k, v in config.axis_moves_mm.items()) or "-"
+        by_hand = _lengths_cm(config.prompt_changes) or "-"
+        tol = f"±max({config.tolerance_abs_n:g} N, {config.tolerance_rel * 100:g} %)"
+        table.add_row(config.name, _lengths_cm(config.lengths.as_dict()), axes, by_hand, tol)
+    return table
+
+
+def steps_table(plan: Plan, compact: bool = True) -> Table:
+    """One row per step (repeats after the first folded when ``compact``)."""
+    table = Table(
+        title=f"plan: {len(plan.steps)} steps, about {plan.duration_s:.0f} s", title_justify="left"
+    )
+    columns = ("#", "configuration", "rep", "step", "detail", "est. s", "line")
+    for column in columns:
+        table.add_column(
+            column,
+            justify="right" if column in {"#", "est. s", "line"} else "left",
+            overflow="fold",
+        )
+    folded = 0
+    for step in plan.steps:
+        if compact and step.repeat not in (None, 0):
+            folded += 1
+            continue
+        detail = step.label
+        if step.kind == "pose":
+            pose = step.params["pose"]
+            detail += f", κ {pose['condition_number']:.1f}"
+        if step.kind == "ramp_current" and any(step.params["current_a"].values()):
+            detail += f" → {step.params['predicted_scale_n']:.1f} N"
+        repeat = "" if step.repeat is None else str(step.repeat + 1)
+        line = step.position.rsplit(":", 2)[-2]
+        table.add_row(
+            str(step.index),
+            step.configuration,
+            repeat,
+            step.kind,
+            detail,
+            f"{step.duration_s:.1f}",
+            line,
+        )
+    if folded:
+        table.caption = f"{folded} steps of later repeats not shown (same as repeat 1)"
+    return table

@@ -1,0 +1,143 @@
+"""Foot paths and their joint-space image: approach lines and stance-and-swing walking cycles.
+
+Positions come from IK, joint velocities from J^-1 times the foot velocity, as in the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from benchrig.model.jacobian import inverse, jacobian
+from benchrig.model.kinematics import DEFAULT_MODE, FloatArray, LegState, inverse_kinematics
+from benchrig.model.lengths import LinkLengths
+
+#: Peak speed of a min-jerk profile over its mean speed.
+MIN_JERK_PEAK_RATIO = 1.875
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """A timed foot path and the joint angles/velocities that follow it (arrays over time)."""
+
+    t_s: FloatArray
+    foot_m: FloatArray  # (n, 2)
+    foot_velocity_m_s: FloatArray  # (n, 2)
+    q_a: FloatArray
+    q_d: FloatArray
+    q_a_dot: FloatArray
+    q_d_dot: FloatArray
+    state: LegState
+
+    @property
+    def duration_s(self) -> float:
+        """Time of the last sample."""
+        return float(self.t_s[-1]) if self.t_s.size else 0.0
+
+    @property
+    def feasible(self) -> bool:
+        """Every sample reachable with finite joint velocities."""
+        return bool(
+            self.state.reachable.all()
+            and np.isfinite(self.q_a_dot).all()
+            and np.isfinite(self.q_d_dot).all()
+        )
+
+
+def min_jerk(t: ArrayLike, duration_s: float) -> tuple[FloatArray, FloatArray]:
+    """Min-jerk progress s(t) in [0, 1] and its rate ds/dt (1/s) over ``duration_s``."""
+    tau = np.clip(np.asarray(t, dtype=np.float64) / duration_s, 0.0, 1.0)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    ds = (30.0 * tau**2 - 60.0 * tau**3 + 30.0 * tau**4) / duration_s
+    return s, ds
+
+
+def approach_duration_s(distance_m: float, peak_speed_m_s: float, minimum_s: float = 0.3) -> float:
+    """Duration of a min-jerk move of ``distance_m`` whose peak speed is ``peak_speed_m_s``."""
+    return max(minimum_s, MIN_JERK_PEAK_RATIO * distance_m / peak_speed_m_s)
+
+
+def joint_path(
+    lengths: LinkLengths,
+    t_s: ArrayLike,
+    foot_m: ArrayLike,
+    foot_velocity_m_s: ArrayLike,
+    mode: str = DEFAULT_MODE,
+) -> JointPath:
+    """IK positions and J^-1 velocities along a timed foot path (unreachable samples are NaN)."""
+    foot = np.asarray(foot_m, dtype=np.float64)
+    velocity = np.asarray(foot_velocity_m_s, dtype=np.float64)
+    state = inverse_kinematics(lengths, foot[:, 0], foot[:, 1], mode)
+    inv = inverse(jacobian(lengths, state))
+    with np.errstate(invalid="ignore", over="ignore"):
+        q_dot = np.einsum("nij,nj->ni", inv, velocity)
+    return JointPath(
+        np.asarray(t_s, dtype=np.float64),
+        foot,
+        velocity,
+        state.q_a,
+        state.q_d,
+        q_dot[:, 0],
+        q_dot[:, 1],
+        state,
+    )
+
+
+def approach_path(
+    lengths: LinkLengths,
+    start_m: ArrayLike,
+    end_m: ArrayLike,
+    peak_speed_m_s: float,
+    rate_hz: float,
+    mode: str = DEFAULT_MODE,
+) -> JointPath:
+    """A straight foot line from ``start_m`` to ``end_m`` with a min-jerk time profile."""
+    start, end = np.asarray(start_m, dtype=np.float64), np.asarray(end_m, dtype=np.float64)
+    delta = end - start
+    duration = approach_duration_s(float(np.hypot(*delta)), peak_speed_m_s)
+    t = np.arange(0.0, duration + 0.5 / rate_hz, 1.0 / rate_hz)
+    s, ds = min_jerk(t, duration)
+    foot = start + s[:, None] * delta
+    velocity = ds[:, None] * delta
+    return joint_path(lengths, t, foot, velocity, mode)
+
+
+def walk_cycle(
+    lengths: LinkLengths,
+    stance_start_m: ArrayLike,
+    stance_end_m: ArrayLike,
+    stance_duration_s: float,
+    swing_duration_s: float,
+    swing_height_m: float,
+    cycles: int,
+    rate_hz: float,
+    mode: str = DEFAULT_MODE,
+) -> JointPath:
+    """``cycles`` stance-and-swing cycles: a flat constant-velocity stance from start to end, then
+    a swing back over a half-sine arc of ``swing_height_m`` (min-jerk along x), repeated."""
+    start = np.asarray(stance_start_m, dtype=np.float64)
+    end = np.asarray(stance_end_m, dtype=np.float64)
+    period = stance_duration_s + swing_duration_s
+    t = np.arange(0.0, cycles * period, 1.0 / rate_hz)
+    phase = np.mod(t, period)
+    in_stance = phase < stance_duration_s
+    foot = np.empty((t.size, 2))
+    velocity = np.empty((t.size, 2))
+    # Stance: flat, constant velocity (y_dot = 0, x_dot constant), as the paper asks for dragging.
+    u = phase / stance_duration_s
+    stance_velocity = (end - start) / stance_duration_s
+    foot[in_stance] = start + u[in_stance, None] * (end - start)
+    velocity[in_stance] = stance_velocity
+    # Swing: back from end to start, lifted by a half sine.
+    ts = phase - stance_duration_s
+    s, ds = min_jerk(ts, swing_duration_s)
+    sw = ~in_stance
+    foot[sw] = end + s[sw, None] * (start - end)
+    velocity[sw] = ds[sw, None] * (start - end)
+    lift = swing_height_m * np.sin(np.pi * s)
+    lift_rate = swing_height_m * np.pi * np.cos(np.pi * s) * ds
+    foot[sw, 1] += lift[sw]
+    velocity[sw, 1] += lift_rate[sw]
+    return joint_path(lengths, t, foot, velocity, mode)

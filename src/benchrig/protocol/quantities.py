@@ -1,0 +1,39 @@
+"""Pydantic field types for quantities with units: ``Length`` accepts ``15 cm`` or ``0.15``."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict
+
+from benchrig.units import parse_quantity
+
+
+def _quantity(dimension: str) -> BeforeValidator:
+    def parse(value: Any) -> Any:
+        if isinstance(value, str | int | float):
+            return parse_quantity(value, dimension)
+        return value  # let pydantic report the wrong type
+
+    return BeforeValidator(parse)
+
+
+Length = Annotated[float, _quantity("length")]
+Duration = Annotated[float, _quantity("time")]
+Current = Annotated[float, _quantity("current")]
+Torque = Annotated[float, _quantity("torque")]
+Force = Annotated[float, _quantity("force")]
+Angle = Annotated[float, _quantity("angle")]
+Velocity = Annotated[float, _quantity("velocity")]
+Frequency = Annotated[float, _quantity("frequency")]
+Temperature = Annotated[float, _quantity("temperature")]
+Ratio = Annotated[float, _quantity("ratio")]
+TorqueConstant = Annotated[float, _quantity("torque_constant")]
+Stiffness = Annotated[float, _quantity("stiffness")]
+Mass = Annotated[float, _quantity("mass")]
+
+
+class StrictModel(BaseModel):
+    """Base of every file schema: unknown keys refused, values immutable once loaded."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)

@@ -1,0 +1,185 @@
+"""The rig file: what the bench is (bus, motors and their calibration, limits, scale, stage).
+
+A protocol says what to do; a rig file says with what. Neither is global: the simulated rig is a
+rig file too (``benchrig/data/sim-rig.yaml``), used when no rig is named.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from benchrig.model import LINK_NAMES
+from benchrig.protocol.quantities import (
+    Angle,
+    Current,
+    Duration,
+    Force,
+    Frequency,
+    Length,
+    StrictModel,
+    Temperature,
+    Torque,
+    TorqueConstant,
+    Velocity,
+)
+
+
+class CanBusSpec(StrictModel):
+    """The CAN bus: any python-can interface by name, with its channel and bitrate."""
+
+    interface: str = Field(description="python-can interface: socketcan, slcan, pcan, virtual ...")
+    channel: str | int = Field(
+        description="Interface channel: can0, /dev/ttyACM0, PCAN_USBBUS1 ..."
+    )
+    bitrate: int = Field(1_000_000, gt=0, description="Bit rate; the AK60-6 uses 1 Mbit/s.")
+    options: dict[str, Any] = Field(default_factory=dict, description="Extra python-can kwargs.")
+
+
+class CalibrationSpec(StrictModel):
+    """Motor angle to link angle: q_link = offset + direction * motor_position."""
+
+    offset: Angle = 0.0
+    direction: Literal[-1, 1] = 1
+
+
+class MotorLimitsSpec(StrictModel):
+    """Limits the driver enforces on every command and the runner checks on every reply."""
+
+    current: Current = Field(4.0, gt=0.0, description="Largest |current| commanded.")
+    torque: Torque = Field(3.0, gt=0.0, description="Largest |torque| commanded.")
+    position: tuple[Angle, Angle] = Field(
+        (-math.pi, math.pi), description="Window of the motor shaft angle, [min, max]."
+    )
+    temperature: Temperature = Field(70.0, description="Reported temperature that aborts a run.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> MotorLimitsSpec:
+        if self.position[0] >= self.position[1]:
+            raise ValueError("position window must be [min, max] with min < max")
+        return self
+
+
+class MotorSpec(StrictModel):
+    """One AK60-6 on the bus."""
+
+    id: int = Field(ge=0, le=0xFF, description="CAN id of the driver (V3 example: 104).")
+    protocol: Literal["mit-v3", "mit-legacy"] = "mit-v3"
+    model: str = "AK60-6"
+    torque_constant: TorqueConstant = Field(
+        0.78, gt=0.0, description="Output torque per phase amp (KV80 AK60-6: ~0.78 N·m/A)."
+    )
+    calibration: CalibrationSpec = Field(default_factory=CalibrationSpec)
+    limits: MotorLimitsSpec = Field(default_factory=MotorLimitsSpec)
+    reply_timeout: Duration = Field(0.05, gt=0.0, description="No reply this long is a fault.")
+    pose_kp: float = Field(8.0, ge=0.0, le=500.0, description="MIT kp while posing, N·m/rad.")
+    pose_kd: float = Field(0.4, ge=0.0, le=5.0, description="MIT kd while posing, N·m·s/rad.")
+    hold_kp: float = Field(30.0, ge=0.0, le=500.0, description="MIT kp while clamped, N·m/rad.")
+    hold_kd: float = Field(0.8, ge=0.0, le=5.0, description="MIT kd while clamped.")
+
+
+class ScaleSpec(StrictModel):
+    """The crane scale: a serial indicator or the operator reading the display."""
+
+    kind: Literal["serial", "manual"] = "serial"
+    port: str | None = Field(None, description="Serial port or pyserial URL.")
+    baudrate: int = Field(9600, gt=0)
+    sign: Literal[-1, 1] = Field(
+        -1, description="The cable is tensioned by F_x of this sign (foot force on the ground)."
+    )
+    resolution: Force = Field(0.980665, gt=0.0, description="Display step (0.1 kg = 0.98 N).")
+
+    @model_validator(mode="after")
+    def _port_for_serial(self) -> ScaleSpec:
+        if self.kind == "serial" and not self.port:
+            raise ValueError("a serial scale needs a port")
+        return self
+
+
+class AxisSpec(StrictModel):
+    """A linear axis setting one link's length: the stage (N) or a capstan (B, C)."""
+
+    steps_per_mm: float = Field(gt=0.0, description="E.g. 200 steps x 16 microsteps / 5 mm lead.")
+    travel: tuple[Length, Length] = Field(description="Axis travel [min, max] in axis position.")
+    length_at_zero: Length = Field(0.0, description="Link length when the axis reads 0 mm.")
+    speed: Velocity = Field(0.02, gt=0.0, description="Axis speed, for the duration estimate.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> AxisSpec:
+        if self.travel[0] >= self.travel[1]:
+            raise ValueError("travel must be [min, max] with min < max")
+        return self
+
+    def length_range_m(self) -> tuple[float, float]:
+        """Link lengths reachable over the travel."""
+        return self.length_at_zero + self.travel[0], self.length_at_zero + self.travel[1]
+
+
+class StageSpec(StrictModel):
+    """The ESP32 driving the ground-link stage and the capstans (one serial line protocol)."""
+
+    port: str = Field(description="Serial port or pyserial URL.")
+    baudrate: int = Field(115200, gt=0)
+    axes: dict[Literal["N", "B", "C"], AxisSpec] = Field(min_length=1)
+    timeout: Duration = Field(30.0, gt=0.0, description="A move taking longer is a fault.")
+
+
+class RigLimitsSpec(StrictModel):
+    """Bench-wide limits checked by the planner before anything moves, and live."""
+
+    condition_number_max: float = Field(10.0, gt=1.0, description="Poses above this are refused.")
+    foot_force_max: Force = Field(250.0, gt=0.0, description="Predicted or measured foot force.")
+    pose_tolerance: Angle = Field(0.05, gt=0.0, description="Joint error accepted after a pose.")
+
+
+class Rig(StrictModel):
+    """A test bench."""
+
+    rig: str = Field(min_length=1, description="Name of the rig.")
+    description: str = ""
+    simulated: bool = Field(False, description="True for the built-in twin rig.")
+    can: CanBusSpec
+    control_rate: Frequency = Field(500.0, ge=10.0, le=2000.0, description="Command loop rate.")
+    motors: dict[Literal["A", "D"], MotorSpec]
+    scale: ScaleSpec
+    stage: StageSpec | None = None
+    clamp: Literal["prompt", "actuator"] = "prompt"
+    geometry: dict[str, Length] = Field(
+        description="Link lengths as built (all six); actuated links start here."
+    )
+    limits: RigLimitsSpec = Field(default_factory=RigLimitsSpec)
+    operator: str | None = Field(None, description="Default operator name for the log.")
+    sim: dict[str, Any] | None = Field(None, description="Twin parameters (simulated rigs only).")
+
+    @field_validator("motors")
+    @classmethod
+    def _both_motors(cls, value: dict[str, MotorSpec]) -> dict[str, MotorSpec]:
+        missing = [m for m in ("A", "D") if m not in value]
+        if missing:
+            raise ValueError(f"motors A and D are both required; missing {', '.join(missing)}")
+        if value["A"].id == value["D"].id:
+            raise ValueError(f"motors A and D share CAN id {value['A'].id}: ids must be unique")
+        return value
+
+    @field_validator("geometry")
+    @classmethod
+    def _all_links(cls, value: dict[str, float]) -> dict[str, float]:
+        unknown = [k for k in value if k not in LINK_NAMES]
+        if unknown:
+            raise ValueError(f"unknown link {unknown[0]!r}; links are {', '.join(LINK_NAMES)}")
+        missing = [k for k in LINK_NAMES if k not in value]
+        if missing:
+            raise ValueError(f"geometry needs every link; missing {', '.join(missing)}")
+        return value
+
+    @model_validator(mode="after")
+    def _sim_only_when_simulated(self) -> Rig:
+        if self.sim is not None and not self.simulated:
+            raise ValueError("a 'sim' section needs 'simulated: true'")
+        return self
+
+    def actuated_links(self) -> set[str]:
+        """Links whose length an axis of the stage sets."""
+        return set(self.stage.axes) if self.stage else set()
