@@ -14,6 +14,7 @@ RIG_HELP = "Rig file; default: the built-in simulated rig."
 def register(app: typer.Typer) -> None:
     """Add `validate` and `run` to the root app."""
     app.command("validate")(validate_cmd)
+    app.command("run")(run_cmd)
 
 
 def validate_cmd(
@@ -33,3 +34,29 @@ def validate_cmd(
     console.print(f"{protocol}: valid on {kind} {plan.rig!r} ({loaded_rig.path})")
     console.print(configurations_table(plan))
     console.print(steps_table(plan, compact=not full))
+
+
+def run_cmd(
+    protocol: Path = typer.Argument(..., help="Protocol YAML file."),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
+    out: Path = typer.Option(Path("runs"), "--out", "-o", help="Folder for run directories."),
+    yes: bool = typer.Option(False, "--yes", "-y", help="Answer operator prompts with yes."),
+    sim_fault: list[str] = typer.Option(
+        None, "--sim-fault", help="Inject a twin fault, e.g. weak_motor=0.7 (repeatable)."
+    ),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Plan and print; nothing moves."),
+    operator: str | None = typer.Option(None, "--operator", help="Operator name for the log."),
+) -> None:
+    """Run a protocol on a rig (default: the built-in simulated rig), record it, report it."""
+    from benchrig.cli.run_session import execute
+
+    code = execute(
+        protocol,
+        rig,
+        out,
+        yes=yes,
+        sim_faults=list(sim_fault or []),
+        dry_run=dry_run,
+        operator=operator,
+    )
+    raise typer.Exit(code)

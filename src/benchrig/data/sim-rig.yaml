@@ -16,14 +16,14 @@ motors:
     protocol: mit-v3
     torque_constant: 0.78 N·m/A
     calibration: {offset: -90 deg, direction: 1}
-    limits: {current: 4 A, torque: 3.5 N·m, position: [-3.0 rad, 3.0 rad], temperature: 70 °C}
+    limits: {current: 4 A, torque: 3.5 N·m, position: [-4.0 rad, 4.0 rad], temperature: 70 °C}
     reply_timeout: 50 ms
   D:
     id: 105
     protocol: mit-v3
     torque_constant: 0.78 N·m/A
     calibration: {offset: -90 deg, direction: -1}
-    limits: {current: 4 A, torque: 3.5 N·m, position: [-3.0 rad, 3.0 rad], temperature: 70 °C}
+    limits: {current: 4 A, torque: 3.5 N·m, position: [-4.0 rad, 4.0 rad], temperature: 70 °C}
     reply_timeout: 50 ms
 scale:
   kind: serial
@@ -34,11 +34,15 @@ stage:
   port: auto
   baudrate: 115200
   axes:
-    N: {steps_per_mm: 640, travel: [0 mm, 200 mm], length_at_zero: 0 mm, speed: 60 mm/s}
-    B: {steps_per_mm: 100, travel: [0 mm, 209 mm], length_at_zero: 64 mm, speed: 50 mm/s}
-    C: {steps_per_mm: 100, travel: [0 mm, 209 mm], length_at_zero: 64 mm, speed: 50 mm/s}
+    N: {steps_per_mm: 640, travel: [0 mm, 200 mm], speed: 60 mm/s}
+    B: {steps_per_mm: 100, travel: [64 mm, 273 mm], speed: 50 mm/s}
+    C: {steps_per_mm: 100, travel: [64 mm, 273 mm], speed: 50 mm/s}
 geometry: {A: 10 cm, B: 20 cm, C: 20 cm, D: 10 cm, E: 5 cm, N: 10 cm}
 limits:
   condition_number_max: 10
   foot_force_max: 250 N
-sim: {}
+# Twin physics (benchrig.sim.WorldParams): gearbox Coulomb friction and viscous damping of a
+# real AK60-6; the twin's true torque constant and calibration are the rig's own by default.
+sim:
+  friction_nm: 0.02
+  damping_nm_s_per_rad: 0.05

@@ -43,12 +43,14 @@ def best_stance(
     direction: int = -1,
     kappa_max: float | None = None,
     grid: WorkspaceGrid | None = None,
+    clearance_m: float = 0.0,
 ) -> Stance:
     """The flat stance of length ``stride_m`` inside the usable workspace with the greatest mean
     max-|F_x| (per N·m), and its start pose; ``direction`` -1 sweeps the foot towards -x.
 
     ``kappa_max`` keeps every point of the stance at a Jacobian condition number at or below it:
     the force peaks at the workspace edge are singularities, unsuitable for a foot path.
+    ``clearance_m`` keeps the band above the stance usable too, so a swing of that height fits.
 
     Raises ``UnreachablePose`` if no segment of that stride fits in the usable workspace.
     """
@@ -67,6 +69,13 @@ def best_stance(
     if kappa_max is not None:
         with np.errstate(invalid="ignore"):
             allowed = allowed & (grid.condition <= kappa_max)
+    lift = round(clearance_m / res)
+    if lift > 0:
+        band = allowed.copy()
+        for k in range(1, lift + 1):
+            band[:-k] &= allowed[k:]
+            band[-k:] = False
+        allowed = band
     fx = np.where(allowed, grid.max_fx_per_nm, 0.0)
     inside = allowed.astype(np.int64)
     zero = np.zeros((n_rows, 1))

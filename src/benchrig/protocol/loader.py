@@ -25,7 +25,7 @@ SIM_RIG_RESOURCE = "sim-rig.yaml"
 
 
 @dataclass(frozen=True)
-class Loaded(Generic[ModelT]):  # noqa: UP046 (PEP 695 syntax needs Python 3.12)
+class Loaded(Generic[ModelT]):
     """A validated file: the model, its source (raw bytes, positions) and its SHA-256."""
 
     model: ModelT

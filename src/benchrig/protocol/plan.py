@@ -27,6 +27,7 @@ class PlannedPose:
     fx_torque_signs: tuple[int, int]  # [sign tau_A, sign tau_D] giving +F_x
     source: str  # "foot" or "stance_start"
     stance: dict[str, float] | None = None  # the stance it starts, when from stance_start
+    branch: str = "down"  # forward-kinematics assembly of the pose
 
 
 @dataclass(frozen=True)

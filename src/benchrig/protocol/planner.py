@@ -16,6 +16,7 @@ import numpy as np
 from benchrig.errors import ProtocolError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
+    assembly_branch,
     best_stance,
     condition_number,
     foot_force,
@@ -177,7 +178,7 @@ class Planner:
                 continue
             axis = axes.get(link)  # type: ignore[call-overload]
             if axis is not None and not isinstance(config.setup, SetupPrompt):
-                low, high = axis.length_range_m()
+                low, high = axis.travel
                 if not low - 1e-9 <= length <= high + 1e-9:
                     self.problem(
                         path,
@@ -185,7 +186,7 @@ class Planner:
                         f"{config.name!r} needs {link} = {length * 100:g} cm, outside the "
                         f"{link} axis range [{low * 100:g}, {high * 100:g}] cm",
                     )
-                moves[link] = (length - axis.length_at_zero) * 1000.0
+                moves[link] = length * 1000.0
             elif not math.isclose(length, getattr(current, link), abs_tol=1e-9):
                 by_hand[link] = length
         if by_hand and isinstance(config.setup, SetupActuators):
@@ -244,7 +245,7 @@ class Planner:
         duration = 0.0
         for link, target_mm in config.axis_moves_mm.items():
             axis = axes[link]  # type: ignore[index]
-            now_mm = (getattr(state.lengths, link) - axis.length_at_zero) * 1000.0
+            now_mm = getattr(state.lengths, link) * 1000.0
             duration += abs(target_mm - now_mm) / (axis.speed * 1000.0)
         prompt = None
         if config.prompt_changes:
@@ -265,12 +266,20 @@ class Planner:
         state.lengths = config.lengths
         state.pose = None  # the foot moved with the geometry: the next pose starts from afresh
 
-    def _stance(self, spec: StanceStart, lengths: LinkLengths, mode: str) -> Any:
+    def _stance(
+        self, spec: StanceStart, lengths: LinkLengths, mode: str, clearance_m: float = 0.0
+    ) -> Any:
         ceiling = spec.kappa_max or self.rig.limits.condition_number_max
-        key = (lengths, spec, mode, ceiling)
+        key = (lengths, spec, mode, ceiling, clearance_m)
         if key not in self._stance_cache:
             self._stance_cache[key] = best_stance(
-                lengths, spec.stride, spec.resolution, mode, spec.direction, kappa_max=ceiling
+                lengths,
+                spec.stride,
+                spec.resolution,
+                mode,
+                spec.direction,
+                kappa_max=ceiling,
+                clearance_m=clearance_m,
             )
         return self._stance_cache[key]
 
@@ -313,9 +322,11 @@ class Planner:
         motor_pos = {}
         for motor in MOTORS:
             spec = self.rig.motors[motor]
-            position = (q[motor] - spec.calibration.offset) / spec.calibration.direction
-            motor_pos[motor] = position
             low, high = spec.limits.position
+            position = _motor_turn(
+                q[motor], spec.calibration.offset, spec.calibration.direction, (low, high)
+            )
+            motor_pos[motor] = position
             if not low <= position <= high:
                 self.problem(
                     path,
@@ -328,6 +339,7 @@ class Planner:
             return None
         forces = max_force_per_nm(jac)
         signs = (int(forces.signs_x[0]), int(forces.signs_x[1]))
+        branch = str(assembly_branch(state))
         return PlannedPose(
             (float(foot[0]), float(foot[1])),
             mode,
@@ -338,6 +350,7 @@ class Planner:
             signs,
             source,
             stance,
+            branch,
         )
 
     def _step_pose(
@@ -612,7 +625,7 @@ class Planner:
             self.problem(path, name, "the foot is clamped: release it before walking")
             return
         try:
-            stance = self._stance(step.stance, state.lengths, step.mode)
+            stance = self._stance(step.stance, state.lengths, step.mode, step.swing_height)
         except UnreachablePose as err:
             self.problem(path, f"{name}.stance", f"{err} in {lengths_text(state.lengths)}")
             return
@@ -639,8 +652,12 @@ class Planner:
         for motor in MOTORS:
             spec = self.rig.motors[motor]
             q = cycle.q_a if motor == "A" else cycle.q_d
-            positions = (q - spec.calibration.offset) / spec.calibration.direction
             low, high = spec.limits.position
+            first = _motor_turn(
+                float(q[0]), spec.calibration.offset, spec.calibration.direction, (low, high)
+            )
+            positions = np.unwrap(q - spec.calibration.offset) / spec.calibration.direction
+            positions += first - positions[0]
             if positions.min() < low or positions.max() > high:
                 self.problem(
                     path,
@@ -676,6 +693,15 @@ class Planner:
         state.pose = pose
 
 
+def _motor_turn(
+    link_rad: float, offset_rad: float, direction: int, window: tuple[float, float]
+) -> float:
+    """The motor angle of a link angle, on the turn nearest the middle of the motor window."""
+    base = (link_rad - offset_rad) / direction
+    middle = 0.5 * (window[0] + window[1])
+    return base + 2.0 * math.pi * round((middle - base) / (2.0 * math.pi))
+
+
 def _foot_force_at(
     lengths: LinkLengths, pose: PlannedPose, tau_a: float, tau_d: float
 ) -> np.ndarray:
@@ -694,6 +720,7 @@ def _pose_dict(pose: PlannedPose) -> dict[str, Any]:
         "fx_torque_signs": list(pose.fx_torque_signs),
         "source": pose.source,
         "stance": pose.stance,
+        "branch": pose.branch,
     }
 
 

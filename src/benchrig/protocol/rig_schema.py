@@ -99,11 +99,14 @@ class ScaleSpec(StrictModel):
 
 
 class AxisSpec(StrictModel):
-    """A linear axis setting one link's length: the stage (N) or a capstan (B, C)."""
+    """A linear axis setting one link's length: the stage (N) or a capstan (B, C).
+
+    Axis positions are link lengths: the ESP32 firmware is calibrated so that position
+    ``150 mm`` of axis B means L_B = 150 mm (``docs/esp32-line-protocol.md``).
+    """
 
     steps_per_mm: float = Field(gt=0.0, description="E.g. 200 steps x 16 microsteps / 5 mm lead.")
-    travel: tuple[Length, Length] = Field(description="Axis travel [min, max] in axis position.")
-    length_at_zero: Length = Field(0.0, description="Link length when the axis reads 0 mm.")
+    travel: tuple[Length, Length] = Field(description="Link lengths [min, max] the axis covers.")
     speed: Velocity = Field(0.02, gt=0.0, description="Axis speed, for the duration estimate.")
 
     @model_validator(mode="after")
@@ -111,10 +114,6 @@ class AxisSpec(StrictModel):
         if self.travel[0] >= self.travel[1]:
             raise ValueError("travel must be [min, max] with min < max")
         return self
-
-    def length_range_m(self) -> tuple[float, float]:
-        """Link lengths reachable over the travel."""
-        return self.length_at_zero + self.travel[0], self.length_at_zero + self.travel[1]
 
 
 class StageSpec(StrictModel):

@@ -15,7 +15,6 @@ from benchrig.model import LINK_NAMES, PRESETS, WORKING_MODES
 from benchrig.protocol.quantities import Duration, Force, Length, Ratio, StrictModel, Velocity
 from benchrig.units import parse_quantity
 
-
 # --- configurations ---------------------------------------------------------------------------
 
 

@@ -57,6 +57,8 @@ class YamlSource:
         return Position(str(self.path), 1, 1)
 
 
+_PLAIN_TAGS = frozenset({"tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"})
+
 #: More nodes than this (after alias expansion) is refused: no file of ours is that big, and an
 #: alias bomb ("billion laughs") would otherwise exhaust memory.
 MAX_NODES = 200_000
@@ -78,6 +80,8 @@ class _Builder:
         if self.count > MAX_NODES:
             raise self.error(node, f"document too large (over {MAX_NODES} nodes after aliases)")
         self.positions[path] = self.pos(node)
+        if not isinstance(node, yaml.ScalarNode) and node.tag not in _PLAIN_TAGS:
+            raise self.error(node, f"unsupported YAML tag {node.tag!r}: only plain data is allowed")
         if isinstance(node, yaml.MappingNode):
             self.constructor.flatten_mapping(node)
             result: dict[str, Any] = {}

@@ -1,0 +1,144 @@
+"""What `benchrig run` prints around a run: the rig line, the plan, progress, the summary."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from benchrig.cli.output import console
+from benchrig.cli.plan_view import steps_table
+from benchrig.errors import RigError
+
+if TYPE_CHECKING:
+    from benchrig.protocol import Loaded, Protocol, Rig
+    from benchrig.protocol.plan import Plan, PlanStep
+    from benchrig.runner import RunResult
+
+
+class TerminalAsk:
+    """Operator prompts in the terminal (the live progress display pauses while asking)."""
+
+    answered_by = "operator"
+
+    def __init__(self, progress: Progress | None) -> None:
+        self.progress = progress
+
+    def __call__(self, text: str, action: str | None) -> str:
+        if self.progress is not None:
+            self.progress.stop()
+        try:
+            hint = " (type the displayed value, e.g. 10.6 kg)" if action == "read_scale" else ""
+            return console.input(f"[bold yellow]operator:[/] {text}{hint} [Enter] ") or "ok"
+        finally:
+            if self.progress is not None:
+                self.progress.start()
+
+
+class YesAsk:
+    """``--yes``: every prompt answered yes (simulated rigs, CI)."""
+
+    answered_by = "--yes"
+
+    def __call__(self, text: str, action: str | None) -> str:
+        console.print(f"[dim]operator (--yes): {text} -> yes[/]")
+        return "yes"
+
+
+def execute(
+    protocol: Path,
+    rig: Path | None,
+    out: Path,
+    *,
+    yes: bool,
+    sim_faults: list[str],
+    dry_run: bool,
+    operator: str | None,
+) -> int:
+    """Load, plan, (run), report; returns the exit code."""
+    from benchrig.protocol import load_protocol, load_rig
+    from benchrig.protocol.planner import make_plan
+
+    loaded_rig = load_rig(rig)
+    spec = loaded_rig.model
+    if spec.simulated:
+        console.print(
+            f"benchrig run: SIMULATED rig {spec.rig!r} ({loaded_rig.path}): twins, no hardware"
+        )
+    else:
+        console.print(f"benchrig run: HARDWARE rig {spec.rig!r} ({loaded_rig.path})")
+    loaded = load_protocol(protocol)
+    plan = make_plan(loaded, loaded_rig)
+    if sim_faults:
+        if not spec.simulated:
+            raise RigError("--sim-fault is for the simulated rig; this rig is hardware")
+        from benchrig.sim import parse_faults
+
+        parse_faults(sim_faults)  # refuse a bad spec before anything starts
+    if not spec.simulated and spec.scale.kind == "manual" and yes:
+        raise RigError("--yes cannot type the readings of a manual scale: run without --yes")
+    console.print(
+        f"plan: {len(plan.configurations)} configurations, {len(plan.steps)} steps, "
+        f"about {plan.duration_s:.0f} s"
+    )
+    if dry_run:
+        console.print(steps_table(plan))
+        return 0
+    return _run(plan, loaded, loaded_rig, out, yes=yes, sim_faults=sim_faults, operator=operator)
+
+
+def _run(
+    plan: Plan,
+    loaded: Loaded[Protocol],
+    loaded_rig: Loaded[Rig],
+    out: Path,
+    *,
+    yes: bool,
+    sim_faults: list[str],
+    operator: str | None,
+) -> int:
+    from benchrig.runner import RunOptions, run_plan
+
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=not sys.stdout.isatty(),
+    )
+    task = progress.add_task("starting", total=len(plan.steps))
+
+    def on_step(step: PlanStep) -> None:
+        repeat = "" if step.repeat is None else f" #{step.repeat + 1}"
+        progress.update(
+            task, completed=step.index, description=f"{step.configuration}{repeat}: {step.kind}"
+        )
+
+    def on_started(run_dir: Path, simulated: bool) -> None:
+        console.print(f"recording to {run_dir}/")
+
+    ask = YesAsk() if yes else TerminalAsk(progress)
+    options = RunOptions(
+        out_dir=out,
+        operator=operator,
+        sim_faults=sim_faults,
+        on_step=on_step,
+        on_started=on_started,
+    )
+    with progress:
+        result = run_plan(plan, loaded, loaded_rig, ask, options)
+        progress.update(task, completed=result.steps_done)
+    _summary(result)
+    return result.exit_code
+
+
+def _summary(result: RunResult) -> None:
+    colour = {"completed": "green", "aborted": "red", "interrupted": "yellow"}[result.outcome]
+    console.print(
+        f"[bold {colour}]{result.outcome}[/]: {result.reason} ({result.steps_done} steps done)"
+    )
+    console.print(f"log: {result.log_path}")

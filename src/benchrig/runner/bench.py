@@ -1,0 +1,216 @@
+"""The bench as the runner sees it: drivers built from a rig file, wired to the recorder.
+
+The same construction serves the hardware and the simulated rig; only the endpoints (CAN
+channel, serial ports) differ, and the simulated bench supplies those. Nothing here imports
+``benchrig.sim``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from benchrig.devices import (
+    Ak60Motor,
+    AxisConfig,
+    AxisStatus,
+    Esp32Stage,
+    ManualScale,
+    MotorCommand,
+    MotorLimits,
+    MotorState,
+    Scale,
+    SerialScale,
+    TappedBus,
+    open_bus,
+)
+from benchrig.errors import BenchrigError
+from benchrig.protocol.rig_schema import Rig
+from benchrig.runner.programs import Calibration
+
+log = logging.getLogger(__name__)
+
+#: ``ask(text, action) -> answer``: an operator prompt (terminal, --yes, or the twin operator).
+Ask = Callable[[str, "str | None"], str]
+
+
+class Sink:
+    """Where the bench's live data goes: the recorder's ``write``/``write_can`` duck type."""
+
+    def write(self, topic: str, message: dict[str, Any], log_time_ns: int | None = None) -> None:
+        """Record one message."""
+
+    def write_can(self, msg: Any, direction: str, bus: str) -> None:
+        """Record one CAN frame."""
+
+
+@dataclass
+class Bench:
+    """Open drivers of one rig; ``close`` releases everything (safe to call twice)."""
+
+    rig: Rig
+    bus: TappedBus
+    motors: dict[str, Ak60Motor]
+    scale: Scale
+    stage: Esp32Stage | None
+    calibration: dict[str, Calibration]
+    _closers: list[Callable[[], None]] = field(default_factory=list)
+
+    def close(self) -> None:
+        """Disable and detach the motors, close the scale, the stage and the bus."""
+        errors: list[BaseException] = []
+        for closer in reversed(self._closers):
+            try:
+                closer()
+            except BenchrigError as err:
+                log.error("closing the bench: %s", err)
+                errors.append(err)
+        self._closers.clear()
+        if errors:
+            raise errors[0]
+
+
+def _motor_state_message(state: MotorState, calibration: Calibration) -> dict[str, Any]:
+    return {
+        "motor_id": state.motor_id,
+        "position_rad": state.position_rad,
+        "velocity_rad_s": state.velocity_rad_s,
+        "current_a": state.current_a,
+        "torque_nm": state.torque_nm,
+        "temperature_c": state.temperature_c,
+        "error": state.error,
+        "error_name": state.error_name,
+        "joint_angle_rad": calibration.link_angle(state.position_rad),
+    }
+
+
+def _motor_command_message(cmd: MotorCommand) -> dict[str, Any]:
+    return {
+        "motor_id": cmd.motor_id,
+        "kind": cmd.kind,
+        "position_rad": cmd.position_rad,
+        "velocity_rad_s": cmd.velocity_rad_s,
+        "kp": cmd.kp,
+        "kd": cmd.kd,
+        "torque_nm": cmd.torque_nm,
+        "current_a": cmd.current_a,
+    }
+
+
+def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None = None) -> Bench:
+    """Open the bus, the motors, the scale and the stage of ``rig``, all wired to ``sink``.
+
+    ``endpoints`` replaces ``channel``/``port`` values (``can_channel``, ``scale_port``,
+    ``stage_port``): the simulated bench passes the ones it created.
+    """
+    endpoints = endpoints or {}
+    closers: list[Callable[[], None]] = []
+    try:
+        bus_name = str(endpoints.get("can_channel", rig.can.channel))
+        raw = open_bus(
+            rig.can.interface,
+            endpoints.get("can_channel", rig.can.channel),
+            rig.can.bitrate,
+            **rig.can.options,
+        )
+        bus = TappedBus(raw)
+        closers.append(bus.shutdown)
+        bus.add_tx_listener(lambda msg: sink.write_can(msg, "tx", bus_name))
+        calibration = {
+            name: Calibration(m.calibration.offset, m.calibration.direction)
+            for name, m in rig.motors.items()
+        }
+        motors: dict[str, Ak60Motor] = {}
+        for name, spec in rig.motors.items():
+            cal = calibration[name]
+            motor = Ak60Motor(
+                bus,
+                spec.id,
+                name=name,
+                protocol=spec.protocol,
+                model=spec.model,
+                limits=MotorLimits(
+                    spec.limits.current,
+                    spec.limits.torque,
+                    spec.limits.position,
+                    spec.limits.temperature,
+                ),
+                torque_constant_nm_per_a=spec.torque_constant,
+                reply_timeout_s=spec.reply_timeout,
+                on_state=_state_writer(sink, name, cal),
+                on_command=_command_writer(sink, name),
+            )
+            motors[name] = motor
+            closers.append(motor.close)
+        _tap_rx(bus, sink, bus_name)
+        scale = _scale(rig, sink, ask, endpoints)
+        closers.append(scale.close)
+        stage = _stage(rig, sink, endpoints)
+        if stage is not None:
+            closers.append(stage.close)
+        return Bench(rig, bus, motors, scale, stage, calibration, closers)
+    except BaseException:
+        for closer in reversed(closers):
+            with contextlib.suppress(BenchrigError):
+                closer()
+        raise
+
+
+def _state_writer(sink: Sink, name: str, cal: Calibration) -> Callable[[MotorState], None]:
+    topic = f"/motor/{name}/state"
+    return lambda state: sink.write(topic, _motor_state_message(state, cal))
+
+
+def _command_writer(sink: Sink, name: str) -> Callable[[MotorCommand], None]:
+    topic = f"/motor/{name}/command"
+    return lambda cmd: sink.write(topic, _motor_command_message(cmd))
+
+
+def _tap_rx(bus: TappedBus, sink: Sink, bus_name: str) -> None:
+    from benchrig.devices import CanDispatcher
+
+    dispatcher = CanDispatcher.acquire(bus)
+    try:
+        dispatcher.add_tap(
+            lambda msg, direction: (
+                sink.write_can(msg, direction, bus_name) if direction == "rx" else None
+            )
+        )
+    finally:
+        dispatcher.release()
+
+
+def _scale(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any]) -> Scale:
+    def record(reading: Any) -> None:
+        sink.write("/scale/sample", reading.as_dict())
+
+    if rig.scale.kind == "manual":
+        return ManualScale(lambda text: ask(text, "read_scale"), on_sample=record)
+    port = str(endpoints.get("scale_port", rig.scale.port))
+    return SerialScale(port, baudrate=rig.scale.baudrate, on_sample=record)
+
+
+def _stage(rig: Rig, sink: Sink, endpoints: dict[str, Any]) -> Esp32Stage | None:
+    if rig.stage is None:
+        return None
+
+    def record(status: AxisStatus) -> None:
+        sink.write(
+            f"/stage/{status.axis}/position",
+            {
+                "axis": status.axis,
+                "position_mm": status.position_mm,
+                "target_mm": status.target_mm,
+                "moving": status.moving,
+            },
+        )
+
+    axes = [
+        AxisConfig(name, spec.steps_per_mm, spec.travel[0] * 1000.0, spec.travel[1] * 1000.0)
+        for name, spec in rig.stage.axes.items()
+    ]
+    port = str(endpoints.get("stage_port", rig.stage.port))
+    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, on_status=record)

@@ -1,0 +1,136 @@
+"""Setpoint programs: what each motor is commanded at time t of a step (motor frame, MIT fields).
+
+A program keeps commanding its final value after its duration, so a ``hold`` is simply the
+previous program continuing. Link angles are turned into motor angles through the rig's
+calibration: q_link = offset + direction * q_motor, tau_motor = direction * tau_link.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from benchrig.devices import MitCommand
+from benchrig.model.paths import JointPath
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Motor angle <-> link angle for one motor, from the rig file."""
+
+    offset_rad: float
+    direction: int
+
+    def motor_position(self, link_rad: float) -> float:
+        """Motor shaft angle for a link angle."""
+        return (link_rad - self.offset_rad) / self.direction
+
+    def link_angle(self, motor_rad: float) -> float:
+        """Link angle for a motor shaft angle."""
+        return self.offset_rad + self.direction * motor_rad
+
+    def motor_velocity(self, link_rad_s: float) -> float:
+        """Motor shaft speed for a link speed."""
+        return link_rad_s / self.direction
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """One motor command and, for current programs, the current it stands for."""
+
+    command: MitCommand
+    kind: str = "mit"
+    current_a: float | None = None
+
+
+class Program(Protocol):
+    """Commands for each motor as a function of the time since the program started."""
+
+    duration_s: float
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """The command for ``motor`` at ``t_s`` (s since start; past the end: the final one)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Limp:
+    """Zero torque, no stiffness: the V3 'off' frame content (the joint goes limp)."""
+
+    duration_s: float = 0.0
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """All-zero MIT fields."""
+        return Setpoint(MitCommand(), kind="limp")
+
+
+@dataclass(frozen=True)
+class HoldPosition:
+    """Hold motor positions with a spring and a damper."""
+
+    positions_rad: dict[str, float]
+    kp: dict[str, float]
+    kd: dict[str, float]
+    duration_s: float = 0.0
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """Position command at the held angle."""
+        cmd = MitCommand(self.positions_rad[motor], 0.0, self.kp[motor], self.kd[motor], 0.0)
+        return Setpoint(cmd, kind="hold")
+
+
+class TrackPath:
+    """Follow a timed joint path (IK positions, J^-1 velocities) with position+velocity MIT."""
+
+    def __init__(
+        self,
+        path: JointPath,
+        calibration: dict[str, Calibration],
+        kp: dict[str, float],
+        kd: dict[str, float],
+    ) -> None:
+        self.duration_s = path.duration_s
+        self._t = path.t_s
+        self._calibration = calibration
+        self._kp, self._kd = kp, kd
+        self._q = {"A": path.q_a, "D": path.q_d}
+        self._qd = {"A": path.q_a_dot, "D": path.q_d_dot}
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """Interpolated position and velocity at ``t_s``; past the end, hold the last point."""
+        cal = self._calibration[motor]
+        if t_s >= self.duration_s:
+            q, qd = float(self._q[motor][-1]), 0.0
+        else:
+            q = float(np.interp(t_s, self._t, self._q[motor]))
+            qd = float(np.interp(t_s, self._t, self._qd[motor]))
+        cmd = MitCommand(
+            cal.motor_position(q), cal.motor_velocity(qd), self._kp[motor], self._kd[motor], 0.0
+        )
+        return Setpoint(cmd, kind="track")
+
+
+@dataclass(frozen=True)
+class CurrentRamp:
+    """A linear current ramp per motor (motor frame, signed), torque = Kt x current, with the
+    damper only (kp = 0): the clamped leg is loaded through current, as on the paper's bench."""
+
+    from_current_a: dict[str, float]
+    to_current_a: dict[str, float]
+    duration_s: float
+    torque_constant_nm_per_a: dict[str, float]
+    kd: dict[str, float]
+
+    def current_a(self, motor: str, t_s: float) -> float:
+        """The ramp's current for ``motor`` at ``t_s``."""
+        share = 1.0 if self.duration_s <= 0 else min(max(t_s / self.duration_s, 0.0), 1.0)
+        start, end = self.from_current_a[motor], self.to_current_a[motor]
+        return start + share * (end - start)
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """Torque feed-forward for the ramp's current."""
+        current = self.current_a(motor, t_s)
+        torque = current * self.torque_constant_nm_per_a[motor]
+        return Setpoint(MitCommand(0.0, 0.0, 0.0, self.kd[motor], torque), "current", current)

@@ -1,0 +1,292 @@
+"""Run a plan on a rig and record it: the one place that owns device lifetimes.
+
+Every exit path (end, exception, Ctrl-C, SIGTERM, a device fault) commands zero torque and
+exits motor mode, closes every device, and closes the log with the reason the run ended.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import getpass
+import json
+import logging
+import signal
+import socket
+import subprocess
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from benchrig import __version__
+from benchrig.errors import BenchrigError, FaultError, RunInterrupted
+from benchrig.protocol.loader import Loaded
+from benchrig.protocol.plan import MOTORS, Plan, PlanStep
+from benchrig.protocol.rig_schema import Rig
+from benchrig.protocol.schema import Protocol
+from benchrig.record.recorder import Recorder
+from benchrig.runner.bench import Ask, Bench
+from benchrig.runner.executor import StepExecutor
+from benchrig.runner.programs import CurrentRamp, HoldPosition
+from benchrig.runner.rigs import RigSession, open_rig
+from benchrig.runner.streamer import Streamer
+
+log = logging.getLogger(__name__)
+
+LOG_NAME = "run.mcap"
+#: Time the graceful stop takes to ramp the currents to zero after a first Ctrl-C.
+GRACEFUL_RAMP_S = 0.3
+
+
+@dataclass
+class RunOptions:
+    """What the caller decides about a run (the CLI fills these from its options)."""
+
+    out_dir: Path = Path("runs")
+    operator: str | None = None
+    sim_faults: list[str] = field(default_factory=list)
+    on_step: Callable[[PlanStep], None] | None = None
+    on_started: Callable[[Path, bool], None] | None = None
+    extra_sinks: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class RunResult:
+    """How the run ended and where its evidence is."""
+
+    run_dir: Path
+    log_path: Path
+    outcome: str  # completed | aborted | interrupted
+    reason: str
+    exit_code: int
+    steps_done: int
+    simulated: bool
+    frames_on_twin_bus: int | None = None
+
+
+class _Tee:
+    """Sends everything the bench produces to the recorder and any extra sinks (live views)."""
+
+    def __init__(self, recorder: Recorder, extra: list[Any]) -> None:
+        self.recorder = recorder
+        self.extra = extra
+
+    def write(self, topic: str, message: dict[str, Any], log_time_ns: int | None = None) -> None:
+        t = time.time_ns() if log_time_ns is None else log_time_ns
+        self.recorder.write(topic, message, t)
+        for sink in self.extra:
+            sink.write(topic, message, t)
+
+    def write_can(self, msg: Any, direction: str, bus: str) -> None:
+        self.recorder.write_can(msg, direction, bus)  # type: ignore[arg-type]
+
+
+def run_directory(out_dir: Path, protocol_name: str) -> Path:
+    """``out_dir/<UTC timestamp>-<protocol>/``, made unique if two runs start in one second."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    base = out_dir / f"{stamp}-{protocol_name}"
+    candidate, n = base, 1
+    while True:
+        try:
+            candidate.mkdir(parents=True, exist_ok=False)
+            return candidate
+        except FileExistsError:
+            n += 1
+            candidate = base.with_name(f"{base.name}-{n}")
+
+
+def _git_describe(folder: Path) -> str:
+    try:
+        done = subprocess.run(
+            ["git", "-C", str(folder), "describe", "--always", "--dirty", "--tags"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return done.stdout.strip() if done.returncode == 0 else ""
+
+
+def _metadata(
+    protocol: Loaded[Protocol], rig: Loaded[Rig], plan: Plan, operator: str | None
+) -> dict[str, dict[str, str]]:
+    who = operator or rig.model.operator or _user()
+    return {
+        "benchrig": {
+            "version": __version__,
+            "git_describe": _git_describe(protocol.path.resolve().parent),
+            "host": socket.gethostname(),
+            "operator": who,
+            "rig_name": rig.model.rig,
+            "simulated": "true" if rig.model.simulated else "false",
+            "start_time": datetime.now(UTC).isoformat(),
+            "protocol_name": plan.protocol,
+            "protocol_path": str(protocol.path),
+            "protocol_sha256": protocol.sha256,
+            "rig_path": str(rig.path),
+            "rig_sha256": rig.sha256,
+        },
+        "model": {
+            "torque_constant_nm_per_a": json.dumps(plan.torque_constant_nm_per_a),
+            "calibration": json.dumps(plan.calibration),
+            "scale_sign": str(plan.scale_sign),
+            "control_rate_hz": repr(plan.control_rate_hz),
+            "configurations": json.dumps(
+                {c.name: c.lengths.as_dict() for c in plan.configurations}
+            ),
+        },
+    }
+
+
+def _user() -> str:
+    try:
+        return getpass.getuser()
+    except (OSError, KeyError):
+        return "unknown"
+
+
+@contextlib.contextmanager
+def _terminate_raises() -> Iterator[None]:
+    """SIGTERM raises ``RunInterrupted`` in the main thread (SIGINT already raises
+    KeyboardInterrupt), so both take the safe path of an interrupt."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise RunInterrupted("terminated by SIGTERM")
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_plan(
+    plan: Plan, protocol: Loaded[Protocol], rig: Loaded[Rig], ask: Ask, options: RunOptions
+) -> RunResult:
+    """Execute ``plan`` on ``rig``, recording to a new run directory; never raises for a fault
+    or an interrupt (the result says how it ended), only for a problem before anything moved."""
+    run_dir = run_directory(options.out_dir, plan.protocol)
+    log_path = run_dir / LOG_NAME
+    recorder = Recorder(log_path)
+    attachments = [
+        ("protocol.yaml", "application/yaml", protocol.source.raw),
+        ("rig.yaml", "application/yaml", rig.source.raw),
+        ("plan.json", "application/json", json.dumps(plan.to_json_dict(), indent=1).encode()),
+    ]
+    recorder.start(
+        _metadata(protocol, rig, plan, options.operator),
+        attachments,
+        protocol=plan.protocol,
+        rig=rig.model.rig,
+        simulated=rig.model.simulated,
+    )
+    sink = _Tee(recorder, options.extra_sinks)
+    outcome, reason, tb, exit_code, done = "completed", "all steps done", None, 0, 0
+    session: RigSession | None = None
+    frames: int | None = None
+    try:
+        with _terminate_raises():
+            session = open_rig(rig, sink, ask, options.sim_faults)
+            if options.on_started is not None:
+                options.on_started(run_dir, rig.model.simulated)
+            done = _execute(plan, session.bench, sink, session.ask, options)
+    except (KeyboardInterrupt, RunInterrupted) as err:
+        outcome, exit_code = "interrupted", 130
+        reason = (
+            str(err) if isinstance(err, RunInterrupted) else "interrupted by the operator (Ctrl-C)"
+        )
+        tb = traceback.format_exc()
+    except BenchrigError as err:
+        outcome, exit_code, reason, tb = (
+            "aborted",
+            3,
+            f"{type(err).__name__}: {err}",
+            traceback.format_exc(),
+        )
+        if not isinstance(err, FaultError) and session is None:
+            exit_code = err.exit_code  # the rig could not be built: nothing moved
+    except Exception as err:
+        outcome, exit_code, reason, tb = (
+            "aborted",
+            3,
+            f"{type(err).__name__}: {err}",
+            traceback.format_exc(),
+        )
+    finally:
+        if session is not None:
+            frames = session.frames_seen()
+            close_error = _close_quietly(session)
+            if close_error and outcome == "completed":
+                outcome, exit_code, reason = (
+                    "aborted",
+                    3,
+                    f"closing the bench failed: {close_error}",
+                )
+        recorder.close(outcome, reason, tb, exit_code)
+    return RunResult(
+        run_dir, log_path, outcome, reason, exit_code, done, rig.model.simulated, frames
+    )
+
+
+def _close_quietly(session: RigSession) -> str | None:
+    try:
+        session.close()
+    except BenchrigError as err:
+        log.error("closing the bench: %s", err)
+        return str(err)
+    return None
+
+
+def _execute(plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions) -> int:
+    """Enable, stream, run every step, and stop safely; returns the number of steps done."""
+    for motor in bench.motors.values():
+        motor.enable()
+    streamer = Streamer(bench.motors, plan.control_rate_hz)
+    executor = StepExecutor(plan, bench, streamer, sink, ask)
+    streamer.interlock = executor.check_interlock
+    kp, kd = executor._gains("pose")
+    here = {m: bench.motors[m].state.position_rad for m in MOTORS}  # type: ignore[union-attr]
+    streamer.set_program(HoldPosition(here, kp, kd))
+    streamer.start()
+    done = 0
+    try:
+        for step in plan.steps:
+            if options.on_step is not None:
+                options.on_step(step)
+            executor.run(step)
+            done += 1
+        _ramp_down(streamer, executor)
+    except (KeyboardInterrupt, RunInterrupted):
+        # A second Ctrl-C during the ramp lands here: straight to the safe state below.
+        with contextlib.suppress(KeyboardInterrupt, RunInterrupted, BenchrigError):
+            _ramp_down(streamer, executor)
+        raise
+    finally:
+        streamer.stop()
+        for motor in bench.motors.values():
+            with contextlib.suppress(BenchrigError):
+                motor.disable()
+    streamer.check()
+    return done
+
+
+def _ramp_down(streamer: Streamer, executor: StepExecutor) -> None:
+    """Bring the currents to zero over a short ramp (if any flows), then the caller disables."""
+    if not streamer.running or all(abs(v) < 1e-12 for v in executor.motor_current_a.values()):
+        return
+    kt = {m: executor._spec(m).torque_constant for m in MOTORS}
+    _, kd = executor._gains("hold")
+    streamer.set_program(
+        CurrentRamp(dict(executor.motor_current_a), {"A": 0.0, "D": 0.0}, GRACEFUL_RAMP_S, kt, kd)
+    )
+    streamer.wait_program_done()
+    executor.motor_current_a = {"A": 0.0, "D": 0.0}

@@ -1,0 +1,6 @@
+protocol: negative
+configurations:
+  - name: baseline
+steps:
+  - set_geometry: {}
+  - wait: {duration: -2 s}

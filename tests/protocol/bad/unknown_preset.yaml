@@ -1,0 +1,6 @@
+protocol: presets
+configurations:
+  - name: rescue
+    preset: elongate-N
+steps:
+  - set_geometry: {}

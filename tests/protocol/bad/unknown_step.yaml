@@ -1,0 +1,6 @@
+protocol: typo
+configurations:
+  - name: baseline
+steps:
+  - set_geometry: {}
+  - hodl: {duration: 1 s}

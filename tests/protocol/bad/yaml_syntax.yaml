@@ -1,0 +1,5 @@
+protocol: broken
+configurations:
+  - name: baseline
+steps:
+  - hold: {duration: 1 s
