@@ -73,7 +73,10 @@ class MotorSpec(StrictModel):
     )
     calibration: CalibrationSpec = Field(default_factory=CalibrationSpec)
     limits: MotorLimitsSpec = Field(default_factory=MotorLimitsSpec)
-    reply_timeout: Duration = Field(0.05, gt=0.0, description="No reply this long is a fault.")
+    reply_timeout: Duration = Field(0.05, gt=0.0, description="Wait this long for each reply.")
+    missed_replies_max: int = Field(
+        5, ge=1, le=100, description="This many commands in a row unanswered: the motor is lost."
+    )
     pose_kp: float = Field(8.0, ge=0.0, le=500.0, description="MIT kp while posing, N·m/rad.")
     pose_kd: float = Field(0.4, ge=0.0, le=5.0, description="MIT kd while posing, N·m·s/rad.")
     hold_kp: float = Field(30.0, ge=0.0, le=500.0, description="MIT kp while clamped, N·m/rad.")

@@ -51,6 +51,7 @@ class RunOptions:
     sim_faults: list[str] = field(default_factory=list)
     on_step: Callable[[PlanStep], None] | None = None
     on_started: Callable[[Path, bool], None] | None = None
+    on_session: Callable[[RigSession], None] | None = None
     extra_sinks: list[Any] = field(default_factory=list)
 
 
@@ -196,6 +197,8 @@ def run_plan(
     try:
         with _terminate_raises():
             session = open_rig(rig, sink, ask, options.sim_faults)
+            if options.on_session is not None:
+                options.on_session(session)
             if options.on_started is not None:
                 options.on_started(run_dir, rig.model.simulated)
             done = _execute(plan, session.bench, sink, session.ask, options)
@@ -250,7 +253,12 @@ def _execute(plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions)
     """Enable, stream, run every step, and stop safely; returns the number of steps done."""
     for motor in bench.motors.values():
         motor.enable()
-    streamer = Streamer(bench.motors, plan.control_rate_hz)
+    def event(level: str, message: str) -> None:
+        sink.write("/run/event", {"level": level, "source": "streamer", "message": message})
+
+    missed_max = min(spec.missed_replies_max for spec in bench.rig.motors.values())
+    streamer = Streamer(bench.motors, plan.control_rate_hz, missed_replies_max=missed_max,
+                        on_event=event)
     executor = StepExecutor(plan, bench, streamer, sink, ask)
     streamer.interlock = executor.check_interlock
     kp, kd = executor._gains("pose")

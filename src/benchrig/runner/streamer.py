@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 from benchrig.devices import Ak60Motor, MotorState
 from benchrig.devices.timing import sleep_until
-from benchrig.errors import BenchrigError, DeviceError, FaultError, LimitError
+from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
 from benchrig.runner.programs import Limp, Program
 
 log = logging.getLogger(__name__)
@@ -32,6 +32,8 @@ class Streamer:
         motors: dict[str, Ak60Motor],
         rate_hz: float,
         interlock: Callable[[dict[str, MotorState]], None] | None = None,
+        missed_replies_max: int = 5,
+        on_event: Callable[[str, str], None] | None = None,
     ) -> None:
         self.motors = motors
         self.period_s = 1.0 / rate_hz
@@ -46,6 +48,10 @@ class Streamer:
         self.cycles = 0
         self.late_cycles = 0
         self.states: dict[str, MotorState] = {}
+        self.missed_replies_max = missed_replies_max
+        self.missed = dict.fromkeys(motors, 0)
+        self.missed_total = dict.fromkeys(motors, 0)
+        self._on_event = on_event
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
     # -- control from the step thread -------------------------------------------------------------
@@ -145,9 +151,27 @@ class Streamer:
                 setpoint.command, kind=setpoint.kind, current_a=setpoint.current_a
             )
         for name, motor in self.motors.items():
-            self.states[name] = motor.wait_reply(tickets[name])
+            try:
+                self.states[name] = motor.wait_reply(tickets[name])
+            except DeviceTimeout as err:
+                self._missed(name, err)
+                continue
+            self.missed[name] = 0
         if self.interlock is not None and self.cycles % INTERLOCK_EVERY == 0:
             self.interlock(self.states)
+
+    def _missed(self, name: str, err: DeviceTimeout) -> None:
+        """One command without a reply: tolerated (the host may have stalled), counted and
+        logged; ``missed_replies_max`` in a row means the motor stopped answering."""
+        self.missed[name] += 1
+        self.missed_total[name] += 1
+        if self.missed[name] >= self.missed_replies_max:
+            raise DeviceTimeout(
+                f"motor {name} stopped answering: {self.missed[name]} commands in a row without "
+                f"a reply ({err})"
+            ) from err
+        if self._on_event is not None and self.missed[name] == 1:
+            self._on_event("warning", f"motor {name}: a command got no reply in time ({err})")
 
     def _make_safe(self) -> None:
         for motor in self.motors.values():
