@@ -24,7 +24,7 @@ UNITS: dict[str, dict[str, float]] = {
     "velocity": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2},
     "frequency": {"Hz": 1.0, "kHz": 1e3},
     "temperature": {"°C": 1.0, "C": 1.0, "degC": 1.0},
-    "mass": {"kg": 1.0, "g": 1e-3},
+    "mass": {"kg": 1.0, "g": 1e-3, "lb": 0.45359237},
     "ratio": {"%": 1e-2},
     "torque_constant": {"N·m/A": 1.0, "Nm/A": 1.0, "N*m/A": 1.0},
     "stiffness": {"N·m/rad": 1.0, "Nm/rad": 1.0},
@@ -106,3 +106,15 @@ def parse_assignments(text: str, dimension: str) -> dict[str, float]:
             raise UnitError(f"{part!r} is not NAME=VALUE")
         result[key.strip()] = parse_quantity(value, dimension)
     return result
+
+
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+
+def parse_weight(text: str | float | int) -> float:
+    """A force in newtons, written as a force (``5 N``) or as a mass on a scale (``0.1 kg``)."""
+    if isinstance(text, str) and text.strip() and not text.strip()[-1].isdigit():
+        unit = _QUANTITY.match(text)
+        if unit and unit.group(2) in UNITS["mass"]:
+            return parse_quantity(text, "mass") * STANDARD_GRAVITY_M_S2
+    return parse_quantity(text, "force")

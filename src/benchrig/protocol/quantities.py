@@ -6,7 +6,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict
 
-from benchrig.units import parse_quantity
+from benchrig.units import parse_quantity, parse_weight
 
 
 def _quantity(dimension: str) -> BeforeValidator:
@@ -31,6 +31,14 @@ Ratio = Annotated[float, _quantity("ratio")]
 TorqueConstant = Annotated[float, _quantity("torque_constant")]
 Stiffness = Annotated[float, _quantity("stiffness")]
 Mass = Annotated[float, _quantity("mass")]
+
+
+def _weight(value: Any) -> Any:
+    return parse_weight(value) if isinstance(value, str | int | float) else value
+
+
+#: A force that may be written as a scale reading in mass units (``0.1 kg`` -> 0.98 N).
+Weight = Annotated[float, BeforeValidator(_weight)]
 
 
 class StrictModel(BaseModel):

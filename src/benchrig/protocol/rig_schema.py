@@ -24,6 +24,7 @@ from benchrig.protocol.quantities import (
     Torque,
     TorqueConstant,
     Velocity,
+    Weight,
 )
 
 
@@ -92,7 +93,7 @@ class ScaleSpec(StrictModel):
     sign: Literal[-1, 1] = Field(
         -1, description="The cable is tensioned by F_x of this sign (foot force on the ground)."
     )
-    resolution: Force = Field(0.980665, gt=0.0, description="Display step (0.1 kg = 0.98 N).")
+    resolution: Weight = Field(0.980665, gt=0.0, description="Display step (0.1 kg = 0.98 N).")
 
     @model_validator(mode="after")
     def _port_for_serial(self) -> ScaleSpec:

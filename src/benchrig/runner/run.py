@@ -281,8 +281,8 @@ def _execute(plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions)
     finally:
         streamer.stop()
         for motor in bench.motors.values():
-            with contextlib.suppress(BenchrigError):
-                motor.disable()
+            with contextlib.suppress(BenchrigError):  # a silent motor has no reply to wait for
+                motor.disable(wait=True)
     streamer.check()
     return done
 

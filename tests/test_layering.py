@@ -1,0 +1,65 @@
+"""The rooms of docs/architecture.md import only what their row allows (lazy imports too)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "benchrig"
+
+ALLOWED: dict[str, set[str]] = {
+    "errors": set(),
+    "units": {"errors"},
+    "model": {"errors"},
+    "devices": {"errors", "units"},
+    "sim": {"errors", "units", "model", "devices"},
+    "protocol": {"errors", "units", "model"},
+    "record": {"errors"},
+    "runner": {"errors", "units", "model", "devices", "protocol", "record"},
+    "plots": {"errors", "model"},
+    "viz": {"errors", "model", "record", "plots"},
+    "report": {"errors", "units", "model", "record", "protocol", "plots"},
+}
+#: The one runtime module allowed to start the twins (the built-in simulated rig).
+SIM_GATE = "benchrig/runner/rigs.py"
+
+
+def _room(path: Path) -> str:
+    rel = path.relative_to(SRC)
+    return rel.parts[0].removesuffix(".py")
+
+
+def _imported_rooms(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    rooms: set[str] = set()
+    for node in ast.walk(tree):
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+        for name in names:
+            parts = name.split(".")
+            if parts[0] == "benchrig" and len(parts) > 1:
+                rooms.add(parts[1])
+    return rooms
+
+
+MODULES = sorted(p for p in SRC.rglob("*.py") if _room(p) in ALLOWED)
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(SRC)))
+def test_room_imports_only_what_it_may(path: Path):
+    room = _room(path)
+    allowed = ALLOWED[room] | {room}
+    if str(path.relative_to(SRC.parent)) == SIM_GATE:
+        allowed = allowed | {"sim"}
+    forbidden = _imported_rooms(path) - allowed
+    assert not forbidden, f"{path.relative_to(SRC)} ({room}) imports {sorted(forbidden)}"
+
+
+def test_every_room_is_covered():
+    rooms = {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert rooms - {"cli", "data"} <= set(ALLOWED)
