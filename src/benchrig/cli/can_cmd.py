@@ -1,9 +1,190 @@
-"""Commands of this module are registered on the root app (work in progress)."""
+"""`benchrig can decode` and `benchrig can monitor`: AK60-6 MIT frames made readable."""
 
 from __future__ import annotations
 
+import json
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
 import typer
+
+from benchrig.cli.output import console
+from benchrig.errors import InputError
+
+if TYPE_CHECKING:
+    import can
+
+    from benchrig.devices import DecodedFrame
+
+can_app = typer.Typer(help="Decode and watch AK60-6 MIT frames on CAN.", no_args_is_help=True)
+
+PROTOCOL_HELP = "MIT variant: mit-v3 (AK60-6 V3.0, default) or mit-legacy (V1/V2 firmware)."
+_COLUMNS = ("position_rad", "velocity_rad_s", "torque_nm", "current_a", "kp", "kd")
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add the `can` group to the root app."""
+    app.add_typer(can_app, name="can")
+
+
+def read_log(path: Path) -> Iterator[can.Message]:
+    """Frames of a candump ``-l`` (.log), ASC or BLF file; unreadable files are ``InputError``."""
+    import can
+
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix not in (".log", ".asc", ".blf"):
+        raise InputError(
+            f"{path}: unknown log format {suffix!r}; use .log (candump -l), .asc, .blf"
+        )
+    try:
+        reader = can.LogReader(path)
+    except Exception as err:  # python-can raises assorted types for bad files
+        raise InputError(f"{path}: cannot read as {suffix} log: {err}") from err
+    try:
+        with reader:
+            yield from reader
+    except (ValueError, KeyError, IndexError, OSError, can.CanError) as err:
+        raise InputError(f"{path}: malformed {suffix} log: {err}") from err
+    except Exception as err:  # BLF's parser raises its own exception type
+        if type(err).__module__.startswith("can."):
+            raise InputError(f"{path}: malformed {suffix} log: {err}") from err
+        raise
+
+
+def decoded_records(
+    messages: Iterable[can.Message], protocol: str
+) -> Iterator[tuple[DecodedFrame, dict[str, Any]]]:
+    """Each frame decoded, with its JSON record (the fields it carries)."""
+    from benchrig.devices import codec_for
+
+    codec = codec_for(protocol)
+    for msg in messages:
+        frame = codec.decode(msg)
+        record = frame.as_dict()
+        yield frame, {k: v for k, v in record.items() if v is not None or k == "motor_id"}
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return "" if value is None else str(value)
+
+
+def _table(rows: list[dict[str, Any]], title: str) -> Any:
+    from rich.table import Table
+
+    table = Table(title=title)
+    for column in ("time (s)", "id", "kind", "motor", *_COLUMNS, "°C", "error"):
+        table.add_column(column, justify="left" if column in ("kind", "error") else "right")
+    t0 = rows[0]["timestamp"] if rows else 0.0
+    for r in rows:
+        error = r.get("error_name") or ""
+        table.add_row(
+            f"{r['timestamp'] - t0:.6f}",
+            f"{r['arbitration_id']:X}",
+            r["kind"],
+            _fmt(r["motor_id"]),
+            *(_fmt(r.get(c)) for c in _COLUMNS),
+            _fmt(r.get("temperature_c")),
+            error if error != "none" else "",
+        )
+    return table
+
+
+@can_app.command("decode")
+def decode_cmd(
+    file: Path = typer.Argument(..., help="candump -l (.log), ASC or BLF file."),
+    protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
+    json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
+) -> None:
+    """Decode a CAN log into MIT commands, replies and special frames."""
+    from benchrig.devices import check_protocol
+
+    check_protocol(protocol)
+    records = decoded_records(read_log(file), protocol)
+    if json_out:
+        for _, record in records:
+            sys.stdout.write(json.dumps(record, allow_nan=False) + "\n")
+        sys.stdout.flush()
+        return
+    rows = [record for _, record in records]
+    console.print(_table(rows, f"{file} ({protocol}, {len(rows)} frames)"))
+
+
+def monitor(
+    bus: can.BusABC,
+    protocol: str,
+    *,
+    duration_s: float | None = None,
+    max_frames: int | None = None,
+    emit: Callable[[dict[str, Any]], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> int:
+    """Decode frames from ``bus`` until ``duration_s``, ``max_frames`` or ``stop()``; each
+    record goes to ``emit``. Returns the number of frames seen. The bus stays open."""
+    from benchrig.devices import codec_for
+
+    codec = codec_for(protocol)
+    deadline = None if duration_s is None else time.monotonic() + duration_s
+    count = 0
+    while (deadline is None or time.monotonic() < deadline) and not (stop and stop()):
+        if max_frames is not None and count >= max_frames:
+            break
+        wait = 0.1 if deadline is None else max(min(0.1, deadline - time.monotonic()), 0.0)
+        msg = bus.recv(wait)
+        if msg is None:
+            continue
+        count += 1
+        if emit is not None:
+            emit(codec.decode(msg).as_dict())
+    return count
+
+
+def _print_line(record: dict[str, Any]) -> None:
+    fields = " ".join(
+        f"{k}={_fmt(record[k])}"
+        for k in (*_COLUMNS, "temperature_c", "error_name")
+        if record.get(k) is not None
+    )
+    console.print(
+        f"{record['timestamp']:.6f} {record['arbitration_id']:>8X} {record['kind']:<7} "
+        f"motor={_fmt(record['motor_id'])} {fields}",
+        markup=False,
+    )
+
+
+def _print_json(record: dict[str, Any]) -> None:
+    sys.stdout.write(json.dumps(record, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+@can_app.command("monitor")
+def monitor_cmd(
+    interface: str = typer.Option("socketcan", "--interface", "-i", help="python-can interface."),
+    channel: str = typer.Option("can0", "--channel", "-c", help="Interface channel."),
+    bitrate: int | None = typer.Option(1_000_000, "--bitrate", help="Bit/s (where it applies)."),
+    protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
+    duration_s: float | None = typer.Option(None, "--duration", help="Stop after this many s."),
+    json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
+) -> None:
+    """Show the live bus decoded (Ctrl-C to stop)."""
+    from benchrig.devices import check_protocol, open_bus
+
+    check_protocol(protocol)
+    kwargs: dict[str, Any] = {}
+    bus = open_bus(interface, channel, bitrate if interface != "virtual" else None, **kwargs)
+    try:
+        count = monitor(
+            bus, protocol, duration_s=duration_s, emit=_print_json if json_out else _print_line
+        )
+    except KeyboardInterrupt:
+        count = -1
+    finally:
+        bus.shutdown()
+    if not json_out and count >= 0:
+        console.print(f"{count} frames")

@@ -2,7 +2,7 @@
 
 The firmware maps each float field onto an unsigned integer over [min, max]; host and motor must
 agree on the ranges or every value is scaled wrong. Sources: CubeMars manual V3.0.1 (V3 models)
-and the AK Series driver manual V1.0.8 (legacy AK60-6); see ``shared/facts/ak60-can-scale-stage.md``.
+and the AK Series driver manual V1.0.8 (legacy AK60-6); see the shared AK60 fact sheet.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class MitRanges:
                 hint = difflib.get_close_matches(key, names, n=1)
                 tip = f" (did you mean {hint[0]!r}?)" if hint else ""
                 raise RigError(f"unknown MIT range {key!r}{tip}; ranges are {', '.join(names)}")
-        return replace(self, **values)
+        return replace(self, **values)  # type: ignore[arg-type]
 
 
 def _v3(v_max: float, t_max: float) -> MitRanges:
@@ -75,7 +75,9 @@ def check_protocol(protocol: str) -> str:
         return protocol
     hint = difflib.get_close_matches(protocol, PROTOCOLS, n=1)
     tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-    raise RigError(f"unknown motor protocol {protocol!r}{tip}; protocols are {', '.join(PROTOCOLS)}")
+    raise RigError(
+        f"unknown motor protocol {protocol!r}{tip}; protocols are {', '.join(PROTOCOLS)}"
+    )
 
 
 def ranges_for(

@@ -1,0 +1,101 @@
+"""Drivers of the bench: AK60-6 motors on CAN, the crane scale, the ESP32 stage and capstans.
+
+Imports only ``benchrig.errors``/``benchrig.units``, python-can and pyserial. The same drivers
+run the hardware and the simulated rig (``benchrig.sim``); only the endpoints differ.
+"""
+
+from benchrig.devices.ak60 import (
+    DEFAULT_MODEL,
+    DEFAULT_PROTOCOL,
+    DEFAULT_TORQUE_CONSTANT_NM_PER_A,
+    FRAME_KINDS,
+    MIT_LEGACY,
+    MIT_V3,
+    MOTOR_RANGES,
+    PROTOCOLS,
+    ZERO_COMMAND,
+    Ak60Motor,
+    DecodedFrame,
+    LegacyError,
+    LegacyMitCodec,
+    MitCodec,
+    MitCommand,
+    MitRanges,
+    MotorCommand,
+    MotorLimits,
+    MotorReply,
+    MotorState,
+    V3Error,
+    V3MitCodec,
+    check_protocol,
+    codec_for,
+    decode_frame,
+    ranges_for,
+)
+from benchrig.devices.canbus import CanDispatcher, FrameTap, TappedBus, open_bus
+from benchrig.devices.esp32_protocol import AxisStatusLine, Esp32ErrorCode
+from benchrig.devices.scale import ManualScale, Scale, SerialScale
+from benchrig.devices.scale_format import (
+    STANDARD_GRAVITY_M_S2,
+    ScaleReading,
+    format_scale_line,
+    parse_scale_line,
+)
+from benchrig.devices.stage import (
+    DEFAULT_AXES,
+    AxisConfig,
+    AxisStatus,
+    Esp32Link,
+    Esp32Stage,
+    StageAxis,
+)
+from benchrig.devices.timing import sleep_until
+
+__all__ = [
+    "DEFAULT_AXES",
+    "DEFAULT_MODEL",
+    "DEFAULT_PROTOCOL",
+    "DEFAULT_TORQUE_CONSTANT_NM_PER_A",
+    "FRAME_KINDS",
+    "MIT_LEGACY",
+    "MIT_V3",
+    "MOTOR_RANGES",
+    "PROTOCOLS",
+    "STANDARD_GRAVITY_M_S2",
+    "ZERO_COMMAND",
+    "Ak60Motor",
+    "AxisConfig",
+    "AxisStatus",
+    "AxisStatusLine",
+    "CanDispatcher",
+    "DecodedFrame",
+    "Esp32ErrorCode",
+    "Esp32Link",
+    "Esp32Stage",
+    "FrameTap",
+    "LegacyError",
+    "LegacyMitCodec",
+    "ManualScale",
+    "MitCodec",
+    "MitCommand",
+    "MitRanges",
+    "MotorCommand",
+    "MotorLimits",
+    "MotorReply",
+    "MotorState",
+    "Scale",
+    "ScaleReading",
+    "SerialScale",
+    "StageAxis",
+    "TappedBus",
+    "V3Error",
+    "V3MitCodec",
+    "check_protocol",
+    "codec_for",
+    "decode_frame",
+    "format_scale_line",
+    "open_bus",
+    "parse_scale_line",
+    "ranges_for",
+    "sleep_until",
+]

@@ -1,0 +1,462 @@
+"""An AK60-6 in MIT mode on a shared CAN bus: commands, replies, limits and timeouts.
+
+The public methods check limits and units, send through the bus's :class:`CanDispatcher` and
+wait for the reply (the motors answer once per command, query mode); the listener keeps the
+latest state. Measured faults (error byte, temperature, current, position window) are latched
+and raised by the next call; :meth:`Ak60Motor.disable` always goes through.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+
+from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand, MotorReply, codec_for
+from benchrig.devices.ak60.ranges import (
+    DEFAULT_MODEL,
+    DEFAULT_PROTOCOL,
+    MIT_LEGACY,
+    MitRanges,
+    ranges_for,
+)
+from benchrig.devices.canbus import CanDispatcher
+from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, LimitError, RigError
+
+log = logging.getLogger(__name__)
+
+#: Output-side torque constant of the AK60-6 KV80, N·m/A. The ratings give 3 N·m / 3.8 A = 0.79
+#: (rated) and 9 / 11.2 = 0.80 (peak). The 0.068 N·m/A often copied from TMotorCANControl is
+#: 1/Kv of a ~KV140 motor on the rotor side, without the 6:1 gear: using it would over-state
+#: the current for a torque about 11-fold.
+DEFAULT_TORQUE_CONSTANT_NM_PER_A = 0.78
+
+
+@dataclass(frozen=True)
+class MotorLimits:
+    """Per-motor limits from the rig file; None means unlimited (the packing range still holds).
+
+    Commands above a limit are refused before a frame is sent; measured values beyond a limit
+    (with ``measured_tolerance`` headroom for current, for quantisation and transients) latch
+    a fault.
+    """
+
+    current_a: float | None = None
+    torque_nm: float | None = None
+    position_rad: tuple[float, float] | None = None
+    temperature_c: float | None = None
+    measured_tolerance: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("current_a", "torque_nm", "temperature_c"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise RigError(f"motor limit {name} must be > 0, got {value!r}")
+        if self.position_rad is not None and not self.position_rad[0] < self.position_rad[1]:
+            raise RigError(f"motor position window {self.position_rad} is empty")
+
+
+@dataclass(frozen=True)
+class MotorState:
+    """The latest reply of a motor in SI units; current and torque related by the rig's Kt."""
+
+    name: str
+    motor_id: int
+    position_rad: float
+    velocity_rad_s: float
+    current_a: float
+    torque_nm: float
+    temperature_c: float | None
+    error: int
+    error_name: str
+    timestamp: float  # s, the interface's receive time
+    received_monotonic_s: float
+    seq: int
+
+
+@dataclass(frozen=True)
+class MotorCommand:
+    """A command as sent (for the log): MIT fields, and ``current_a`` when it was a current."""
+
+    name: str
+    motor_id: int
+    kind: str  # mit | torque | current | hold | enable | disable | zero
+    position_rad: float
+    velocity_rad_s: float
+    kp: float
+    kd: float
+    torque_nm: float
+    current_a: float | None
+    timestamp: float
+
+
+class Ak60Motor:
+    """One AK60-6 (either MIT variant) on a ``can.BusABC`` shared with other motors."""
+
+    def __init__(
+        self,
+        bus: can.BusABC | CanDispatcher,
+        motor_id: int,
+        *,
+        name: str | None = None,
+        protocol: str = DEFAULT_PROTOCOL,
+        model: str = DEFAULT_MODEL,
+        ranges: MitRanges | None = None,
+        limits: MotorLimits | None = None,
+        torque_constant_nm_per_a: float = DEFAULT_TORQUE_CONSTANT_NM_PER_A,
+        reply_timeout_s: float = 0.05,
+        zero_settle_s: float | None = None,
+        on_state: Callable[[MotorState], None] | None = None,
+        on_command: Callable[[MotorCommand], None] | None = None,
+    ) -> None:
+        if not torque_constant_nm_per_a > 0:
+            raise RigError(f"torque constant must be > 0 N·m/A, got {torque_constant_nm_per_a}")
+        self.name = name or f"motor{motor_id}"
+        self.motor_id = motor_id
+        self.protocol = protocol
+        self.codec = codec_for(
+            protocol, ranges if ranges is not None else ranges_for(model, protocol)
+        )
+        self.ranges = self.codec.ranges
+        self.limits = limits or MotorLimits()
+        self.torque_constant_nm_per_a = torque_constant_nm_per_a
+        self.reply_timeout_s = reply_timeout_s
+        self.zero_settle_s = (
+            zero_settle_s if zero_settle_s is not None else (1.0 if protocol == MIT_LEGACY else 0.0)
+        )
+        self.on_state = on_state
+        self.on_command = on_command
+        self._cond = threading.Condition()
+        self._state: MotorState | None = None
+        self._seq = 0
+        self._fault: BenchrigError | None = None
+        self._enabled = False
+        self._closed = False
+        self._dispatcher = CanDispatcher.acquire(bus)
+        try:
+            self._dispatcher.add_motor(
+                protocol, self.codec.reply_motor_id, motor_id, self._on_frame
+            )
+        except BaseException:
+            self._dispatcher.release()
+            raise
+
+    def __repr__(self) -> str:
+        return f"Ak60Motor({self.name!r}, id={self.motor_id}, {self.protocol})"
+
+    def __enter__(self) -> Ak60Motor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- state --------------------------------------------------------------------------
+    @property
+    def state(self) -> MotorState | None:
+        """The latest reply (None before the first)."""
+        with self._cond:
+            return self._state
+
+    @property
+    def enabled(self) -> bool:
+        """True between :meth:`enable` and :meth:`disable`."""
+        return self._enabled
+
+    @property
+    def fault(self) -> BenchrigError | None:
+        """The latched fault, if any."""
+        return self._fault
+
+    def clear_fault(self) -> None:
+        """Forget a latched fault (after the operator dealt with it)."""
+        self._fault = None
+
+    def reply_age_s(self) -> float | None:
+        """Seconds since the last reply (None before the first)."""
+        state = self.state
+        return None if state is None else time.monotonic() - state.received_monotonic_s
+
+    # ---- commands -----------------------------------------------------------------------
+    def enable(self) -> MotorState:
+        """Take MIT control without a kick (legacy: zero command, then enter FC; V3: the
+        all-zero frame) and wait for the reply."""
+        self._check_usable()
+        frames = self.codec.enable_frames(self.motor_id)
+        ticket = self._seq_now()
+        for frame in frames:
+            self._send(frame, "enable", ZERO_COMMAND, None)
+        self._enabled = True
+        return self.wait_reply(ticket, what="enable", count=len(frames))
+
+    def disable(self, *, wait: bool = False) -> MotorState | None:
+        """Leave the motor safe: V3 zero-torque frame (limp), legacy zero command then exit
+        (FD). Sent even when a fault is latched; waits for a reply only if ``wait``."""
+        if self._closed:
+            return None
+        ticket = self._seq_now()
+        frames = self.codec.disable_frames(self.motor_id)
+        for frame in frames:
+            self._send(frame, "disable", ZERO_COMMAND, None)
+        self._enabled = False
+        if not wait:
+            return None
+        return self.wait_reply(ticket, what="disable", raise_fault=False, count=len(frames))
+
+    def set_zero(self, *, permanent: bool = False) -> MotorState:
+        """Make the present position zero (legacy FE, V3 set-origin mode 5), let the firmware
+        settle (legacy control pauses ~0.5 s: 1 s by default), then ping with a zero command
+        and return the new state."""
+        self._check_usable()
+        self._send(self.codec.zero_frame(self.motor_id, permanent), "zero", ZERO_COMMAND, None)
+        if self.zero_settle_s > 0:
+            time.sleep(self.zero_settle_s)
+        return self.wait_reply(self.send_command(ZERO_COMMAND, kind="zero"), what="zero")
+
+    def send_command(
+        self, cmd: MitCommand, *, kind: str = "mit", current_a: float | None = None
+    ) -> int:
+        """Check limits, send one MIT command, return the ticket for :meth:`wait_reply`."""
+        self._check_usable()
+        self._check_command(cmd, current_a)
+        ticket = self._seq_now()
+        self._send(self.codec.encode_command(self.motor_id, cmd), kind, cmd, current_a)
+        return ticket
+
+    def wait_reply(
+        self,
+        ticket: int,
+        timeout_s: float | None = None,
+        *,
+        what: str = "command",
+        raise_fault: bool = True,
+        count: int = 1,
+    ) -> MotorState:
+        """The state once ``count`` replies newer than ``ticket`` came (one per frame sent);
+        ``DeviceTimeout`` if they do not come in time."""
+        timeout = self.reply_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout
+        target = ticket + count
+        with self._cond:
+            while self._seq < target:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                self._cond.wait(remaining)
+            state, fresh = self._state, self._seq >= target
+        if not fresh or state is None:
+            age = self.reply_age_s()
+            since = "never answered" if age is None else f"last reply {age:.3f} s ago"
+            raise DeviceTimeout(
+                f"motor {self.name} (CAN ID {self.motor_id}, {self.protocol}) did not answer "
+                f"the {what} within {timeout * 1000:.0f} ms ({since}); check power, wiring, "
+                "CAN ID, bitrate and the protocol variant (mit-v3 vs mit-legacy)"
+            )
+        if raise_fault:
+            self._raise_fault()
+        return state
+
+    def command(
+        self,
+        position_rad: float = 0.0,
+        velocity_rad_s: float = 0.0,
+        kp: float = 0.0,
+        kd: float = 0.0,
+        torque_nm: float = 0.0,
+        *,
+        wait: bool = True,
+        kind: str = "mit",
+    ) -> MotorState | None:
+        """One MIT command; with ``wait`` the reply state (``DeviceTimeout`` if none)."""
+        cmd = MitCommand(position_rad, velocity_rad_s, kp, kd, torque_nm)
+        ticket = self.send_command(cmd, kind=kind)
+        return self.wait_reply(ticket) if wait else None
+
+    def torque(self, torque_nm: float, *, wait: bool = True) -> MotorState | None:
+        """Pure torque (kp = kd = 0)."""
+        return self.command(torque_nm=torque_nm, wait=wait, kind="torque")
+
+    def current(self, current_a: float, *, wait: bool = True) -> MotorState | None:
+        """A current, sent as the torque ``current_a * Kt`` of the rig's torque constant."""
+        cmd = MitCommand(torque_nm=current_a * self.torque_constant_nm_per_a)
+        ticket = self.send_command(cmd, kind="current", current_a=current_a)
+        return self.wait_reply(ticket) if wait else None
+
+    def hold(self, kp: float = 20.0, kd: float = 0.5, *, wait: bool = True) -> MotorState | None:
+        """Hold the last reported position with a spring ``kp`` and damper ``kd``."""
+        state = self.state
+        if state is None:
+            raise DeviceError(f"motor {self.name}: no state to hold yet (enable it first)")
+        return self.command(state.position_rad, 0.0, kp, kd, 0.0, wait=wait, kind="hold")
+
+    # ---- lifetime -----------------------------------------------------------------------
+    def close(self) -> None:
+        """Disable if enabled, detach from the bus (safe to call twice). A failed disable is
+        logged and re-raised after detaching."""
+        if self._closed:
+            return
+        error: BaseException | None = None
+        if self._enabled:
+            try:
+                self.disable()
+            except BenchrigError as err:
+                log.error("motor %s: disable on close failed: %s", self.name, err)
+                error = err
+        self._closed = True
+        self._dispatcher.remove_motor(self.protocol, self.motor_id)
+        self._dispatcher.release()
+        if error is not None:
+            raise error
+
+    # ---- internals ----------------------------------------------------------------------
+    def _seq_now(self) -> int:
+        with self._cond:
+            return self._seq
+
+    def _check_usable(self) -> None:
+        if self._closed:
+            raise DeviceError(f"motor {self.name} is closed")
+        self._raise_fault()
+
+    def _raise_fault(self) -> None:
+        if self._fault is not None:
+            raise self._fault
+
+    def _send(
+        self, frame: can.Message, kind: str, cmd: MitCommand, current_a: float | None
+    ) -> None:
+        self._dispatcher.send(frame)
+        if self.on_command is not None:
+            self.on_command(
+                MotorCommand(
+                    name=self.name,
+                    motor_id=self.motor_id,
+                    kind=kind,
+                    position_rad=cmd.position_rad,
+                    velocity_rad_s=cmd.velocity_rad_s,
+                    kp=cmd.kp,
+                    kd=cmd.kd,
+                    torque_nm=cmd.torque_nm,
+                    current_a=current_a,
+                    timestamp=frame.timestamp,
+                )
+            )
+
+    def _limit(
+        self, quantity: str, value: float, unit: str, lo: float, hi: float, why: str = ""
+    ) -> LimitError:
+        return LimitError(
+            f"motor {self.name}: {quantity} {value:.4g} {unit}{why} outside the allowed range "
+            f"[{lo:g}, {hi:g}] {unit}"
+        )
+
+    def _check_command(self, cmd: MitCommand, current_a: float | None) -> None:
+        r, lim = self.ranges, self.limits
+        for key, value in cmd.as_dict().items():
+            if not math.isfinite(value):
+                raise LimitError(f"motor {self.name}: {key} = {value!r} is not a number")
+        packing = (
+            ("position", cmd.position_rad, "rad", -r.p_max_rad, r.p_max_rad),
+            ("velocity", cmd.velocity_rad_s, "rad/s", -r.v_max_rad_s, r.v_max_rad_s),
+            ("kp", cmd.kp, "N·m/rad", 0.0, r.kp_max),
+            ("kd", cmd.kd, "N·m·s/rad", 0.0, r.kd_max),
+            ("torque", cmd.torque_nm, "N·m", -r.t_max_nm, r.t_max_nm),
+        )
+        for quantity, value, unit, lo, hi in packing:
+            if not lo <= value <= hi:
+                raise self._limit(quantity, value, unit, lo, hi, f" (the {self.protocol} range)")
+        if cmd.kp > 0 and lim.position_rad is not None:
+            lo, hi = lim.position_rad
+            if not lo <= cmd.position_rad <= hi:
+                raise self._limit("position", cmd.position_rad, "rad", lo, hi)
+        torque = cmd.torque_nm
+        state = self.state
+        if state is not None and (cmd.kp > 0 or cmd.kd > 0):
+            # What the motor will apply at the last reported state: the MIT law.
+            torque = (
+                cmd.kp * (cmd.position_rad - state.position_rad)
+                + cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
+                + cmd.torque_nm
+            )
+        why = "" if torque == cmd.torque_nm else " (predicted by the MIT law at the last state)"
+        if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
+            raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
+        if lim.current_a is not None:
+            amps = current_a if current_a is not None else torque / self.torque_constant_nm_per_a
+            if abs(amps) > lim.current_a:
+                how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
+                raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+
+    def _state_from(self, reply: MotorReply, msg: can.Message, seq: int) -> MotorState:
+        kt = self.torque_constant_nm_per_a
+        if reply.current_a is not None:
+            current, torque = reply.current_a, reply.current_a * kt
+        else:
+            torque = reply.torque_nm or 0.0
+            current = torque / kt
+        return MotorState(
+            name=self.name,
+            motor_id=self.motor_id,
+            position_rad=reply.position_rad,
+            velocity_rad_s=reply.velocity_rad_s,
+            current_a=current,
+            torque_nm=torque,
+            temperature_c=reply.temperature_c,
+            error=reply.error or 0,
+            error_name=reply.error_name or "none",
+            timestamp=msg.timestamp,
+            received_monotonic_s=time.monotonic(),
+            seq=seq,
+        )
+
+    def _measured_fault(self, state: MotorState) -> BenchrigError | None:
+        lim = self.limits
+        if state.error:
+            return DeviceError(
+                f"motor {self.name} (CAN ID {self.motor_id}) reports {state.error_name} "
+                f"(error {state.error}, {self.protocol})"
+            )
+        if (
+            lim.temperature_c is not None
+            and state.temperature_c is not None
+            and state.temperature_c > lim.temperature_c
+        ):
+            return LimitError(
+                f"motor {self.name}: temperature {state.temperature_c:g} °C above its limit "
+                f"{lim.temperature_c:g} °C (allowed range up to {lim.temperature_c:g} °C)"
+            )
+        if lim.current_a is not None:
+            ceiling = lim.current_a * (1.0 + lim.measured_tolerance)
+            if abs(state.current_a) > ceiling:
+                return self._limit("measured current", state.current_a, "A", -ceiling, ceiling)
+        if lim.position_rad is not None:
+            lo, hi = lim.position_rad
+            if not lo <= state.position_rad <= hi:
+                return self._limit("measured position", state.position_rad, "rad", lo, hi)
+        return None
+
+    def _on_frame(self, msg: can.Message) -> None:
+        """Notifier thread: decode, latch measured faults, publish the state."""
+        reply = self.codec.decode_reply(msg)
+        if reply is None:
+            return
+        with self._cond:
+            seq = self._seq + 1
+            state = self._state_from(reply, msg, seq)
+            fault = self._measured_fault(state)
+            if fault is not None and self._fault is None:
+                self._fault = fault
+                log.error("%s", fault)
+            self._state, self._seq = state, seq
+            self._cond.notify_all()
+        if self.on_state is not None:
+            try:
+                self.on_state(state)
+            except Exception as err:  # a broken recorder must stop the run, not the bus
+                log.exception("motor %s: on_state callback failed", self.name)
+                if self._fault is None:
+                    self._fault = DeviceError(f"motor {self.name}: state callback failed: {err}")

@@ -1,0 +1,229 @@
+"""AK60-6 twins that answer on a python-can bus like the firmware, in either MIT variant.
+
+One :class:`Ak60Twin` is one motor's firmware (decode, obey, reply once per valid frame: the
+query mode); a :class:`CanTwinNode` hosts the twins of a bus on one ``virtual`` bus object and one
+thread, adds the reply latency, injects error-frame bursts, and counts every frame it sees.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from benchrig.devices.ak60.codec import MitCodec, MotorReply, codec_for
+from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MIT_LEGACY, MitRanges
+from benchrig.devices.timing import sleep_until
+from benchrig.sim.world import SimWorld
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ReceivedFrame:
+    """A frame a twin received, decoded: what the motor was told, and when (world time)."""
+
+    at_s: float
+    kind: str
+    fields: dict[str, Any]
+    data_hex: str
+
+
+@dataclass
+class TwinCounters:
+    """Frames seen on the bus, addressed to this motor, and replies sent."""
+
+    seen: int = 0
+    received: int = 0
+    replies: int = 0
+    ignored: int = 0
+    by_kind: dict[str, int] = field(default_factory=dict)
+
+
+class Ak60Twin:
+    """One motor's firmware: obeys frames addressed to ``motor_id`` on joint ``joint``."""
+
+    def __init__(
+        self,
+        world: SimWorld,
+        joint: str,
+        motor_id: int,
+        *,
+        protocol: str = DEFAULT_PROTOCOL,
+        ranges: MitRanges | None = None,
+        zero_pause_s: float = 0.5,
+        keep_frames: int = 100_000,
+    ) -> None:
+        self.world = world
+        self.joint = joint
+        self.motor_id = motor_id
+        self.protocol = protocol
+        self.codec: MitCodec = codec_for(protocol, ranges)
+        self.zero_pause_s = zero_pause_s
+        self.keep_frames = keep_frames
+        self.counters = TwinCounters()
+        # The newest ``keep_frames`` frames (older ones fall off): tests look at what came last.
+        self.received: deque[ReceivedFrame] = deque(maxlen=keep_frames)
+        self.silent_from_s: float | None = None
+        self._paused_until_s = -1.0
+        self._lock = threading.Lock()
+        if protocol == MIT_LEGACY:
+            world.set_active(joint, False)  # legacy firmware starts outside motor mode
+
+    def frames_since(self, at_s: float) -> list[ReceivedFrame]:
+        """Frames received at or after world time ``at_s``."""
+        with self._lock:
+            return [f for f in self.received if f.at_s >= at_s]
+
+    def last_frame(self) -> ReceivedFrame | None:
+        """The last frame received."""
+        with self._lock:
+            return self.received[-1] if self.received else None
+
+    def handle(self, msg: can.Message) -> can.Message | None:
+        """Obey one frame from the bus; the reply to send, if any."""
+        now = self.world.now_s()
+        with self._lock:
+            self.counters.seen += 1
+        if msg.is_error_frame or not self._addressed_to_me(msg):
+            return None
+        decoded = self.codec.decode(msg)
+        if decoded.motor_id != self.motor_id or decoded.kind in ("reply", "unknown"):
+            return None
+        with self._lock:
+            self.counters.received += 1
+            self.counters.by_kind[decoded.kind] = self.counters.by_kind.get(decoded.kind, 0) + 1
+            self.received.append(ReceivedFrame(now, decoded.kind, decoded.fields, decoded.data_hex))
+        if now < self._paused_until_s:  # legacy: control stops for a while after zeroing
+            with self._lock:
+                self.counters.ignored += 1
+            return None
+        self._obey(decoded.kind, msg, now)
+        if self.silent_from_s is not None and now >= self.silent_from_s:
+            return None
+        if self.protocol == MIT_LEGACY and decoded.kind == "zero":
+            return None  # answers again once the pause is over
+        reply = self._reply()
+        with self._lock:
+            self.counters.replies += 1
+        return reply
+
+    def _addressed_to_me(self, msg: can.Message) -> bool:
+        """Cheap pre-filter on the ID (V3: low byte of the 29-bit ID; legacy: the 11-bit ID)."""
+        if self.protocol == MIT_LEGACY:
+            return not msg.is_extended_id and msg.arbitration_id == self.motor_id
+        return msg.is_extended_id and (msg.arbitration_id & 0xFF) == self.motor_id
+
+    def _obey(self, kind: str, msg: can.Message, now: float) -> None:
+        world, joint = self.world, self.joint
+        if kind == "command":
+            cmd = self.codec.decode_command(bytes(msg.data))
+            if self.protocol == MIT_LEGACY and not world.joints[joint].active:
+                return  # outside motor mode commands are answered, not obeyed
+            world.command(joint, cmd)
+        elif kind == "enter":
+            world.set_active(joint, True)
+        elif kind == "exit":
+            world.set_active(joint, False)
+        elif kind in ("zero", "origin"):
+            world.set_zero(joint)
+            if kind == "zero":
+                self._paused_until_s = now + self.zero_pause_s
+
+    def _reply(self) -> can.Message:
+        r = self.world.reading(self.joint)
+        legacy = self.protocol == MIT_LEGACY
+        return self.codec.encode_reply(
+            MotorReply(
+                motor_id=self.motor_id,
+                position_rad=r.position_rad,
+                velocity_rad_s=r.velocity_rad_s,
+                current_a=None if legacy else r.current_a,
+                torque_nm=r.torque_nm if legacy else None,
+                temperature_c=r.temperature_c,
+                error=r.error,
+            )
+        )
+
+
+class CanTwinNode:
+    """The motors' side of a bus: one python-can bus object, one thread, any number of twins."""
+
+    def __init__(
+        self,
+        bus: can.BusABC,
+        twins: list[Ak60Twin],
+        *,
+        reply_latency_s: float = 1e-4,
+        owns_bus: bool = True,
+    ) -> None:
+        self.bus = bus
+        self.twins = twins
+        self.reply_latency_s = reply_latency_s
+        self._owns_bus = owns_bus
+        self._stop = threading.Event()
+        self._error_bursts: list[tuple[float, int]] = []
+        self._lock = threading.Lock()
+        self.frames_seen = 0
+        self.error_frames_sent = 0
+        self.failure: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="sim-ak60-node", daemon=True)
+        self._started = False
+
+    def start(self) -> None:
+        """Start answering."""
+        if not self._started:
+            self._started = True
+            self._thread.start()
+
+    def schedule_error_burst(self, at_world_s: float, count: int) -> None:
+        """Send ``count`` error frames once the world clock reaches ``at_world_s``."""
+        with self._lock:
+            self._error_bursts.append((at_world_s, count))
+
+    def _due_bursts(self) -> int:
+        if not self._error_bursts:
+            return 0
+        now = self.twins[0].world.now_s() if self.twins else 0.0
+        with self._lock:
+            due = sum(c for t, c in self._error_bursts if t <= now)
+            self._error_bursts = [(t, c) for t, c in self._error_bursts if t > now]
+        return due
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                for _ in range(self._due_bursts()):
+                    # CAN_ERR_FLAG style: bus error, protocol violation class.
+                    self.bus.send(
+                        can.Message(arbitration_id=0x088, is_error_frame=True, dlc=8, data=bytes(8))
+                    )
+                    self.error_frames_sent += 1
+                msg = self.bus.recv(0.01)
+                if msg is None:
+                    continue
+                received = time.perf_counter()
+                self.frames_seen += 1
+                for twin in self.twins:
+                    reply = twin.handle(msg)
+                    if reply is not None:
+                        # Sleep then spin: a bare sleep overshoots by ~0.1 ms on a small VM.
+                        sleep_until(received + self.reply_latency_s, spin_s=0.0003)
+                        self.bus.send(reply)
+        except Exception as err:  # the node must not die silently: tests check ``failure``
+            if not self._stop.is_set():
+                log.exception("simulated motor node failed")
+                self.failure = err
+
+    def close(self) -> None:
+        """Stop the thread and shut the bus down (safe to call twice)."""
+        self._stop.set()
+        if self._started:
+            self._thread.join(timeout=2.0)
+        if self._owns_bus:
+            self.bus.shutdown()

@@ -1,0 +1,322 @@
+"""The simulated rig: the world, the motor twins on a virtual CAN channel, the scale and ESP32
+twins on ptys, an optional slcan adapter, faults, and an operator who does what is asked.
+
+A rig is built from the endpoints (``can_channel``, ``scale_port``, ``esp32_port``,
+``slcan_port``) with the very same drivers as the hardware.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import threading
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import can
+
+from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MitRanges
+from benchrig.devices.esp32_protocol import AxisConfig
+from benchrig.errors import InputError
+from benchrig.model import LinkLengths
+from benchrig.sim.ak60_twin import Ak60Twin, CanTwinNode
+from benchrig.sim.esp32_twin import Esp32Twin
+from benchrig.sim.faults import Fault, parse_faults
+from benchrig.sim.scale_twin import ScaleParams, ScaleTwin
+from benchrig.sim.slcan_twin import SlcanTwin
+from benchrig.sim.world import Calibration, SimWorld, WorldParams
+
+log = logging.getLogger(__name__)
+
+_CHANNELS = itertools.count(1)
+DEFAULT_MOTOR_IDS: dict[str, int] = {"A": 1, "D": 2}
+
+
+@dataclass(frozen=True)
+class BenchEndpoints:
+    """What a rig connects to."""
+
+    can_interface: str
+    can_channel: str
+    scale_port: str
+    esp32_port: str
+    slcan_port: str | None
+    motor_ids: dict[str, int]
+    protocol: str
+
+
+class SimOperator:
+    """Performs the physical actions a prompt asks for and answers like an operator."""
+
+    ACTIONS: tuple[str, ...] = ("clamp", "release", "set_lengths", "read_scale")
+
+    def __init__(self, world: SimWorld, scale: ScaleTwin) -> None:
+        self.world = world
+        self.scale = scale
+        self.transcript: list[tuple[str, str]] = []
+
+    def _said(self, asked: str, answer: str) -> str:
+        self.transcript.append((asked, answer))
+        return answer
+
+    def clamp(self) -> str:
+        """Clamp the foot to the rail where it is."""
+        x, y = self.world.clamp()
+        return self._said("clamp", f"clamped: foot held at ({x:.4f}, {y:.4f}) m")
+
+    def release(self) -> str:
+        """Release the clamp."""
+        self.world.release()
+        return self._said("release", "released")
+
+    def set_lengths(self, **lengths: float | str) -> str:
+        """Move links by hand (``B="15 cm"`` or metres): "move B and C to the 15 cm holes"."""
+        from benchrig.units import parse_quantity
+
+        metres = {k: parse_quantity(v, "length") for k, v in lengths.items()}
+        self.world.set_lengths(**metres)
+        done = ", ".join(f"{k}={v:.3f} m" for k, v in metres.items())
+        return self._said(f"set_lengths {done}", f"done: {done}")
+
+    def read_scale(self) -> str:
+        """What the scale display shows, as typed (``10.6 kg``)."""
+        return self._said("read_scale", self.scale.display_text())
+
+    def ask(self, prompt: str) -> str:
+        """Answer a prompt: a scale reading when one is asked for, else ``ok``."""
+        if "scale" in prompt.lower() or "reading" in prompt.lower():
+            return self._said(prompt, self.scale.display_text())
+        return self._said(prompt, "ok")
+
+    def perform(self, action: str, **params: Any) -> str:
+        """Do a named action (``clamp``, ``release``, ``set_lengths``, ``read_scale``)."""
+        if action not in self.ACTIONS:
+            import difflib
+
+            hint = difflib.get_close_matches(action, self.ACTIONS, n=1)
+            tip = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise InputError(
+                f"the simulated operator cannot {action!r}{tip}; actions: {', '.join(self.ACTIONS)}"
+            )
+        result: str = getattr(self, action)(**params)
+        return result
+
+
+class SimulatedBench:
+    """The whole simulated rig as a context manager; ``close()`` stops every thread and fd."""
+
+    #: Marks everything this bench produces as simulated, at the source.
+    simulated = True
+
+    def __init__(
+        self,
+        *,
+        protocol: str = DEFAULT_PROTOCOL,
+        lengths: LinkLengths | str = "baseline",
+        motor_ids: dict[str, int] | None = None,
+        ranges: MitRanges | None = None,
+        faults: Iterable[str | Fault] = (),
+        world_params: WorldParams | None = None,
+        calibration: dict[str, Calibration] | None = None,
+        scale_params: ScaleParams | None = None,
+        axes: dict[str, AxisConfig] | None = None,
+        reply_latency_s: float = 1e-4,
+        legacy_zero_pause_s: float = 0.5,
+        instant: bool = False,
+        slcan: bool = False,
+        candump_path: str | os.PathLike[str] | None = None,
+        channel: str | None = None,
+    ) -> None:
+        self.protocol = protocol
+        self.motor_ids = dict(motor_ids or DEFAULT_MOTOR_IDS)
+        self.faults = parse_faults(faults)
+        self.instant = instant
+        self.can_interface = "virtual"
+        self.can_channel = channel or f"benchrig-sim-{os.getpid()}-{next(_CHANNELS)}"
+        self._closed = False
+        self._started = False
+        self._closers: list[Any] = []
+        self.world = SimWorld(lengths, params=world_params, calibration=calibration)
+        if instant and scale_params is None:
+            scale_params = ScaleParams(settle_time_constant_s=0.0)
+        try:
+            self.twins = {
+                joint: Ak60Twin(
+                    self.world,
+                    joint,
+                    motor_id,
+                    protocol=protocol,
+                    ranges=ranges,
+                    zero_pause_s=0.0 if instant else legacy_zero_pause_s,
+                )
+                for joint, motor_id in self.motor_ids.items()
+            }
+            self._recorder_bus: can.BusABC | None = None
+            self._recorder: can.Notifier | None = None
+            self._candump: can.Listener | None = None
+            if candump_path is not None:
+                # A listener bus opened first sees every frame of the channel, both directions.
+                self._recorder_bus = can.Bus(interface="virtual", channel=self.can_channel)
+                self._candump = can.Logger(Path(candump_path))
+                self._recorder = can.Notifier(self._recorder_bus, [self._candump], timeout=0.02)
+            self.node = CanTwinNode(
+                can.Bus(interface="virtual", channel=self.can_channel),
+                list(self.twins.values()),
+                reply_latency_s=reply_latency_s,
+            )
+            self._closers.append(self.node)
+            self.scale = ScaleTwin(self.world, scale_params)
+            self._closers.append(self.scale)
+            self.esp32 = Esp32Twin(self.world, axes, instant=instant)
+            self._closers.append(self.esp32)
+            self.slcan: SlcanTwin | None = SlcanTwin(self.can_channel) if slcan else None
+            if self.slcan is not None:
+                self._closers.append(self.slcan)
+            self.operator = SimOperator(self.world, self.scale)
+        except BaseException:
+            self.close()
+            raise
+
+    # ---- lifetime -----------------------------------------------------------------------
+    def start(self) -> SimulatedBench:
+        """Start every twin and arm the faults given at construction (times from now)."""
+        if self._started:
+            return self
+        self._started = True
+        for fault in self.faults:
+            self._apply(fault, offset_s=self.world.now_s())
+        self.node.start()
+        self.scale.start()
+        self.esp32.start()
+        if self.slcan is not None:
+            self.slcan.start()
+        return self
+
+    def __enter__(self) -> SimulatedBench:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop every thread, close every pty and bus (safe to call twice)."""
+        if self._closed:
+            return
+        self._closed = True
+        errors: list[BaseException] = []
+        for closer in reversed(self._closers):
+            try:
+                closer.close()
+            except Exception as err:  # close the rest, then report
+                log.exception("closing %r failed", closer)
+                errors.append(err)
+        if getattr(self, "_recorder", None) is not None:
+            assert self._recorder is not None
+            self._recorder.stop(timeout=2.0)  # also stops (flushes) the candump writer
+        if getattr(self, "_recorder_bus", None) is not None:
+            assert self._recorder_bus is not None
+            self._recorder_bus.shutdown()
+        if errors:
+            raise errors[0]
+
+    # ---- endpoints ----------------------------------------------------------------------
+    @property
+    def endpoints(self) -> BenchEndpoints:
+        """Where a rig's drivers connect."""
+        return BenchEndpoints(
+            can_interface=self.can_interface,
+            can_channel=self.can_channel,
+            scale_port=self.scale.path,
+            esp32_port=self.esp32.path,
+            slcan_port=self.slcan.path if self.slcan is not None else None,
+            motor_ids=dict(self.motor_ids),
+            protocol=self.protocol,
+        )
+
+    @property
+    def scale_port(self) -> str:
+        """Path of the scale's pty."""
+        return self.scale.path
+
+    @property
+    def esp32_port(self) -> str:
+        """Path of the ESP32's pty."""
+        return self.esp32.path
+
+    @property
+    def slcan_port(self) -> str | None:
+        """Path of the slcan adapter's pty (with ``slcan=True``)."""
+        return self.slcan.path if self.slcan is not None else None
+
+    def open_bus(self) -> can.BusABC:
+        """A new python-can bus on the motors' channel (the caller shuts it down)."""
+        return can.Bus(interface=self.can_interface, channel=self.can_channel)
+
+    def counters(self) -> dict[str, Any]:
+        """Frames seen, received and answered per motor, and the node's totals."""
+        out: dict[str, Any] = {
+            joint: {
+                "seen": t.counters.seen,
+                "received": t.counters.received,
+                "replies": t.counters.replies,
+                "ignored": t.counters.ignored,
+                "by_kind": dict(t.counters.by_kind),
+            }
+            for joint, t in self.twins.items()
+        }
+        out["node"] = {
+            "frames_seen": self.node.frames_seen,
+            "error_frames_sent": self.node.error_frames_sent,
+        }
+        return out
+
+    # ---- faults -------------------------------------------------------------------------
+    def arm_fault(self, spec: str | Fault) -> Fault:
+        """Apply a fault now; its time counts from now."""
+        (fault,) = parse_faults([spec])
+        self.faults.append(fault)
+        self._apply(fault, offset_s=self.world.now_s())
+        return fault
+
+    def _apply(self, fault: Fault, offset_s: float) -> None:
+        at_s = offset_s + fault.at_s
+        motors = [fault.motor] if fault.motor else list(self.twins)
+        if fault.name == "weak_motor":
+            for m in motors:
+                self.world.set_weak(m, float(fault.value or 0.0))
+        elif fault.name == "friction":
+            for m in motors:
+                self.world.set_friction(m, float(fault.value or 0.0))
+        elif fault.name == "torque_constant_error":
+            self.world.set_torque_constant_error(float(fault.value or 1.0))
+        elif fault.name == "motor_silent":
+            self.twins[motors[0]].silent_from_s = at_s
+        elif fault.name == "scale_disconnect":
+            self.scale.disconnect_at_s = at_s
+        elif fault.name == "bus_errors":
+            self.node.schedule_error_burst(at_s, int(fault.value or 1))
+        elif fault.name == "over_temperature":
+            self._schedule(at_s, lambda m=motors[0]: self.world.force_temperature(m, 105.0))
+
+    def _schedule(self, at_world_s: float, action: Any) -> None:
+        delay = max(at_world_s - self.world.now_s(), 0.0)
+        if delay == 0.0:
+            action()
+            return
+        timer = threading.Timer(delay, action)
+        timer.daemon = True
+        timer.name = "sim-fault-timer"
+        timer.start()
+        self._closers.append(_TimerCloser(timer))
+
+
+class _TimerCloser:
+    def __init__(self, timer: threading.Timer) -> None:
+        self.timer = timer
+
+    def close(self) -> None:
+        self.timer.cancel()
+        self.timer.join(timeout=1.0)

@@ -1,0 +1,451 @@
+"""The simulated physical bench: two joints under the MIT law, the clamp, link lengths, forces.
+
+Time is the wall clock (``time.monotonic``) and the state is integrated lazily up to "now" each
+time anything looks at it, so the world needs no thread of its own. Free joints are a reflected
+rotor inertia with damping and Coulomb friction, integrated semi-implicitly (stable at any Kp,
+Kd of the MIT ranges). Clamped joints sit at the clamp pose plus a small compliance, and the foot
+pushes with F = J^-T tau_actual (``benchrig.model``). Thread-safe.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand
+from benchrig.errors import DeviceError
+from benchrig.model import LinkLengths, foot_force, forward_kinematics, jacobian, preset
+
+JOINTS: tuple[str, ...] = ("A", "D")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Motor position (firmware frame) to link angle: ``q = offset_rad + direction * motor``."""
+
+    offset_rad: float
+    direction: int = 1
+
+    def link_angle(self, motor_rad: float) -> float:
+        """Link angle of a motor position."""
+        return self.offset_rad + self.direction * motor_rad
+
+    def motor_position(self, link_rad: float) -> float:
+        """Motor position of a link angle."""
+        return (link_rad - self.offset_rad) * self.direction
+
+
+#: The twin's true calibration: motor zero at the baseline pose with the foot at (0.05, -0.20) m.
+HOME_Q_A_RAD = -2.6220141886630850
+HOME_Q_D_RAD = 0.0
+DEFAULT_CALIBRATION: dict[str, Calibration] = {
+    "A": Calibration(HOME_Q_A_RAD, 1),
+    "D": Calibration(HOME_Q_D_RAD, 1),
+}
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """Physical parameters of the twin bench and its discrepancies from the ideal model."""
+
+    inertia_kg_m2: float = 2e-3
+    """Reflected rotor plus link inertia about each motor axis."""
+    damping_nm_s_per_rad: float = 0.01
+    """Viscous damping of each joint."""
+    friction_nm: float = 0.0
+    """Coulomb friction per joint (a discrepancy: it eats torque before the foot)."""
+    joint_stiffness_nm_per_rad: float = 500.0
+    """Compliance of a clamped joint: it yields tau / k from the clamp pose."""
+    torque_constant_nm_per_a: float = 0.78
+    """Kt the firmware uses to turn torque commands into current (and reports current with)."""
+    torque_constant_error: float = 1.0
+    """Actual Kt / firmware Kt (a discrepancy common to both motors)."""
+    peak_current_a: float = 11.2
+    """Phase-current ceiling of the driver."""
+    ambient_c: float = 25.0
+    thermal_rise_c_per_a2: float = 1.5
+    """Steady temperature rise per A² of current."""
+    thermal_time_constant_s: float = 120.0
+    trip_temperature_c: float = 100.0
+    """Firmware over-temperature trip: torque cut, error 1 latched."""
+    supply_voltage_v: float = 24.0
+    bus_current_limit_a: float | None = None
+    """Supply current limit (the paper's "1 A"), shared by both motors; None: unlimited."""
+    winding_resistance_ohm: float = 0.26
+    """Effective resistance of the bus-power balance at stall: P = R I² per motor."""
+    driver_quiescent_w: float = 0.0
+    scale_sign: int = 1
+    """The scale reads max(scale_sign * F_x, 0)."""
+    max_step_s: float = 5e-4
+    """Largest integration step; longer gaps are split (at most ``max_substeps`` steps)."""
+    max_substeps: int = 400
+
+
+@dataclass
+class JointState:
+    """One actuator: mechanics, firmware command, electrical and thermal state (internal)."""
+
+    name: str
+    position_rad: float = 0.0
+    velocity_rad_s: float = 0.0
+    command: MitCommand = ZERO_COMMAND
+    active: bool = True
+    weak_factor: float = 1.0
+    friction_nm: float = 0.0
+    firmware_torque_nm: float = 0.0
+    current_a: float = 0.0
+    actual_torque_nm: float = 0.0
+    temperature_c: float = 25.0
+    error: int = 0
+    forced_temperature_c: float | None = None
+    clamp_position_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class JointReading:
+    """What the firmware can report of a joint (its own frame, SI units)."""
+
+    position_rad: float
+    velocity_rad_s: float
+    current_a: float
+    torque_nm: float
+    temperature_c: float
+    error: int
+
+
+@dataclass
+class _Clamp:
+    foot_m: tuple[float, float]
+    jacobian: np.ndarray  # J at the clamp pose, 2x2
+
+
+class SimWorld:
+    """The bench's physics and geometry, advanced lazily to the wall clock."""
+
+    def __init__(
+        self,
+        lengths: LinkLengths | str = "baseline",
+        *,
+        params: WorldParams | None = None,
+        calibration: dict[str, Calibration] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.params = params or WorldParams()
+        self._clock = clock
+        self._lock = threading.RLock()
+        self._lengths = preset(lengths) if isinstance(lengths, str) else lengths
+        self.calibration = dict(calibration or DEFAULT_CALIBRATION)
+        self.joints = {
+            name: JointState(
+                name,
+                friction_nm=self.params.friction_nm,
+                temperature_c=self.params.ambient_c,
+            )
+            for name in JOINTS
+        }
+        self._clamp: _Clamp | None = None
+        self._start = clock()
+        self._t = self._start
+
+    # ---- time ---------------------------------------------------------------------------
+    def now_s(self) -> float:
+        """Seconds since the world started."""
+        return self._clock() - self._start
+
+    def advance(self) -> None:
+        """Integrate up to now."""
+        with self._lock:
+            now = self._clock()
+            gap = now - self._t
+            if gap <= 0:
+                return
+            steps = min(max(1, math.ceil(gap / self.params.max_step_s)), self.params.max_substeps)
+            dt = gap / steps
+            for _ in range(steps):
+                self._step(dt)
+            self._t = now
+
+    # ---- the actuators ------------------------------------------------------------------
+    def command(self, joint: str, cmd: MitCommand) -> None:
+        """The firmware of ``joint`` takes a new MIT command (held until the next)."""
+        with self._lock:
+            self.advance()
+            self.joints[joint].command = cmd
+
+    def set_active(self, joint: str, active: bool) -> None:
+        """Motor mode on or off (legacy enter/exit); off means no torque."""
+        with self._lock:
+            self.advance()
+            state = self.joints[joint]
+            state.active = active
+            if not active:
+                state.command = ZERO_COMMAND
+
+    def set_zero(self, joint: str) -> None:
+        """The firmware's encoder zero moves to the present position (the true calibration
+        follows, so the link angle is unchanged)."""
+        with self._lock:
+            self.advance()
+            state, cal = self.joints[joint], self.calibration[joint]
+            self.calibration[joint] = Calibration(cal.link_angle(state.position_rad), cal.direction)
+            state.clamp_position_rad -= state.position_rad
+            state.position_rad = 0.0
+            state.command = ZERO_COMMAND
+
+    def set_weak(self, joint: str, factor: float) -> None:
+        """Actual torque = ``factor`` x what the firmware believes (a weak motor)."""
+        with self._lock:
+            self.advance()
+            self.joints[joint].weak_factor = factor
+
+    def set_friction(self, joint: str, friction_nm: float) -> None:
+        """Coulomb friction of a joint."""
+        with self._lock:
+            self.advance()
+            self.joints[joint].friction_nm = friction_nm
+
+    def set_torque_constant_error(self, factor: float) -> None:
+        """Actual Kt / firmware Kt of both motors."""
+        with self._lock:
+            self.advance()
+            self.params = replace(self.params, torque_constant_error=factor)
+
+    def force_temperature(self, joint: str, temperature_c: float | None) -> None:
+        """Pin a motor's temperature (over-temperature fault); None releases it."""
+        with self._lock:
+            self.advance()
+            self.joints[joint].forced_temperature_c = temperature_c
+            self._check_trip(self.joints[joint])
+
+    def reading(self, joint: str) -> JointReading:
+        """What the firmware measures now."""
+        with self._lock:
+            self.advance()
+            s = self.joints[joint]
+            return JointReading(
+                position_rad=s.position_rad,
+                velocity_rad_s=s.velocity_rad_s,
+                current_a=s.current_a,
+                torque_nm=s.current_a * self.params.torque_constant_nm_per_a,
+                temperature_c=s.temperature_c,
+                error=s.error,
+            )
+
+    def link_angles(self) -> tuple[float, float]:
+        """True (q_A, q_D) in rad."""
+        with self._lock:
+            self.advance()
+            return (
+                self.calibration["A"].link_angle(self.joints["A"].position_rad),
+                self.calibration["D"].link_angle(self.joints["D"].position_rad),
+            )
+
+    def set_link_angles(self, q_a: float, q_d: float) -> None:
+        """Put the free leg at these link angles by hand (at rest)."""
+        with self._lock:
+            self.advance()
+            if self._clamp is not None:
+                raise DeviceError("the foot is clamped: release it before moving the leg by hand")
+            for name, q in (("A", q_a), ("D", q_d)):
+                state = self.joints[name]
+                state.position_rad = self.calibration[name].motor_position(q)
+                state.velocity_rad_s = 0.0
+
+    # ---- geometry and the clamp ---------------------------------------------------------
+    @property
+    def lengths(self) -> LinkLengths:
+        """Present link lengths."""
+        with self._lock:
+            return self._lengths
+
+    def set_lengths(self, **lengths_m: float) -> LinkLengths:
+        """Change link lengths (the stage, the capstans, or the operator's holes)."""
+        with self._lock:
+            if self._clamp is not None:
+                raise DeviceError("the foot is clamped: release it before changing link lengths")
+            self._lengths = self._lengths.with_overrides(**lengths_m)
+            return self._lengths
+
+    @property
+    def clamped(self) -> bool:
+        """True while the foot is clamped to the rail."""
+        with self._lock:
+            return self._clamp is not None
+
+    def foot_m(self) -> tuple[float, float]:
+        """Foot position now (NaN if the leg cannot assemble at these angles)."""
+        q_a, q_d = self.link_angles()
+        with self._lock:
+            state = forward_kinematics(self._lengths, np.float64(q_a), np.float64(q_d), "down")
+        return float(state.foot[0]), float(state.foot[1])
+
+    def clamp(self) -> tuple[float, float]:
+        """Clamp the foot where it is; the joints are then held there (with compliance)."""
+        with self._lock:
+            self.advance()
+            q_a, q_d = self.link_angles()
+            try:
+                state = forward_kinematics(self._lengths, q_a, q_d, "down")
+            except Exception as err:
+                raise DeviceError(f"cannot clamp: the leg does not assemble ({err})") from err
+            jac = jacobian(self._lengths, state)
+            if not np.all(np.isfinite(jac)) or abs(np.linalg.det(jac)) < 1e-9:
+                raise DeviceError("cannot clamp: the leg is at a singular pose")
+            for s in self.joints.values():
+                s.clamp_position_rad = s.position_rad
+                s.velocity_rad_s = 0.0
+            self._clamp = _Clamp((float(state.foot[0]), float(state.foot[1])), jac)
+            return self._clamp.foot_m
+
+    def release(self) -> None:
+        """Free the foot."""
+        with self._lock:
+            self.advance()
+            self._clamp = None
+            for s in self.joints.values():
+                s.velocity_rad_s = 0.0
+
+    def foot_force_n(self) -> tuple[float, float]:
+        """Force of the foot on the ground (F_x, F_y) in N; zero when not clamped."""
+        with self._lock:
+            self.advance()
+            if self._clamp is None:
+                return 0.0, 0.0
+            tau_link = [
+                self.calibration[n].direction * self.joints[n].actual_torque_nm for n in JOINTS
+            ]
+            force = foot_force(self._clamp.jacobian, tau_link[0], tau_link[1])
+            return float(force[0]), float(force[1])
+
+    def cable_tension_n(self) -> float:
+        """What the crane scale's cable carries: max(scale_sign * F_x, 0)."""
+        fx, _ = self.foot_force_n()
+        return max(self.params.scale_sign * fx, 0.0)
+
+    # ---- integration --------------------------------------------------------------------
+    def _gain(self, s: JointState) -> float:
+        return self.params.torque_constant_error * s.weak_factor
+
+    def _firmware_torque(self, s: JointState, p: float, v: float) -> float:
+        if not s.active or s.error:
+            return 0.0
+        c = s.command
+        tau = c.kp * (c.position_rad - p) + c.kd * (c.velocity_rad_s - v) + c.torque_nm
+        ceiling = self.params.peak_current_a * self.params.torque_constant_nm_per_a
+        return min(max(tau, -ceiling), ceiling)
+
+    def _step(self, dt: float) -> None:
+        p = self.params
+        kt = p.torque_constant_nm_per_a
+        clamped = self._clamp is not None
+        for s in self.joints.values():
+            if clamped:
+                self._clamped_pose(s)
+            else:
+                self._free_step(s, dt)
+            s.firmware_torque_nm = self._firmware_torque(s, s.position_rad, s.velocity_rad_s)
+            s.current_a = s.firmware_torque_nm / kt
+        self._supply_limit()
+        for s in self.joints.values():
+            delivered = s.current_a * kt * self._gain(s)
+            if clamped:  # static: friction eats torque before it reaches the foot
+                delivered = math.copysign(max(abs(delivered) - s.friction_nm, 0.0), delivered)
+            s.actual_torque_nm = delivered
+            self._thermal(s, dt)
+
+    def _free_step(self, s: JointState, dt: float) -> None:
+        """Semi-implicit Euler of J dv/dt = g tau_MIT(p, v) - b v - friction."""
+        p = self.params
+        c, g, inertia = s.command, self._gain(s), p.inertia_kg_m2
+        if s.active and not s.error:
+            kp, kd = g * c.kp, g * c.kd
+            drive = g * (
+                c.kp * (c.position_rad - s.position_rad) + c.kd * c.velocity_rad_s + c.torque_nm
+            )
+        else:
+            kp = kd = drive = 0.0
+        h = dt / inertia
+        denom = 1.0 + h * (kp * dt + kd + p.damping_nm_s_per_rad)
+        v_new = (s.velocity_rad_s + h * drive) / denom
+        # The firmware saturates at its peak current: redo explicitly when it would.
+        tau_fw = self._firmware_torque(s, s.position_rad + dt * v_new, v_new)
+        unsat = (
+            c.kp * (c.position_rad - s.position_rad - dt * v_new)
+            + c.kd * (c.velocity_rad_s - v_new)
+            + c.torque_nm
+        )
+        if s.active and not s.error and abs(unsat) > abs(tau_fw) + 1e-12:
+            v_new = (s.velocity_rad_s + h * g * tau_fw) / (1.0 + h * p.damping_nm_s_per_rad)
+        # Coulomb friction, implicitly: it can stop the joint but never reverse it.
+        impulse = h * s.friction_nm / (1.0 + h * p.damping_nm_s_per_rad)
+        if abs(v_new) <= impulse:
+            v_new = 0.0
+        else:
+            v_new -= math.copysign(impulse, v_new)
+        s.velocity_rad_s = v_new
+        s.position_rad += dt * v_new
+
+    def _clamped_pose(self, s: JointState) -> None:
+        """Quasi-static: k (p - p_clamp) = g tau_MIT(p), solved for p (unsaturated first)."""
+        k = self.params.joint_stiffness_nm_per_rad
+        c, g = s.command, self._gain(s)
+        if s.active and not s.error:
+            p_new = (
+                s.clamp_position_rad
+                + g * (c.kp * c.position_rad + c.kd * c.velocity_rad_s + c.torque_nm) / k
+            ) / (1.0 + g * c.kp / k)
+            tau = self._firmware_torque(s, p_new, 0.0)
+            unsat = c.kp * (c.position_rad - p_new) + c.kd * c.velocity_rad_s + c.torque_nm
+            if abs(unsat) > abs(tau) + 1e-12:
+                p_new = s.clamp_position_rad + g * tau / k
+        else:
+            p_new = s.clamp_position_rad
+        s.position_rad = p_new
+        s.velocity_rad_s = 0.0
+
+    def _supply_limit(self) -> None:
+        """Scale both currents down when the supply's bus current would exceed its limit."""
+        p = self.params
+        if p.bus_current_limit_a is None:
+            return
+        available_w = p.supply_voltage_v * p.bus_current_limit_a - p.driver_quiescent_w
+        demand_w = 0.0
+        for s in self.joints.values():
+            mech = s.current_a * p.torque_constant_nm_per_a * self._gain(s) * s.velocity_rad_s
+            demand_w += max(p.winding_resistance_ohm * s.current_a**2 + mech, 0.0)
+        if demand_w > available_w:
+            scale = math.sqrt(max(available_w, 0.0) / demand_w)
+            for s in self.joints.values():
+                s.current_a *= scale
+                s.firmware_torque_nm = s.current_a * p.torque_constant_nm_per_a
+
+    def _thermal(self, s: JointState, dt: float) -> None:
+        p = self.params
+        if s.forced_temperature_c is not None:
+            s.temperature_c = s.forced_temperature_c
+        else:
+            target = p.ambient_c + p.thermal_rise_c_per_a2 * s.current_a**2
+            alpha = 1.0 - math.exp(-dt / p.thermal_time_constant_s)
+            s.temperature_c += (target - s.temperature_c) * alpha
+        self._check_trip(s)
+
+    def _check_trip(self, s: JointState) -> None:
+        if s.error == 0 and s.temperature_c >= self.params.trip_temperature_c:
+            s.error = 1  # over-temperature in both variants' error byte
+            s.current_a = s.firmware_torque_nm = s.actual_torque_nm = 0.0
+
+
+__all__ = [
+    "DEFAULT_CALIBRATION",
+    "JOINTS",
+    "Calibration",
+    "JointReading",
+    "JointState",
+    "SimWorld",
+    "WorldParams",
+]
