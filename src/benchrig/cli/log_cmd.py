@@ -1,9 +1,319 @@
-"""Commands of this module are registered on the root app (work in progress)."""
+"""Commands that read run logs: ``replay``, ``export``, and ``log recover`` / ``log info``.
+
+They are thin: the work is in ``benchrig.record``, imported inside each command so that
+``benchrig --help`` stays fast. An unreadable log raises ``LogError``: one line, exit code 2.
+"""
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
 import typer
+
+from benchrig.cli.output import console, print_json
+
+_LOG_ARG = typer.Argument(..., help="The run log (.mcap).", show_default=False, metavar="LOG")
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def _print_story(story: dict[str, Any]) -> None:
+    """The replay story as rich tables, for humans."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    run = story["run"]
+    summary = Table.grid(padding=(0, 2))
+    summary.add_column(style="bold")
+    summary.add_column()
+    outcome = run["outcome"] or ("never ended" if not run["ended"] else "-")
+    rows = [
+        ("log", story["log"]),
+        ("protocol", run["protocol"]),
+        ("rig", run["rig"]),
+        ("simulated", run["simulated"]),
+        ("outcome", outcome),
+        ("reason", run["reason"]),
+        ("started", story["start_time"]),
+        ("duration", f"{story['duration_s']:.3f} s"),
+        ("messages", story["messages"]),
+    ]
+    for key, value in rows:
+        summary.add_row(key, escape(_fmt(value)))
+    console.print(summary)
+
+    channels = Table(title="channels", title_justify="left")
+    for name, justify in (
+        ("topic", "left"),
+        ("messages", "right"),
+        ("rate Hz", "right"),
+        ("first s", "right"),
+        ("last s", "right"),
+    ):
+        channels.add_column(name, justify=justify)  # type: ignore[arg-type]
+    for channel in story["channels"]:
+        channels.add_row(
+            escape(channel["topic"]),
+            str(channel["messages"]),
+            _fmt(channel["rate_hz"], 1),
+            _fmt(channel["first_s"]),
+            _fmt(channel["last_s"]),
+        )
+    console.print(channels)
+
+    if story["steps"]:
+        steps = Table(title="steps", title_justify="left")
+        for name in (
+            "#",
+            "kind",
+            "label",
+            "configuration",
+            "repeat",
+            "start s",
+            "duration s",
+            "ok",
+        ):
+            steps.add_column(name)
+        for step in story["steps"]:
+            ok = step["ok"]
+            steps.add_row(
+                _fmt(step["index"]),
+                escape(_fmt(step["kind"])),
+                escape(_fmt(step["label"])),
+                escape(_fmt(step["configuration"])),
+                _fmt(step["repeat"]),
+                _fmt(step["start_s"]),
+                _fmt(step["duration_s"]),
+                "[green]yes[/]" if ok else ("[red]no[/]" if ok is False else "-"),
+            )
+        console.print(steps)
+
+    if story["problems"]:
+        console.print("[bold]problems[/]")
+        for problem in story["problems"]:
+            console.print(f"  [yellow]{escape(problem['kind'])}[/]: {escape(problem['message'])}")
+    else:
+        console.print("[green]no problems found[/]")
+
+
+def replay(
+    log: Path = _LOG_ARG,
+    as_json: bool = typer.Option(False, "--json", help="Print the story as JSON."),
+) -> None:
+    """Tell the story of a run from its log: what ran, how it ended, what went wrong."""
+    from benchrig.record import describe, open_log
+
+    story = describe(open_log(log))
+    if as_json:
+        print_json(story)
+    else:
+        _print_story(story)
+
+
+_FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "data_hex")
+
+
+def _rig_can_protocol(log: Any) -> str | None:
+    """The motors' CAN protocol named in the log's ``rig.yaml`` attachment (if one, and one)."""
+    import yaml
+
+    attachment = log.attachments.get("rig.yaml")
+    if attachment is None:
+        return None
+    try:
+        rig = yaml.safe_load(attachment.data)
+    except yaml.YAMLError:
+        return None
+    motors = rig.get("motors") if isinstance(rig, dict) else None
+    if not isinstance(motors, dict):
+        return None
+    found = {m.get("protocol", "mit-v3") for m in motors.values() if isinstance(m, dict)}
+    return str(found.pop()) if len(found) == 1 else None
+
+
+def can_decoder(protocol: str | None) -> tuple[Callable[[Any], Any] | None, str]:
+    """The AK60 frame decoder of ``benchrig.devices``, if it is there, and a note saying so."""
+    try:
+        ak60 = importlib.import_module("benchrig.devices.ak60")
+    except ModuleNotFoundError as err:
+        if err.name not in ("benchrig.devices", "benchrig.devices.ak60"):
+            raise
+        return None, "no CAN decoder available (benchrig.devices.ak60): frames exported raw"
+    decode = getattr(ak60, "decode_frame", None)
+    if not callable(decode):
+        return None, "benchrig.devices.ak60 has no decode_frame: CAN frames exported raw"
+    import can
+
+    chosen = protocol or getattr(ak60, "DEFAULT_PROTOCOL", "mit-v3")
+
+    def decode_can(frame: Any) -> dict[str, Any]:
+        msg = can.Message(
+            arbitration_id=frame.arbitration_id,
+            is_extended_id=frame.is_extended_id,
+            dlc=frame.dlc,
+            data=frame.data,
+            is_error_frame=frame.is_error_frame,
+            is_remote_frame=frame.is_remote_frame,
+            timestamp=frame.timestamp,
+        )
+        decoded = decode(msg, chosen)
+        fields = decoded.as_dict() if hasattr(decoded, "as_dict") else dict(decoded)
+        return {k: v for k, v in fields.items() if k not in _FRAME_IDENTITY}
+
+    return decode_can, f"CAN frames decoded as {chosen} (benchrig.devices.ak60.decode_frame)"
+
+
+def export_cmd(
+    log: Path = _LOG_ARG,
+    to: str = typer.Option(
+        ..., "--to", help="Table format: parquet or csv.", show_default=False, metavar="parquet|csv"
+    ),
+    out_dir: Path = typer.Argument(
+        ..., help="Folder for the tables.", show_default=False, metavar="DIR"
+    ),
+    can_protocol: str | None = typer.Option(
+        None,
+        "--can-protocol",
+        help="Decode CAN frames as mit-v3 or mit-legacy (default: as the log's rig.yaml says).",
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the manifest as JSON."),
+) -> None:
+    """Write one table per channel (Parquet or CSV), the attachments and a manifest."""
+    from benchrig.errors import InputError
+    from benchrig.record import export, open_log
+
+    if to not in ("parquet", "csv"):
+        raise InputError(f"--to must be parquet or csv, got {to!r}")
+    opened = open_log(log)
+    decoder, note = can_decoder(can_protocol or _rig_can_protocol(opened))
+    manifest = export(opened, to, out_dir, decode_can=decoder)  # type: ignore[arg-type]
+    manifest["notes"] = [note, *[n for n in manifest["notes"] if "decoder" not in n]]
+    if as_json:
+        print_json(manifest)
+        return
+    for table in manifest["tables"]:
+        console.print(f"{table['rows']:>9} rows  {out_dir / table['file']}")
+    for attachment in manifest["attachments"]:
+        console.print(f"{'':>9}       {out_dir / attachment['file']}")
+    for line in manifest["notes"]:
+        console.print(f"note: {line}")
+    integrity = opened.integrity
+    for line in integrity.describe():
+        console.print(f"[yellow]warning:[/] {line}")
+
+
+def recover_cmd(
+    log: Path = _LOG_ARG,
+    out: Path = typer.Argument(
+        ..., help="Where to write the finished copy.", show_default=False, metavar="OUT"
+    ),
+    force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
+    as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
+) -> None:
+    """Write a finished copy (summary and index) of a log that was cut short or damaged."""
+    from benchrig.record import recover
+
+    report = recover(log, out, overwrite=force)
+    if as_json:
+        print_json(report.to_dict())
+        return
+    console.print(
+        f"wrote {report.out}: {report.messages} messages on {report.channels} channels, "
+        f"{report.attachments} attachments, {report.metadata_records} metadata records"
+    )
+    if report.lossless:
+        console.print("the source was complete: nothing was lost")
+    else:
+        if not report.source_finished:
+            console.print(
+                f"the source was cut short: {report.unreadable_bytes} bytes at its end were "
+                "unreadable, and whatever its writer had not flushed is lost"
+            )
+        if report.damaged_chunks:
+            console.print(f"{report.damaged_chunks} damaged chunks were skipped")
+        for problem in report.problems:
+            console.print(f"  {problem}")
+
+
+def info_cmd(
+    log: Path = _LOG_ARG,
+    as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
+) -> None:
+    """Integrity, channels, metadata and attachments of a log, without decoding messages."""
+    from rich.markup import escape
+
+    from benchrig.record import open_log
+
+    opened = open_log(log)
+    info: dict[str, Any] = {
+        "log": str(opened.path),
+        "library": opened.library,
+        "integrity": opened.integrity.to_dict(),
+        "channels": {
+            topic: {
+                "schema": channel.schema_name,
+                "messages": channel.message_count,
+                "rate_hz": channel.rate_hz,
+            }
+            for topic, channel in opened.channels.items()
+        },
+        "metadata": opened.metadata,
+        "attachments": {
+            name: {"media_type": a.media_type, "bytes": len(a.data)}
+            for name, a in opened.attachments.items()
+        },
+    }
+    if as_json:
+        print_json(info)
+        return
+    state = "finished" if opened.integrity.finished else "cut short"
+    console.print(
+        f"{escape(str(opened.path))}: {state}, {opened.message_count} messages, "
+        f"{opened.duration_s:.3f} s, written by {escape(opened.library)}"
+    )
+    for line in opened.integrity.describe():
+        console.print(f"[yellow]warning:[/] {escape(line)}")
+    for topic, channel in info["channels"].items():
+        console.print(
+            f"  {escape(topic)}: {channel['messages']} messages ({escape(channel['schema'])})"
+        )
+    for name, record in opened.metadata.items():
+        _print_mapping(f"metadata {name}", record)
+    for name, attachment in info["attachments"].items():
+        console.print(
+            f"  attachment {escape(name)}: {attachment['bytes']} bytes, {attachment['media_type']}"
+        )
+
+
+def _print_mapping(title: str, mapping: Mapping[str, str]) -> None:
+    from rich.markup import escape
+
+    console.print(f"  {escape(title)}")
+    for key, value in mapping.items():
+        console.print(f"    {escape(key)} = {escape(value)}")
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add ``replay``, ``export`` and the ``log`` group to the root app."""
+    app.command("replay")(replay)
+    app.command("export")(export_cmd)
+    log_app = typer.Typer(
+        name="log",
+        help="Inspect and repair run logs (MCAP).",
+        no_args_is_help=True,
+        context_settings={"help_option_names": ["-h", "--help"]},
+    )
+    log_app.command("recover")(recover_cmd)
+    log_app.command("info")(info_cmd)
+    app.add_typer(log_app, name="log")

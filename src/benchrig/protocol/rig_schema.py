@@ -37,6 +37,9 @@ class CanBusSpec(StrictModel):
     )
     bitrate: int = Field(1_000_000, gt=0, description="Bit rate; the AK60-6 uses 1 Mbit/s.")
     options: dict[str, Any] = Field(default_factory=dict, description="Extra python-can kwargs.")
+    error_frames_max: int = Field(
+        5, ge=1, description="This many error frames within 0.5 s abort the run (a bus fault)."
+    )
 
 
 class CalibrationSpec(StrictModel):

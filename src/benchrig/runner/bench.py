@@ -17,6 +17,7 @@ from benchrig.devices import (
     Ak60Motor,
     AxisConfig,
     AxisStatus,
+    CanDispatcher,
     Esp32Stage,
     ManualScale,
     MotorCommand,
@@ -57,7 +58,12 @@ class Bench:
     scale: Scale
     stage: Esp32Stage | None
     calibration: dict[str, Calibration]
+    dispatcher: CanDispatcher | None = None
     _closers: list[Callable[[], None]] = field(default_factory=list)
+
+    def error_frames(self) -> int:
+        """Error frames the bus has carried since it opened."""
+        return self.dispatcher.error_frames if self.dispatcher is not None else 0
 
     def close(self) -> None:
         """Disable and detach the motors, close the scale, the stage and the bus."""
@@ -145,13 +151,14 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
             )
             motors[name] = motor
             closers.append(motor.close)
-        _tap_rx(bus, sink, bus_name)
+        dispatcher = _tap_rx(bus, sink, bus_name)
+        closers.append(dispatcher.release)
         scale = _scale(rig, sink, ask, endpoints)
         closers.append(scale.close)
         stage = _stage(rig, sink, endpoints)
         if stage is not None:
             closers.append(stage.close)
-        return Bench(rig, bus, motors, scale, stage, calibration, closers)
+        return Bench(rig, bus, motors, scale, stage, calibration, dispatcher, closers)
     except BaseException:
         for closer in reversed(closers):
             with contextlib.suppress(BenchrigError):
@@ -169,18 +176,16 @@ def _command_writer(sink: Sink, name: str) -> Callable[[MotorCommand], None]:
     return lambda cmd: sink.write(topic, _motor_command_message(cmd))
 
 
-def _tap_rx(bus: TappedBus, sink: Sink, bus_name: str) -> None:
-    from benchrig.devices import CanDispatcher
-
+def _tap_rx(bus: TappedBus, sink: Sink, bus_name: str) -> CanDispatcher:
+    """Record every received frame; the bench holds the dispatcher until it closes."""
     dispatcher = CanDispatcher.acquire(bus)
-    try:
-        dispatcher.add_tap(
-            lambda msg, direction: (
-                sink.write_can(msg, direction, bus_name) if direction == "rx" else None
-            )
-        )
-    finally:
-        dispatcher.release()
+
+    def tap(msg: Any, direction: str) -> None:
+        if direction == "rx":
+            sink.write_can(msg, direction, bus_name)
+
+    dispatcher.add_tap(tap)
+    return dispatcher
 
 
 def _scale(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any]) -> Scale:

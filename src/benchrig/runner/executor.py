@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 
 #: Extra time after a trajectory for the joints to settle before the pose error is checked.
 POSE_SETTLE_S = 0.25
+#: Window over which CAN error frames are counted for the bus-fault interlock.
+ERROR_WINDOW_S = 0.5
 #: Rate at which trajectories are sampled (the streamer interpolates between samples).
 PATH_RATE_HZ = 200.0
 
@@ -52,6 +54,7 @@ class StepExecutor:
         self.motor_current_a = {"A": 0.0, "D": 0.0}
         self.held_motor_position: dict[str, float] = {}
         self.clamped = False
+        self._error_history: list[tuple[float, int]] = []
         self.sample_index = 0
 
     # -- helpers --------------------------------------------------------------------------------
@@ -113,6 +116,10 @@ class StepExecutor:
     def check_interlock(self, states: dict[str, MotorState]) -> None:
         """Live foot-force ceiling from the reported currents at the reported pose (called by
         the streamer every few cycles)."""
+        self._check_bus_errors()
+        check_sink = getattr(self.sink, "check", None)
+        if callable(check_sink):
+            check_sink()  # the recorder still writes (a full disk stops the run)
         if not self.clamped or all(abs(s.current_a) < 0.05 for s in states.values()):
             return  # a free foot pushes on nothing
         branch = self.pose.get("branch", "down") if self.pose else "down"
@@ -127,6 +134,19 @@ class StepExecutor:
                 f"foot force {force:.1f} N (from the motor currents) above the "
                 f"rig's ceiling {ceiling:g} N"
             )
+
+    def _check_bus_errors(self) -> None:
+        """A burst of CAN error frames (``error_frames_max`` within 0.5 s) is a bus fault."""
+        now, count = time.monotonic(), self.bench.error_frames()
+        history = self._error_history
+        history.append((now, count))
+        while history and now - history[0][0] > ERROR_WINDOW_S:
+            history.pop(0)
+        burst = count - history[0][1]
+        limit = self.bench.rig.can.error_frames_max
+        if burst >= limit:
+            raise DeviceError(f"CAN bus fault: {burst} error frames within {ERROR_WINDOW_S:g} s "
+                              f"(limit {limit}); check wiring, termination and bitrate")
 
     # -- entry ----------------------------------------------------------------------------------
 

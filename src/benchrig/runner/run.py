@@ -69,6 +69,10 @@ class RunResult:
     frames_on_twin_bus: int | None = None
 
 
+class RecorderFailed(FaultError):
+    """The recorder could not write (disk full, I/O error): the run stops safely."""
+
+
 class _Tee:
     """Sends everything the bench produces to the recorder and any extra sinks (live views)."""
 
@@ -84,6 +88,12 @@ class _Tee:
 
     def write_can(self, msg: Any, direction: str, bus: str) -> None:
         self.recorder.write_can(msg, direction, bus)  # type: ignore[arg-type]
+
+    def check(self) -> None:
+        """Raise if the recorder failed (a full disk): a run that cannot be logged stops."""
+        error = self.recorder.error
+        if error is not None:
+            raise RecorderFailed(f"the log cannot be written any more: {error}") from error
 
 
 def run_directory(out_dir: Path, protocol_name: str) -> Path:
@@ -234,7 +244,13 @@ def run_plan(
                     3,
                     f"closing the bench failed: {close_error}",
                 )
-        recorder.close(outcome, reason, tb, exit_code)
+        if recorder.error is not None and outcome != "aborted":
+            outcome, exit_code = "aborted", 3
+            reason = f"the log cannot be written any more: {recorder.error}"
+        try:
+            recorder.close(outcome, reason, tb, exit_code)
+        except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
+            log.error("closing the log %s failed: %s", log_path, err)
     return RunResult(
         run_dir, log_path, outcome, reason, exit_code, done, rig.model.simulated, frames
     )

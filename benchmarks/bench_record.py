@@ -1,0 +1,220 @@
+"""Benchmarks of benchrig.record: recorder throughput against a bare mcap Writer, and reading.
+
+Figures (printed by ``python benchmarks/run.py --only record``):
+- ``recorder_msgs_per_s``: CAN frames through ``Recorder.write_can`` (producer thread to file
+  closed), against ``bare_writer_msgs_per_s``: ``mcap.writer.Writer.add_message`` fed the same
+  frames pre-encoded, same compression and CRCs; ``recorder_vs_bare_ratio`` (target >= 0.5).
+- ``sustained_*``: a producer paced at 50,000 frames/s: dropped messages must be 0.
+- ``read_msgs_per_s``: ``open_log`` plus every table, against ``iter_messages`` + ``json.loads``
+  per message (``read_vs_iter_json_ratio``); target >= 500,000 messages/s.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from benchrig.record import Recorder, open_log, schemas
+from benchrig.record.encode import encode_can
+
+
+class _Frame:
+    """A python-can-like frame (the recorder duck-types ``can.Message``)."""
+
+    __slots__ = (
+        "arbitration_id",
+        "data",
+        "dlc",
+        "is_error_frame",
+        "is_extended_id",
+        "is_remote_frame",
+        "timestamp",
+    )
+
+    def __init__(self, index: int) -> None:
+        self.arbitration_id = 0x2900 | (1 + index % 2)
+        self.is_extended_id = True
+        self.data = bytearray((index * 2654435761 % (1 << 64)).to_bytes(8, "little"))
+        self.dlc = 8
+        self.is_error_frame = False
+        self.is_remote_frame = False
+        self.timestamp = 1.7e9 + index * 1.25e-4
+
+
+def _frames(count: int) -> list[_Frame]:
+    return [_Frame(i) for i in range(count)]
+
+
+def _recorder_rate(path: Path, frames: list[_Frame], total: int) -> dict[str, float]:
+    recorder = Recorder(path, queue_size=total + 16, overwrite=True)
+    recorder.start({"benchrig": {"rig_name": "bench"}}, [])
+    write = recorder.write_can
+    count = len(frames)
+    started = time.perf_counter()
+    for i in range(total):
+        write(frames[i % count], "rx", "can0")
+    produced = time.perf_counter()
+    recorder.close("completed", "benchmark")
+    finished = time.perf_counter()
+    stats = recorder.stats
+    assert stats.dropped_total == 0, stats
+    return {
+        "recorder_msgs_per_s": total / (finished - started),
+        "recorder_producer_us_per_msg": (produced - started) / total * 1e6,
+        "recorder_bytes_per_msg": path.stat().st_size / total,
+    }
+
+
+def _bare_rate(frames: list[_Frame], total: int) -> float:
+    payloads = [
+        encode_can(
+            "can0",
+            f.arbitration_id,
+            f.is_extended_id,
+            f.dlc,
+            bytes(f.data),
+            False,
+            False,
+            f.timestamp,
+        )
+        for f in frames
+    ]
+    count = len(payloads)
+    with tempfile.TemporaryFile() as out:
+        writer = Writer(out, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        writer.start()
+        schema = writer.register_schema("benchrig.CanFrame", "jsonschema", b"{}")
+        channel = writer.register_channel(schemas.CAN_RX, "json", schema)
+        add = writer.add_message
+        base = time.time_ns()
+        started = time.perf_counter()
+        for i in range(total):
+            stamp = base + i
+            add(channel, stamp, payloads[i % count], stamp, i)
+        writer.finish()
+        return total / (time.perf_counter() - started)
+
+
+def _sustained(
+    path: Path, frames: list[_Frame], rate_hz: float, duration_s: float
+) -> dict[str, Any]:
+    """A producer thread paced at ``rate_hz`` (in bursts of 100 frames, like a busy loop)."""
+    recorder = Recorder(path, overwrite=True)
+    recorder.start({"benchrig": {"rig_name": "bench"}}, [])
+    total = int(rate_hz * duration_s)
+    burst = 100
+
+    def produce() -> None:
+        started = time.perf_counter()
+        for i in range(0, total, burst):
+            for j in range(i, min(i + burst, total)):
+                recorder.write_can(frames[j % len(frames)], "tx", "can0")
+            delay = started + (i + burst) / rate_hz - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+
+    thread = threading.Thread(target=produce)
+    started = time.perf_counter()
+    thread.start()
+    thread.join()
+    achieved = total / (time.perf_counter() - started)
+    recorder.close("completed", "benchmark")
+    stats = recorder.stats
+    return {
+        "sustained_target_msgs_per_s": rate_hz,
+        "sustained_achieved_msgs_per_s": round(achieved),
+        "sustained_dropped": stats.dropped_total,
+        "sustained_queue_high_water": stats.queue_high_water,
+    }
+
+
+def _mixed_log(path: Path, frames: list[_Frame], total: int) -> None:
+    """A run-like log: CAN both ways plus motor states (one in five messages)."""
+    recorder = Recorder(path, queue_size=total + 16, overwrite=True)
+    recorder.start({"benchrig": {"rig_name": "bench"}}, [])
+    base = time.time_ns()
+    state = {
+        "motor_id": 1,
+        "position_rad": 0.0,
+        "velocity_rad_s": 0.1,
+        "current_a": 1.5,
+        "torque_nm": 0.2,
+        "temperature_c": 31.0,
+        "error": 0,
+        "error_name": "none",
+        "joint_angle_rad": 0.3,
+    }
+    for i in range(total):
+        stamp = base + i * 10_000
+        if i % 5 == 4:
+            state["position_rad"] = i * 1e-4
+            recorder.write("/motor/A/state", state, stamp)
+        else:
+            recorder.write_can(frames[i % len(frames)], "rx" if i % 2 else "tx", "can0", stamp)
+    recorder.close("completed", "benchmark")
+
+
+def _read_rate(path: Path) -> tuple[float, int]:
+    started = time.perf_counter()
+    log = open_log(path)
+    rows = sum(len(log.table(topic)) for topic in log.topics)
+    return rows / (time.perf_counter() - started), rows
+
+
+def _iter_json_rate(path: Path) -> float:
+    started = time.perf_counter()
+    rows = 0
+    with path.open("rb") as stream:
+        for _, _, message in make_reader(stream).iter_messages():
+            json.loads(message.data)
+            rows += 1
+    return rows / (time.perf_counter() - started)
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Measure and return the figures (see the module docstring)."""
+    write_total = 60_000 if quick else 300_000
+    read_total = 100_000 if quick else 1_000_000
+    frames = _frames(4096)
+    figures: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        bare = max(_bare_rate(frames, write_total) for _ in range(1 if quick else 2))
+        rec = max(
+            (
+                _recorder_rate(root / "write.mcap", frames, write_total)
+                for _ in range(1 if quick else 2)
+            ),
+            key=lambda f: f["recorder_msgs_per_s"],
+        )
+        figures["recorder_msgs_per_s"] = round(rec["recorder_msgs_per_s"])
+        figures["bare_writer_msgs_per_s"] = round(bare)
+        figures["recorder_vs_bare_ratio"] = round(rec["recorder_msgs_per_s"] / bare, 3)
+        figures["recorder_producer_us_per_msg"] = round(rec["recorder_producer_us_per_msg"], 3)
+        figures["recorder_bytes_per_msg"] = round(rec["recorder_bytes_per_msg"], 1)
+        figures.update(_sustained(root / "sustained.mcap", frames, 50_000.0, 1.0 if quick else 3.0))
+
+        mixed = root / "mixed.mcap"
+        _mixed_log(mixed, frames, read_total)
+        read, rows = max(_read_rate(mixed) for _ in range(3))
+        baseline = _iter_json_rate(mixed)
+        figures["read_messages"] = rows
+        figures["read_file_mb"] = round(os.path.getsize(mixed) / 1e6, 2)
+        figures["read_msgs_per_s"] = round(read)
+        figures["iter_json_msgs_per_s"] = round(baseline)
+        figures["read_vs_iter_json_ratio"] = round(read / baseline, 2)
+    return figures
+
+
+if __name__ == "__main__":
+    for key, value in run(quick="--quick" in sys.argv).items():
+        print(f"{key}: {value}")

@@ -1,0 +1,34 @@
+"""Every run recorded to one self-describing MCAP file, and read back as tables.
+
+Write: ``Recorder(path)`` then ``start(metadata, attachments)``, ``write(topic, message)``,
+``write_can(frame, "tx"|"rx", bus)`` and ``close(outcome, reason)``. Read: ``open_log(path)``
+(typed DataFrames per topic, metadata, attachments, integrity), ``describe(log)`` (the run
+story), ``export(log, "parquet"|"csv", folder)`` and ``recover(path, out)`` for cut logs.
+Topics and their JSON schemas are in ``benchrig.record.schemas``.
+"""
+
+from benchrig.record import schemas
+from benchrig.record.describe import describe
+from benchrig.record.export import CanDecoder, CanFrame, export, table_stem
+from benchrig.record.reader import Attachment, BenchLog, ChannelInfo, Integrity, open_log
+from benchrig.record.recorder import CanMessage, Recorder, RecorderStats
+from benchrig.record.recover import RecoveryReport, recover
+
+__all__ = [
+    "Attachment",
+    "BenchLog",
+    "CanDecoder",
+    "CanFrame",
+    "CanMessage",
+    "ChannelInfo",
+    "Integrity",
+    "Recorder",
+    "RecorderStats",
+    "RecoveryReport",
+    "describe",
+    "export",
+    "open_log",
+    "recover",
+    "schemas",
+    "table_stem",
+]

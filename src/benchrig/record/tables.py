@@ -1,0 +1,214 @@
+"""Turn one channel's message blocks into a typed pandas DataFrame, vectorised.
+
+The payloads of a JSON channel are joined into one NDJSON buffer and parsed by
+``pyarrow.json`` in C++ against an Arrow schema derived from the channel's JSON schema (fields
+not in the schema are inferred). Nested objects are flattened to ``parent.child`` columns. The
+index is the log time (UTC, ns); ``log_time_ns``, ``publish_time_ns`` and ``sequence`` are kept
+as columns. Payloads that are not newline-terminated JSON fall back to one ``json.loads`` each.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.json as pa_json
+
+from benchrig.record.scan import MessageBlock
+
+META_COLUMNS = ("log_time_ns", "publish_time_ns", "sequence")
+INDEX_NAME = "log_time"
+_NEWLINE = 0x0A
+
+
+class PayloadError(ValueError):
+    """A payload that is not the JSON its channel declares."""
+
+
+def arrow_type(prop: dict[str, Any]) -> pa.DataType | None:
+    """The Arrow type of one JSON-schema property (None: leave it to inference)."""
+    kinds = prop.get("type")
+    if isinstance(kinds, list):
+        kinds = [kind for kind in kinds if kind != "null"]
+        kinds = kinds[0] if len(kinds) == 1 else None
+    if kinds == "number":
+        return pa.float64()
+    if kinds == "integer":
+        return pa.int64()
+    if kinds == "boolean":
+        return pa.bool_()
+    if kinds == "string":
+        return pa.string()
+    if kinds == "object" and isinstance(prop.get("properties"), dict):
+        fields = [
+            pa.field(name, child)
+            for name, sub in prop["properties"].items()
+            if isinstance(sub, dict) and (child := arrow_type(sub)) is not None
+        ]
+        return pa.struct(fields) if fields else None
+    return None
+
+
+def arrow_schema(json_schema: dict[str, Any] | None) -> pa.Schema | None:
+    """An Arrow schema for the typed properties of a JSON schema, or None if it has none."""
+    if not json_schema:
+        return None
+    typed = arrow_type({"type": "object", "properties": json_schema.get("properties") or {}})
+    if typed is None:
+        return None
+    return pa.schema(list(typed))
+
+
+def _join_payloads(blocks: Sequence[MessageBlock]) -> tuple[bytes, bool, int]:
+    """All payloads in file order as one buffer; whether each ends in a newline; longest."""
+    joined: list[bytes] = []
+    terminated = True
+    longest = 0
+    for block in blocks:
+        if len(block.start) == 0:
+            continue
+        u8 = np.frombuffer(block.buf, dtype=np.uint8)
+        lengths = block.end - block.start
+        longest = max(longest, int(lengths.max()))
+        if terminated and (np.any(lengths == 0) or np.any(u8[block.end - 1] != _NEWLINE)):
+            terminated = False
+        # One join per block keeps the copies cache-local (2-3 times faster than one big join).
+        getter = block.buf.__getitem__
+        joined.append(b"".join(map(getter, map(slice, block.start.tolist(), block.end.tolist()))))
+    return b"".join(joined), terminated, longest
+
+
+def _slow_table(blob_pieces: list[bytes]) -> pa.Table:
+    """One ``json.loads`` per message: only for payloads NDJSON cannot hold."""
+    rows = []
+    for index, piece in enumerate(blob_pieces):
+        try:
+            row = json.loads(piece)
+        except ValueError as err:
+            raise PayloadError(f"message {index} is not valid JSON ({err})") from err
+        if not isinstance(row, dict):
+            raise PayloadError(f"message {index} is JSON but not an object")
+        rows.append(row)
+    try:
+        return pa.Table.from_pylist(rows) if rows else pa.table({})
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        pass
+    # A field whose type changes from message to message becomes its JSON text.
+    names = list(dict.fromkeys(name for row in rows for name in row))
+    columns = {}
+    for name in names:
+        values = [row.get(name) for row in rows]
+        try:
+            columns[name] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            columns[name] = pa.array([None if v is None else json.dumps(v) for v in values])
+    return pa.table(columns)
+
+
+def _parse_ndjson(blob: bytes, schema: pa.Schema | None, longest: int) -> pa.Table:
+    read_options = pa_json.ReadOptions(block_size=max(1 << 20, 2 * longest + 16))
+    parse = pa_json.ParseOptions(explicit_schema=schema, unexpected_field_behavior="infer")
+    table = pa_json.read_json(pa.BufferReader(blob), read_options=read_options, parse_options=parse)
+    # Inference turns ISO-looking strings into timestamps: read those fields back as strings.
+    known = set(schema.names) if schema is not None else set()
+    stamped = [f for f in table.schema if pa.types.is_timestamp(f.type) and f.name not in known]
+    if stamped:
+        fields = list(schema) if schema is not None else []
+        fields += [pa.field(f.name, pa.string()) for f in stamped]
+        parse = pa_json.ParseOptions(
+            explicit_schema=pa.schema(fields), unexpected_field_behavior="infer"
+        )
+        table = pa_json.read_json(
+            pa.BufferReader(blob), read_options=read_options, parse_options=parse
+        )
+    return table
+
+
+def payload_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | None) -> pa.Table:
+    """The JSON payloads of one channel as an Arrow table, one row per message, file order."""
+    count = sum(len(block.start) for block in blocks)
+    if count == 0:
+        schema = arrow_schema(json_schema)
+        return schema.empty_table() if schema is not None else pa.table({})
+    blob, terminated, longest = _join_payloads(blocks)
+    if terminated:
+        for schema in (arrow_schema(json_schema), None):
+            try:
+                table = _parse_ndjson(blob, schema, longest)
+            except (pa.ArrowInvalid, pa.ArrowTypeError):
+                continue
+            if table.num_rows == count:
+                return table
+    pieces: list[bytes] = []
+    for block in blocks:
+        pieces.extend(
+            block.buf[s:e] for s, e in zip(block.start.tolist(), block.end.tolist(), strict=True)
+        )
+    return _slow_table(pieces)
+
+
+def _flatten(table: pa.Table) -> pa.Table:
+    """Nested objects become ``parent.child`` columns, recursively."""
+    while any(pa.types.is_struct(column.type) for column in table.columns):
+        table = table.flatten()
+    return table
+
+
+def _to_pandas(column: pa.ChunkedArray) -> Any:
+    """A column with a pandas type that says what it holds (nullable where it has nulls)."""
+    kind = column.type
+    if pa.types.is_integer(kind):
+        if column.null_count:
+            return column.to_pandas(types_mapper={kind: pd.Int64Dtype()}.get).array
+        return column.to_numpy().astype(np.int64, copy=False)
+    if pa.types.is_boolean(kind):
+        if column.null_count:
+            return column.to_pandas(types_mapper={kind: pd.BooleanDtype()}.get).array
+        return column.to_numpy()
+    if pa.types.is_floating(kind):
+        return column.to_numpy().astype(np.float64, copy=False)
+    if pa.types.is_null(kind):
+        return np.full(len(column), None, dtype=object)
+    return column.to_pandas().array
+
+
+def channel_frame(
+    blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | None, encoding: str
+) -> pd.DataFrame:
+    """One channel as a DataFrame: time index, payload columns, then the meta columns."""
+    log_time = _concat([block.log_time for block in blocks])
+    publish = _concat([block.publish_time for block in blocks])
+    sequence = _concat([block.sequence for block in blocks])
+    if encoding == "json":
+        table = _flatten(payload_table(blocks, json_schema))
+    else:
+        raw = [
+            block.buf[s:e]
+            for block in blocks
+            for s, e in zip(block.start.tolist(), block.end.tolist(), strict=True)
+        ]
+        table = pa.table({"data": pa.array(raw, type=pa.binary())})
+    order: np.ndarray | None = None
+    if len(log_time) > 1 and np.any(np.diff(log_time) < 0):
+        order = np.argsort(log_time, kind="stable")
+        table = table.take(pa.array(order))
+        log_time, publish, sequence = log_time[order], publish[order], sequence[order]
+    columns: dict[str, Any] = {}
+    for name, column in zip(table.column_names, table.columns, strict=True):
+        key = name if name not in META_COLUMNS else f"payload.{name}"
+        columns[key] = _to_pandas(column)
+    columns["log_time_ns"] = log_time
+    columns["publish_time_ns"] = publish
+    columns["sequence"] = sequence
+    index = pd.DatetimeIndex(log_time.view("datetime64[ns]"), name=INDEX_NAME).tz_localize("UTC")
+    return pd.DataFrame(columns, index=index, copy=False)
+
+
+def _concat(parts: list[np.ndarray]) -> np.ndarray:
+    if not parts:
+        return np.empty(0, dtype=np.int64)
+    return np.concatenate(parts).astype(np.int64)
