@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import math
 import re
+import termios
 import time
 from collections.abc import Callable
 from typing import Protocol
@@ -89,7 +90,7 @@ class SerialScale:
                 )
             try:
                 chunk = self._port.read(max(1, self._port.in_waiting))
-            except (serial.SerialException, OSError) as err:
+            except (serial.SerialException, OSError, termios.error) as err:
                 raise DeviceError(f"the scale on {self.url} disconnected: {err}") from err
             self._buffer.extend(chunk)
 
@@ -122,7 +123,7 @@ class SerialScale:
 
         try:
             self._port.reset_input_buffer()
-        except (serial.SerialException, OSError) as err:
+        except (serial.SerialException, OSError, termios.error) as err:
             raise DeviceError(f"the scale on {self.url} disconnected: {err}") from err
         self._buffer.clear()
         self._read_line(self.silence_timeout_s)  # the line under way when we flushed

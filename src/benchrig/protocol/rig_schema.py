@@ -14,6 +14,7 @@ from pydantic import Field, field_validator, model_validator
 from benchrig.model import LINK_NAMES
 from benchrig.protocol.quantities import (
     Angle,
+    AngularVelocity,
     Current,
     Duration,
     Force,
@@ -138,6 +139,9 @@ class RigLimitsSpec(StrictModel):
     condition_number_max: float = Field(10.0, gt=1.0, description="Poses above this are refused.")
     foot_force_max: Force = Field(250.0, gt=0.0, description="Predicted or measured foot force.")
     pose_tolerance: Angle = Field(0.05, gt=0.0, description="Joint error accepted after a pose.")
+    joint_speed_max: AngularVelocity = Field(
+        3.0, gt=0.0, description="Trajectories are slowed so no joint turns faster than this."
+    )
 
 
 class Rig(StrictModel):

@@ -145,8 +145,10 @@ class StepExecutor:
         burst = count - history[0][1]
         limit = self.bench.rig.can.error_frames_max
         if burst >= limit:
-            raise DeviceError(f"CAN bus fault: {burst} error frames within {ERROR_WINDOW_S:g} s "
-                              f"(limit {limit}); check wiring, termination and bitrate")
+            raise DeviceError(
+                f"CAN bus fault: {burst} error frames within {ERROR_WINDOW_S:g} s "
+                f"(limit {limit}); check wiring, termination and bitrate"
+            )
 
     # -- entry ----------------------------------------------------------------------------------
 
@@ -218,6 +220,16 @@ class StepExecutor:
         start = (float(here.foot[0]), float(here.foot[1]))
         line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
         if not line.feasible:
+            return None
+        # Near a singularity a modest foot speed is a fast joint: slow the whole line down.
+        limit = self.bench.rig.limits.joint_speed_max
+        for _ in range(3):
+            fastest = float(max(np.abs(line.q_a_dot).max(), np.abs(line.q_d_dot).max()))
+            if fastest <= limit:
+                break
+            speed *= 0.95 * limit / fastest
+            line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
+        else:
             return None
         q_a, q_d = _unwrap_to(line.q_a, q_now["A"]), _unwrap_to(line.q_d, q_now["D"])
         same_mode = abs(q_a[0] - q_now["A"]) < 0.05 and abs(q_d[0] - q_now["D"]) < 0.05

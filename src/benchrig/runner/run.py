@@ -201,7 +201,8 @@ def run_plan(
         simulated=rig.model.simulated,
     )
     sink = _Tee(recorder, options.extra_sinks)
-    outcome, reason, tb, exit_code, done = "completed", "all steps done", None, 0, 0
+    outcome, reason, tb, exit_code = "completed", "all steps done", None, 0
+    progress = {"done": 0}
     session: RigSession | None = None
     frames: int | None = None
     try:
@@ -211,7 +212,7 @@ def run_plan(
                 options.on_session(session)
             if options.on_started is not None:
                 options.on_started(run_dir, rig.model.simulated)
-            done = _execute(plan, session.bench, sink, session.ask, options)
+            _execute(plan, session.bench, sink, session.ask, options, progress)
     except (KeyboardInterrupt, RunInterrupted) as err:
         outcome, exit_code = "interrupted", 130
         reason = (
@@ -252,7 +253,7 @@ def run_plan(
         except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
             log.error("closing the log %s failed: %s", log_path, err)
     return RunResult(
-        run_dir, log_path, outcome, reason, exit_code, done, rig.model.simulated, frames
+        run_dir, log_path, outcome, reason, exit_code, progress["done"], rig.model.simulated, frames
     )
 
 
@@ -265,29 +266,32 @@ def _close_quietly(session: RigSession) -> str | None:
     return None
 
 
-def _execute(plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions) -> int:
-    """Enable, stream, run every step, and stop safely; returns the number of steps done."""
+def _execute(
+    plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions, progress: dict[str, int]
+) -> None:
+    """Enable, stream, run every step, and stop safely; counts finished steps in ``progress``."""
     for motor in bench.motors.values():
         motor.enable()
+
     def event(level: str, message: str) -> None:
         sink.write("/run/event", {"level": level, "source": "streamer", "message": message})
 
     missed_max = min(spec.missed_replies_max for spec in bench.rig.motors.values())
-    streamer = Streamer(bench.motors, plan.control_rate_hz, missed_replies_max=missed_max,
-                        on_event=event)
+    streamer = Streamer(
+        bench.motors, plan.control_rate_hz, missed_replies_max=missed_max, on_event=event
+    )
     executor = StepExecutor(plan, bench, streamer, sink, ask)
     streamer.interlock = executor.check_interlock
     kp, kd = executor._gains("pose")
     here = {m: bench.motors[m].state.position_rad for m in MOTORS}  # type: ignore[union-attr]
     streamer.set_program(HoldPosition(here, kp, kd))
     streamer.start()
-    done = 0
     try:
         for step in plan.steps:
             if options.on_step is not None:
                 options.on_step(step)
             executor.run(step)
-            done += 1
+            progress["done"] += 1
         _ramp_down(streamer, executor)
     except (KeyboardInterrupt, RunInterrupted):
         # A second Ctrl-C during the ramp lands here: straight to the safe state below.
@@ -300,17 +304,20 @@ def _execute(plan: Plan, bench: Bench, sink: Any, ask: Ask, options: RunOptions)
             with contextlib.suppress(BenchrigError):  # a silent motor has no reply to wait for
                 motor.disable(wait=True)
     streamer.check()
-    return done
 
 
 def _ramp_down(streamer: Streamer, executor: StepExecutor) -> None:
     """Bring the currents to zero over a short ramp (if any flows), then the caller disables."""
-    if not streamer.running or all(abs(v) < 1e-12 for v in executor.motor_current_a.values()):
+    program = streamer.current_program()
+    if isinstance(program, CurrentRamp):  # mid-ramp: start from where the ramp is now
+        t = streamer.program_time_s()
+        present = {m: program.current_a(m, t) for m in MOTORS}
+    else:
+        present = dict(executor.motor_current_a)
+    if not streamer.running or all(abs(v) < 1e-12 for v in present.values()):
         return
     kt = {m: executor._spec(m).torque_constant for m in MOTORS}
     _, kd = executor._gains("hold")
-    streamer.set_program(
-        CurrentRamp(dict(executor.motor_current_a), {"A": 0.0, "D": 0.0}, GRACEFUL_RAMP_S, kt, kd)
-    )
+    streamer.set_program(CurrentRamp(present, {"A": 0.0, "D": 0.0}, GRACEFUL_RAMP_S, kt, kd))
     streamer.wait_program_done()
     executor.motor_current_a = {"A": 0.0, "D": 0.0}
