@@ -40,8 +40,13 @@ def _last_frame_is_off(twin) -> None:
 
 def _ramp_torques(twin) -> np.ndarray:
     """|torque| of the current-mode commands (kp = 0, kd > 0) the motor received, in order."""
-    return np.array([abs(f.fields["torque_nm"]) for f in twin.received
-                     if f.kind == "command" and f.fields["kp"] == 0 and f.fields["kd"] > 0])
+    return np.array(
+        [
+            abs(f.fields["torque_nm"])
+            for f in twin.received
+            if f.kind == "command" and f.fields["kp"] == 0 and f.fields["kd"] > 0
+        ]
+    )
 
 
 def _ended(run) -> dict:
