@@ -81,7 +81,7 @@ def run(quick: bool = False) -> dict[str, object]:
             try:
                 log = open_log(result.log_path)
                 log.table("/can/tx")
-            except Exception as err:  # noqa: BLE001 - counted, that is the point
+            except Exception as err:
                 unreadable += 1
                 problems.append(f"run {i} {faults}: log unreadable: {err}")
             shutil.rmtree(result.run_dir, ignore_errors=True)

@@ -1,9 +1,95 @@
-"""Commands of this module are registered on the root app (work in progress)."""
+"""`benchrig report LOG... [--out DIR]`: judge run logs against the model, write the report.
+
+Thin: the work is in ``benchrig.report`` (imported inside the command so ``benchrig --help``
+stays fast). Exit code 0 when every expectation passes, 1 when one fails or a run did not
+complete, 2 for a log that cannot be read (``LogError`` mapped by ``benchrig.cli.main``).
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import typer
+
+from benchrig.cli.output import console
+
+if TYPE_CHECKING:
+    from benchrig.report import ReportResult
+
+_LOGS_ARG = typer.Argument(..., help="Run logs (.mcap); several give a trend.", show_default=False)
+_OUT_OPT = typer.Option(
+    None, "--out", "-o", help="Folder for the report files; default: the first log's folder."
+)
+
+_COLOURS = {
+    "PASS": "green",
+    "MARGINAL": "yellow",
+    "FAIL": "red",
+    "SKIPPED": "dim",
+    "ABORTED": "magenta",
+    "pass": "green",
+    "fail": "red",
+    "aborted": "magenta",
+}
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add `report` to the root app."""
+    app.command("report")(report_cmd)
+
+
+def print_summary(result: ReportResult) -> None:
+    """The console summary of a written report: one row per configuration, the outcome, the
+    files (also used by ``benchrig run`` after its report)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    several = len(result.report.runs) > 1
+    table = Table(title="report", title_justify="left")
+    if several:
+        table.add_column("run")
+    for name, justify in (
+        ("configuration", "left"),
+        ("verdict", "left"),
+        ("measured", "right"),
+        ("predicted", "right"),
+        ("difference", "right"),
+        ("tolerance", "right"),
+    ):
+        table.add_column(name, justify=justify)  # type: ignore[arg-type]
+    for row in result.rows:
+        cells = [
+            escape(row.configuration),
+            f"[{_COLOURS.get(row.verdict, 'white')}]{row.verdict}[/]",
+            row.measured,
+            row.predicted,
+            row.difference,
+            row.tolerance,
+        ]
+        table.add_row(*([escape(row.run)] if several else []), *cells)
+    console.print(table)
+    for run in result.report.runs:
+        if run.run_outcome != "completed":
+            prefix = f"{escape(run.label)}: " if several else ""
+            console.print(
+                f"[magenta]{prefix}run {escape(run.run_outcome)}[/]: {escape(run.run_reason)}"
+            )
+        for warning in (*run.integrity, *run.warnings):
+            console.print(f"[yellow]warning:[/] {escape(warning)}")
+    outcome = result.outcome.value
+    line = f"[bold {_COLOURS[outcome]}]{outcome.upper()}[/]"
+    failed = result.failed_configurations
+    if failed:
+        line += f": configurations failed: {escape(', '.join(dict.fromkeys(failed)))}"
+    console.print(line)
+    console.print(f"report: {escape(str(result.paths.html))}")
+
+
+def report_cmd(logs: list[Path] = _LOGS_ARG, out: Path | None = _OUT_OPT) -> None:
+    """Judge run logs against the model; write HTML, Markdown, JSON and JUnit XML."""
+    from benchrig.report import report_logs
+
+    result = report_logs(logs, out)
+    print_summary(result)
+    raise typer.Exit(result.exit_code)
