@@ -80,7 +80,7 @@ def test_a_motor_that_goes_silent_aborts_safely(run_on_twin):
     run = run_on_twin("one_pull.yaml", faults=["motor_silent=A@1.0"])
     assert run.result.outcome == "aborted"
     assert run.result.exit_code == 3
-    assert "motor A stopped answering" in run.result.reason
+    assert "motor A (CAN ID 104, mit-v3) stopped answering" in run.result.reason
     lifecycle = run.log.table("/run/lifecycle")
     ended = lifecycle[lifecycle["event"] == "ended"].iloc[0]
     assert ended["outcome"] == "aborted"
@@ -92,3 +92,42 @@ def test_a_motor_that_goes_silent_aborts_safely(run_on_twin):
         last = after[-1]
         assert last.fields["kp"] == 0 and last.fields["kd"] == 0
         assert abs(last.fields["torque_nm"]) < 0.01
+
+
+def test_a_legacy_firmware_rig_runs_and_ends_with_exit_motor_mode(tmp_path):
+    from importlib import resources
+
+    from benchrig.protocol import load_protocol, load_rig
+    from benchrig.protocol.planner import make_plan
+    from benchrig.runner import RunOptions, run_plan
+
+    text = resources.files("benchrig.data").joinpath("sim-rig.yaml").read_text()
+    rig_path = tmp_path / "legacy-rig.yaml"
+    rig_path.write_text(text.replace("protocol: mit-v3", "protocol: mit-legacy"))
+    protocol, rig = load_protocol(FIXTURES / "one_pull.yaml"), load_rig(rig_path)
+    seen = {}
+    result = run_plan(make_plan(protocol, rig), protocol, rig, lambda t, a: "yes", RunOptions(
+        out_dir=tmp_path, on_session=lambda s: seen.setdefault("sim", s.sim)))
+    assert result.outcome == "completed", result.reason
+    for twin in seen["sim"].twins.values():
+        kinds = [f.kind for f in twin.received]
+        assert kinds[:2] == ["command", "enter"]  # zero command, then enter motor mode
+        assert kinds[-1] == "exit"  # the last word: exit motor mode
+        assert not seen["sim"].world.joints[twin.joint].active
+
+
+def test_replay_tells_the_same_story_as_the_run(one_pull_run, run_cli):
+    import json
+
+    from benchrig.record import describe
+
+    story = describe(one_pull_run.log)
+    result = one_pull_run.result
+    assert story["run"]["outcome"] == result.outcome
+    assert story["run"]["reason"] == result.reason
+    assert story["run"]["exit_code"] == result.exit_code
+    assert story["run"]["simulated"] is True
+    assert len(story["steps"]) == result.steps_done == len(one_pull_run.plan.steps)
+    cli = run_cli("replay", str(result.log_path), "--json")
+    assert cli.exit_code == 0, cli.stderr
+    assert json.loads(cli.stdout)["run"] == story["run"]

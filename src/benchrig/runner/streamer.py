@@ -166,9 +166,14 @@ class Streamer:
         self.missed[name] += 1
         self.missed_total[name] += 1
         if self.missed[name] >= self.missed_replies_max:
+            motor = self.motors[name]
+            age = motor.reply_age_s()
+            since = "it never answered" if age is None else f"last reply {age:.3f} s ago"
             raise DeviceTimeout(
-                f"motor {name} stopped answering: {self.missed[name]} commands in a row without "
-                f"a reply ({err})"
+                f"motor {name} (CAN ID {motor.motor_id}, {motor.protocol}) stopped answering: "
+                f"{self.missed[name]} commands in a row got no reply within "
+                f"{motor.reply_timeout_s * 1000:.0f} ms ({since}); check power, wiring, CAN ID, "
+                "bitrate and the protocol variant"
             ) from err
         if self._on_event is not None and self.missed[name] == 1:
             self._on_event("warning", f"motor {name}: a command got no reply in time ({err})")
