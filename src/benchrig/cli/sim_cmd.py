@@ -126,7 +126,7 @@ def point_cmd(
     jac = jacobian(geometry, state)
     forces = max_force_per_nm(jac)
     kappa = float(condition_number(jac))
-    result = {
+    result: dict[str, Any] = {
         "reachable": bool(state.reachable),
         "usable": bool(state.usable),
         "q_rad": {k: float(getattr(state, f"q_{k.lower()}")) for k in "ABCD"},
@@ -200,7 +200,7 @@ def stance_cmd(
     ceiling = kappa_max if kappa_max else None
     stance = best_stance(geometry, stride_mm / 1000.0, resolution_mm / 1000.0, kappa_max=ceiling)
     start_force = max_force_per_nm(jacobian(geometry, stance.start))
-    result = {
+    result: dict[str, Any] = {
         "configuration": config,
         "lengths_m": _lengths_dict(geometry),
         "stride_m": stance.stride_m,

@@ -30,7 +30,8 @@ def foot_force(jac: FloatArray, tau_a: ArrayLike, tau_d: ArrayLike) -> FloatArra
 def joint_torques(jac: FloatArray, force: ArrayLike) -> FloatArray:
     """tau = J^T F, shape (..., 2) in N·m, for a foot force (..., 2) in N."""
     f = np.asarray(force, dtype=np.float64)
-    return np.einsum("...ji,...j->...i", jac, f)
+    torques: FloatArray = np.einsum("...ji,...j->...i", jac, f)
+    return torques
 
 
 @dataclass(frozen=True)

@@ -176,7 +176,7 @@ class Planner:
         for link, length in lengths.as_dict().items():
             if math.isclose(length, getattr(current, link), abs_tol=1e-9) and link not in axes:
                 continue
-            axis = axes.get(link)  # type: ignore[call-overload]
+            axis = axes.get(link)
             if axis is not None and not isinstance(config.setup, SetupPrompt):
                 low, high = axis.travel
                 if not low - 1e-9 <= length <= high + 1e-9:
@@ -244,7 +244,7 @@ class Planner:
         axes = self.rig.stage.axes if self.rig.stage else {}
         duration = 0.0
         for link, target_mm in config.axis_moves_mm.items():
-            axis = axes[link]  # type: ignore[index]
+            axis = axes[link]
             now_mm = getattr(state.lengths, link) * 1000.0
             duration += abs(target_mm - now_mm) / (axis.speed * 1000.0)
         prompt = None
@@ -380,7 +380,7 @@ class Planner:
             }
             source = "stance_start"
         else:
-            foot = step.foot  # type: ignore[assignment]
+            foot = step.foot
             source = "foot"
         pose = self._solve_pose(foot, step.mode, state.lengths, path, source, stance_info, name)
         if pose is None:

@@ -127,9 +127,17 @@ class AxisSpec(StrictModel):
 class StageSpec(StrictModel):
     """The ESP32 driving the ground-link stage and the capstans (one serial line protocol)."""
 
+    @field_validator("axes")
+    @classmethod
+    def _known_axes(cls, value: dict[str, AxisSpec]) -> dict[str, AxisSpec]:
+        unknown = [a for a in value if a not in ("N", "B", "C")]
+        if unknown:
+            raise ValueError(f"unknown axis {unknown[0]!r}: axes are N (stage), B and C (capstans)")
+        return value
+
     port: str = Field(description="Serial port or pyserial URL.")
     baudrate: int = Field(115200, gt=0)
-    axes: dict[Literal["N", "B", "C"], AxisSpec] = Field(min_length=1)
+    axes: dict[str, AxisSpec] = Field(min_length=1, description="Axes N, B, C by link.")
     timeout: Duration = Field(30.0, gt=0.0, description="A move taking longer is a fault.")
 
 
@@ -152,7 +160,7 @@ class Rig(StrictModel):
     simulated: bool = Field(False, description="True for the built-in twin rig.")
     can: CanBusSpec
     control_rate: Frequency = Field(500.0, ge=10.0, le=2000.0, description="Command loop rate.")
-    motors: dict[Literal["A", "D"], MotorSpec]
+    motors: dict[str, MotorSpec] = Field(description="Motors A and D by name.")
     scale: ScaleSpec
     stage: StageSpec | None = None
     clamp: Literal["prompt", "actuator"] = "prompt"
@@ -166,6 +174,9 @@ class Rig(StrictModel):
     @field_validator("motors")
     @classmethod
     def _both_motors(cls, value: dict[str, MotorSpec]) -> dict[str, MotorSpec]:
+        unknown = [m for m in value if m not in ("A", "D")]
+        if unknown:
+            raise ValueError(f"unknown motor {unknown[0]!r}: the motors are A and D")
         missing = [m for m in ("A", "D") if m not in value]
         if missing:
             raise ValueError(f"motors A and D are both required; missing {', '.join(missing)}")

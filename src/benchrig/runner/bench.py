@@ -11,7 +11,7 @@ import contextlib
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from benchrig.devices import (
     Ak60Motor,
@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 Ask = Callable[[str, "str | None"], str]
 
 
-class Sink:
+class Sink(Protocol):
     """Where the bench's live data goes: the recorder's ``write``/``write_can`` duck type."""
 
     def write(self, topic: str, message: dict[str, Any], log_time_ns: int | None = None) -> None:

@@ -408,7 +408,8 @@ def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
     """``q`` made continuous and shifted by whole turns so its first sample is nearest
     ``reference``."""
     q = np.unwrap(q)
-    return q + 2.0 * np.pi * np.round((reference - q[0]) / (2.0 * np.pi))
+    shifted: np.ndarray = q + 2.0 * np.pi * np.round((reference - q[0]) / (2.0 * np.pi))
+    return shifted
 
 
 def _joint_move(

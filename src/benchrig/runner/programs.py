@@ -48,7 +48,10 @@ class Setpoint:
 class Program(Protocol):
     """Commands for each motor as a function of the time since the program started."""
 
-    duration_s: float
+    @property
+    def duration_s(self) -> float:
+        """How long the program runs before it keeps its final value (s)."""
+        ...
 
     def setpoint(self, motor: str, t_s: float) -> Setpoint:
         """The command for ``motor`` at ``t_s`` (s since start; past the end: the final one)."""
