@@ -171,12 +171,27 @@ def monitor_cmd(
     protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
     duration_s: float | None = typer.Option(None, "--duration", help="Stop after this many s."),
     json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
+    rig: Path | None = typer.Option(
+        None, "--rig", "-r", help="Take interface, channel, bitrate and protocol from a rig file."
+    ),
 ) -> None:
     """Show the live bus decoded (Ctrl-C to stop)."""
     from benchrig.devices import check_protocol, open_bus
 
-    check_protocol(protocol)
     kwargs: dict[str, Any] = {}
+    if rig is not None:
+        from benchrig.errors import RigError
+        from benchrig.protocol import load_rig
+
+        spec = load_rig(rig).model
+        if spec.simulated:
+            raise RigError(
+                f"{rig}: the simulated rig's bus lives inside a run; monitor a hardware rig"
+            )
+        interface, channel, bitrate = spec.can.interface, str(spec.can.channel), spec.can.bitrate
+        kwargs = dict(spec.can.options)
+        protocol = next(iter(spec.motors.values())).protocol
+    check_protocol(protocol)
     bus = open_bus(interface, channel, bitrate if interface != "virtual" else None, **kwargs)
     try:
         count = monitor(
