@@ -1,0 +1,116 @@
+"""Entry points: build a report from logs, write it, and the one ``benchrig run`` calls."""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchrig.errors import InputError
+from benchrig.report.analysis import analyse_run
+from benchrig.report.results import Outcome, Report
+from benchrig.report.source import read_run
+from benchrig.report.text import force, percent
+from benchrig.report.trend import trends
+from benchrig.report.writer import ReportPaths, write_report
+
+
+def _labels(paths: Sequence[Path]) -> list[str]:
+    """The file name of each log, with its folder where two logs share a name."""
+    names = Counter(p.name for p in paths)
+    labels = [p.name if names[p.name] == 1 else f"{p.parent.name}/{p.name}" for p in paths]
+    seen: Counter[str] = Counter()
+    out = []
+    for label in labels:
+        seen[label] += 1
+        out.append(label if seen[label] == 1 else f"{label} ({seen[label]})")
+    return out
+
+
+def build_report(log_paths: Sequence[str | os.PathLike[str]]) -> Report:
+    """Analyse every log (``LogError`` for one that cannot be read) and the trends across them."""
+    if not log_paths:
+        raise InputError("no log given: name one or more .mcap run logs")
+    paths = [Path(p) for p in log_paths]
+    runs = tuple(
+        analyse_run(read_run(path), label)
+        for path, label in zip(paths, _labels(paths), strict=True)
+    )
+    return Report(runs, trends(runs))
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    """One line of the console summary."""
+
+    run: str
+    configuration: str
+    verdict: str
+    measured: str
+    predicted: str
+    difference: str
+    tolerance: str
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What a caller needs after writing a report: outcome, exit code, files, console rows."""
+
+    outcome: Outcome
+    exit_code: int
+    paths: ReportPaths
+    rows: tuple[SummaryRow, ...]
+    report: Report
+
+    @property
+    def failed_configurations(self) -> tuple[str, ...]:
+        """Names of the configurations that FAILed (every run)."""
+        return tuple(
+            c.name for run in self.report.runs for c in run.configurations if c.verdict.failed
+        )
+
+
+def summary_rows(report: Report) -> tuple[SummaryRow, ...]:
+    """One row per run and configuration, formatted for a console table."""
+    rows = []
+    for run in report.runs:
+        for c in run.configurations:
+            measured = force(c.measured.mean)
+            if c.measured.half_width is not None:
+                measured = f"{c.measured.mean:.1f} ± {c.measured.half_width:.1f} N"
+            difference = force(c.difference_n)
+            if c.difference_n is not None:
+                difference = f"{c.difference_n:+.1f} N ({percent(c.relative_error)})"
+            rows.append(
+                SummaryRow(
+                    run.label,
+                    c.name,
+                    c.verdict.value,
+                    measured,
+                    force(c.predicted.mean),
+                    difference,
+                    force(c.limit_n),
+                )
+            )
+    return tuple(rows)
+
+
+def report_logs(
+    log_paths: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str] | None = None
+) -> ReportResult:
+    """Build the report of ``log_paths`` and write it to ``out_dir`` (default: the folder of the
+    first log). Raises ``LogError``/``InputError`` (exit code 2) for an unreadable log."""
+    report = build_report(log_paths)
+    folder = Path(out_dir) if out_dir is not None else Path(log_paths[0]).parent
+    paths = write_report(report, folder)
+    return ReportResult(report.outcome, report.exit_code, paths, summary_rows(report), report)
+
+
+def report_for_run(
+    log_path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None
+) -> ReportResult:
+    """The report ``benchrig run`` writes at the end of a run, from the log it has just closed
+    (byte-identical to ``benchrig report LOG`` on the same log)."""
+    return report_logs([log_path], out_dir)

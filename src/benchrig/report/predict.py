@@ -1,0 +1,111 @@
+"""The model's prediction recomputed from what the motors reported: F = J^-T(q) tau.
+
+q comes from the reported motor positions through the rig calibration, tau from the reported
+currents times the torque constant, in the link frame (tau_link = direction * tau_motor); the
+crane scale reads the cable tension max(scale_sign * F_x, 0) (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from benchrig.model import (
+    LinkLengths,
+    condition_number,
+    foot_force,
+    forward_kinematics,
+    jacobian,
+)
+from benchrig.report.source import MOTORS, RigModel
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MotorSamples:
+    """Paired motor states: for each state of A, the latest state of D at or before it."""
+
+    time_ns: np.ndarray
+    position_rad: dict[str, FloatArray]
+    current_a: dict[str, FloatArray]
+
+    def __len__(self) -> int:
+        return len(self.time_ns)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Per paired state: link angles, link torques and the predicted forces."""
+
+    q_rad: dict[str, FloatArray]
+    tau_nm: dict[str, FloatArray]
+    fx_n: FloatArray
+    fy_n: FloatArray
+    scale_n: FloatArray
+    condition: FloatArray
+
+
+def _columns(frame: pd.DataFrame) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    times = frame["log_time_ns"].to_numpy(dtype=np.int64)
+    position = frame["position_rad"].to_numpy(dtype=np.float64, na_value=np.nan)
+    current = frame["current_a"].to_numpy(dtype=np.float64, na_value=np.nan)
+    return times, position, current
+
+
+def pair_states(
+    frames: dict[str, pd.DataFrame], start_ns: int | None = None, end_ns: int | None = None
+) -> MotorSamples:
+    """States of motor A inside [start_ns, end_ns], each with the latest state of D at or before
+    it (or D's first state, if none is before); empty when either motor has no state."""
+    t_a, p_a, i_a = _columns(frames["A"])
+    t_d, p_d, i_d = _columns(frames["D"])
+    lo = 0 if start_ns is None else int(np.searchsorted(t_a, start_ns, side="left"))
+    hi = len(t_a) if end_ns is None else int(np.searchsorted(t_a, end_ns, side="right"))
+    if hi <= lo or len(t_d) == 0:
+        empty = np.empty(0)
+        return MotorSamples(
+            np.empty(0, dtype=np.int64), {"A": empty, "D": empty}, {"A": empty, "D": empty}
+        )
+    times = t_a[lo:hi]
+    j = np.clip(np.searchsorted(t_d, times, side="right") - 1, 0, len(t_d) - 1)
+    return MotorSamples(times, {"A": p_a[lo:hi], "D": p_d[j]}, {"A": i_a[lo:hi], "D": i_d[j]})
+
+
+def states_at(frames: dict[str, pd.DataFrame], times_ns: np.ndarray) -> MotorSamples:
+    """The latest state of each motor at or before each of ``times_ns`` (the first if none)."""
+    position: dict[str, FloatArray] = {}
+    current: dict[str, FloatArray] = {}
+    for motor in MOTORS:
+        t, p, i = _columns(frames[motor])
+        if len(t) == 0:
+            nan = np.full(len(times_ns), np.nan)
+            position[motor], current[motor] = nan, nan
+            continue
+        j = np.clip(np.searchsorted(t, times_ns, side="right") - 1, 0, len(t) - 1)
+        position[motor], current[motor] = p[j], i[j]
+    return MotorSamples(np.asarray(times_ns, dtype=np.int64), position, current)
+
+
+def predict(
+    lengths: LinkLengths, rig: RigModel, states: MotorSamples, branch: str = "down"
+) -> Prediction:
+    """F = J^-T(q) tau for every paired state, and the scale reading it implies."""
+    q = {m: rig.calibration[m].link_angle(states.position_rad[m]) for m in MOTORS}
+    tau = {
+        m: rig.calibration[m].direction * states.current_a[m] * rig.torque_constant_nm_per_a[m]
+        for m in MOTORS
+    }
+    if len(states) == 0:
+        empty = np.empty(0)
+        return Prediction(q, tau, empty, empty, empty, empty)
+    leg = forward_kinematics(lengths, q["A"], q["D"], branch)
+    jac = jacobian(lengths, leg)
+    force = foot_force(jac, tau["A"], tau["D"])
+    fx, fy = force[..., 0], force[..., 1]
+    with np.errstate(invalid="ignore"):
+        scale = np.where(np.isfinite(fx), np.maximum(rig.scale_sign * fx, 0.0), np.nan)
+    return Prediction(q, tau, fx, fy, scale, condition_number(jac))

@@ -1,0 +1,105 @@
+"""JUnit XML (``report.junit.xml``): one test suite per run, one test case per expectation.
+
+Test-case names are the rule without this run's numbers (so CI systems track the same test
+across runs); the numbers are in the failure message and ``system-out``. FAIL is a
+``<failure>``, ABORTED an ``<error>``, SKIPPED ``<skipped>``; MARGINAL passes and says so.
+"""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+
+from benchrig.report.results import ConfigurationResult, Report, RunReport
+from benchrig.report.text import iso_utc
+from benchrig.report.verdict import Verdict
+
+#: Characters XML 1.0 cannot hold at all (ElementTree would write them and break the file).
+_INVALID_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")
+
+
+def _clean(value: object) -> str:
+    return _INVALID_XML.sub("\ufffd", str(value))
+
+
+def _seconds(value: float) -> str:
+    return f"{max(value, 0.0):.3f}"
+
+
+def _classname(run: RunReport, config: ConfigurationResult) -> str:
+    return _clean(f"benchrig.{run.protocol}.{config.name}")
+
+
+def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult) -> None:
+    case = ET.SubElement(
+        suite,
+        "testcase",
+        {
+            "classname": _classname(run, config),
+            "name": _clean(f"{config.name}: {config.tolerance.rule_text()}"),
+            "time": _seconds(config.duration_s),
+        },
+    )
+    words = _clean(f"{config.verdict.value}: {config.expectation}: {config.finding}")
+    if config.verdict is Verdict.FAIL:
+        failure = ET.SubElement(case, "failure", {"message": words, "type": "FAIL"})
+        failure.text = words
+    elif config.verdict is Verdict.ABORTED:
+        error = ET.SubElement(case, "error", {"message": words, "type": "ABORTED"})
+        error.text = words
+    elif config.verdict is Verdict.SKIPPED:
+        ET.SubElement(case, "skipped", {"message": words})
+    out = ET.SubElement(case, "system-out")
+    out.text = words
+
+
+def _suite(root: ET.Element, run: RunReport) -> dict[str, int]:
+    configs = run.configurations
+    counts = {
+        "tests": len(configs),
+        "failures": run.count(Verdict.FAIL),
+        "errors": run.count(Verdict.ABORTED),
+        "skipped": run.count(Verdict.SKIPPED),
+    }
+    suite = ET.SubElement(
+        root,
+        "testsuite",
+        {
+            "name": _clean(f"{run.protocol} ({run.label})"),
+            **{k: str(v) for k, v in counts.items()},
+            "time": _seconds(run.duration_s),
+            "timestamp": iso_utc(run.start_ns).removesuffix("Z") if run.start_ns else "",
+        },
+    )
+    properties = ET.SubElement(suite, "properties")
+    for name, value in (
+        ("log", run.log_name),
+        ("log_sha256", run.sha256),
+        ("rig", run.rig),
+        ("simulated", "true" if run.simulated else "false"),
+        ("run_outcome", run.run_outcome),
+        ("run_reason", run.run_reason),
+        ("outcome", run.outcome.value),
+    ):
+        ET.SubElement(properties, "property", {"name": name, "value": _clean(value)})
+    for config in configs:
+        _case(suite, run, config)
+    if run.warnings or run.integrity:
+        err = ET.SubElement(suite, "system-err")
+        err.text = _clean("\n".join([*run.integrity, *run.warnings]))
+    return counts
+
+
+def render_junit(report: Report) -> bytes:
+    """``report.junit.xml`` as UTF-8 bytes with an XML declaration."""
+    root = ET.Element("testsuites", {"name": "benchrig report"})
+    totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
+    for run in report.runs:
+        for key, value in _suite(root, run).items():
+            totals[key] += value
+    for key, value in totals.items():
+        root.set(key, str(value))
+    root.set("time", _seconds(sum(run.duration_s for run in report.runs)))
+    ET.indent(root, space="  ")
+    body = ET.tostring(root, encoding="unicode")
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n").encode("utf-8")

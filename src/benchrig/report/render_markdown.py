@@ -1,0 +1,165 @@
+"""The Markdown summary (``report.md``): outcome, one table per run, ratios, warnings, trends.
+
+Every string that comes from a protocol or a log is escaped: Markdown punctuation is
+backslash-escaped and ``<``, ``>``, ``&`` become entities, so a hostile configuration name can
+neither break a table nor inject HTML into a renderer that allows it.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+from benchrig.report import text
+from benchrig.report.results import Report, RunReport, Trend
+
+_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
+_MD_INLINE = re.compile(r"([\\`*_\[\]|~$])")
+_MD_LEADING_MARK = re.compile(r"^(?=[#+\-=!])")
+_MD_LEADING_NUMBER = re.compile(r"^(\d+)(?=[.)])")
+
+
+def md(value: object) -> str:
+    """A string from a protocol or a log made safe inside Markdown text and table cells: one
+    line, emphasis/link/table/code punctuation escaped, HTML characters as entities, and a
+    leading heading or list marker neutralised."""
+    raw = _CONTROL.sub("\ufffd", " ".join(str(value).split()))
+    raw = raw.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    raw = _MD_INLINE.sub(r"\\\1", raw)
+    raw = _MD_LEADING_MARK.sub("\\\\", raw, count=1)
+    return _MD_LEADING_NUMBER.sub(r"\1\\", raw, count=1)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines.extend("| " + " | ".join(row) + " |" for row in rows)
+    return lines
+
+
+def _run(run: RunReport) -> list[str]:
+    lines = [
+        f"## {md(run.label)}: {run.outcome.value.upper()}",
+        "",
+        f"- protocol {md(run.protocol)} on rig {md(run.rig)}"
+        + (" (simulated)" if run.simulated else " (hardware)"),
+        f"- log {md(run.log_name)}, sha256 `{run.sha256}`",
+        f"- started {text.iso_utc(run.start_ns)}, {run.duration_s:.1f} s; run "
+        f"{md(run.run_outcome)}: {md(run.run_reason)}",
+        "",
+    ]
+    rows = []
+    for c in run.configurations:
+        rows.append(
+            [
+                md(c.name),
+                f"**{c.verdict.value}**",
+                str(c.measured.n),
+                text.interval(c.measured),
+                text.force(c.measured.sd),
+                text.force(c.predicted.mean),
+                text.force(c.model_only_n),
+                text.signed_force(c.difference_n),
+                text.percent(c.relative_error),
+                text.force(c.limit_n),
+            ]
+        )
+    lines += _table(
+        [
+            "configuration",
+            "verdict",
+            "n",
+            "measured (95 % CI)",
+            "sd",
+            "predicted",
+            "model only",
+            "difference",
+            "rel. error",
+            "tolerance",
+        ],
+        rows,
+    )
+    lines += ["", "Expectations:", ""]
+    for c in run.configurations:
+        lines.append(f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}")
+    if run.ratios:
+        lines += [
+            "",
+            f"Ratios to the baseline configuration “{md(run.baseline or '')}” (informational):",
+            "",
+        ]
+        lines += _table(
+            [
+                "configuration",
+                "measured",
+                "predicted",
+                "model only",
+                "published",
+                "published force",
+            ],
+            [
+                [
+                    md(r.configuration),
+                    text.ratio_text(r.measured),
+                    text.ratio_text(r.predicted),
+                    text.ratio_text(r.model_only),
+                    text.ratio_text(r.published),
+                    md(
+                        text.force(r.published_force_n, 0)
+                        + (
+                            f" ± {r.published_uncertainty_n:g} N"
+                            if r.published_uncertainty_n is not None
+                            else ""
+                        )
+                    ),
+                ]
+                for r in run.ratios
+            ],
+        )
+    notes = [*run.integrity, *run.warnings]
+    if notes:
+        lines += ["", "Warnings:", ""]
+        lines += [f"- {md(note)}" for note in notes]
+    return [*lines, ""]
+
+
+def _trend(trend: Trend) -> list[str]:
+    lines = [f"## Trend of {md(trend.protocol)} over {len(trend.run_labels)} runs", ""]
+    rows = []
+    for name, points in trend.series:
+        for p in points:
+            rows.append(
+                [
+                    md(name),
+                    md(p.run_label),
+                    text.iso_utc(p.start_ns),
+                    f"**{p.verdict.value}**",
+                    md(
+                        text.force(p.measured_n)
+                        if p.half_width_n is None
+                        else f"{p.measured_n:.1f} ± {p.half_width_n:.1f} N"
+                    ),
+                    text.force(p.predicted_n),
+                    text.percent(p.relative_error),
+                ]
+            )
+    lines += _table(
+        ["configuration", "run", "started", "verdict", "measured", "predicted", "rel. error"], rows
+    )
+    return [*lines, ""]
+
+
+def render_markdown(report: Report) -> bytes:
+    """``report.md`` as UTF-8 bytes."""
+    runs = report.runs
+    lines = [
+        f"# benchrig report: {report.outcome.value.upper()}",
+        "",
+        f"{len(runs)} run{'s' if len(runs) != 1 else ''}; exit code {report.exit_code}. "
+        "Measured F_x at the scale against F = J^-T(q) τ from the reported motor states.",
+        "",
+    ]
+    for run in runs:
+        lines += _run(run)
+    for trend in report.trends:
+        lines += _trend(trend)
+    return ("\n".join(lines).rstrip("\n") + "\n").encode("utf-8")

@@ -1,0 +1,237 @@
+"""The results of a report as plain frozen data: what the renderers (HTML, Markdown, JSON,
+JUnit) and the console print. Analysis builds these; nothing here computes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from benchrig.model import LinkLengths
+from benchrig.report.stats import Ratio, Summary
+from benchrig.report.verdict import Tolerance, Verdict
+
+#: Version of the JSON report; bump on any change that is not a pure addition.
+SCHEMA_VERSION = "1"
+
+
+class Outcome(StrEnum):
+    """The top-level outcome of a report (JSON ``outcome``)."""
+
+    PASS = "pass"
+    FAIL = "fail"
+    ABORTED = "aborted"
+
+    @property
+    def exit_code(self) -> int:
+        """0 pass; 1 fail or aborted (the expectations could not all be confirmed)."""
+        return 0 if self is Outcome.PASS else 1
+
+
+@dataclass(frozen=True)
+class Window:
+    """One ``sample_scale`` step that ended well: its time span and the samples it kept."""
+
+    step_index: int
+    start_ns: int
+    end_ns: int
+    sample_times_ns: tuple[int, ...]
+    samples_n: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class RepeatResult:
+    """One repeat of one configuration: measured and predicted scale force over its windows."""
+
+    configuration: str
+    repeat: int | None
+    complete: bool  # every planned step of the repeat ended well
+    windows: tuple[Window, ...]
+    measured_n: float | None  # mean of the kept samples
+    predicted_scale_n: float | None  # mean over the reported motor states in the windows
+    predicted_fx_n: float | None
+    predicted_fy_n: float | None
+    model_only_scale_n: float | None  # commanded current at the planned pose (plan.json)
+    model_only_fx_n: float | None
+    live_scale_n: float | None  # mean of the log's /model/prediction in the windows
+    motor_states: int
+    q_rad: dict[str, float] | None  # mean link angles A and D over the windows
+
+    @property
+    def samples_n(self) -> tuple[float, ...]:
+        """Every kept sample of the repeat, N."""
+        return tuple(v for w in self.windows for v in w.samples_n)
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """The recomputed prediction against the log's live ``/model/prediction`` at its samples."""
+
+    samples: int
+    max_abs_difference_n: float | None
+    limit_n: float
+
+    @property
+    def agrees(self) -> bool | None:
+        """None when there was nothing to compare."""
+        if self.samples == 0 or self.max_abs_difference_n is None:
+            return None
+        return self.max_abs_difference_n <= self.limit_n
+
+
+@dataclass(frozen=True)
+class Pose:
+    """The planned pose of a configuration (what the force map draws)."""
+
+    foot_m: tuple[float, float]
+    mode: str
+    branch: str
+    q_rad: dict[str, float]
+    condition_number: float | None
+    max_fx_per_nm: float | None
+
+
+@dataclass(frozen=True)
+class ConfigurationResult:
+    """One configuration over its repeats, with its verdict and the words that explain it."""
+
+    name: str
+    preset: str
+    lengths: LinkLengths
+    tolerance: Tolerance
+    verdict: Verdict
+    reason: str  # why SKIPPED / ABORTED / FAIL without numbers; "" otherwise
+    expectation: str  # the rule with numbers
+    finding: str  # what was measured, in words
+    measured: Summary
+    predicted: Summary  # over repeats, of the reported-state prediction (scale reading)
+    predicted_fx_n: float | None
+    model_only_n: float | None
+    live_n: float | None
+    difference_n: float | None
+    relative_error: float | None
+    limit_n: float | None
+    published_force_n: float | None
+    published_uncertainty_n: float | None
+    repeats: tuple[RepeatResult, ...]
+    planned_repeats: int
+    cross_check: CrossCheck
+    pose: Pose | None
+    duration_s: float
+    start_ns: int | None
+
+
+@dataclass(frozen=True)
+class RatioRow:
+    """One configuration against the baseline: measured, predicted and published ratios."""
+
+    configuration: str
+    measured: Ratio
+    predicted: Ratio
+    model_only: Ratio
+    published: Ratio
+    published_force_n: float | None
+    published_uncertainty_n: float | None
+
+
+@dataclass(frozen=True)
+class RepeatTrace:
+    """Time series of one repeat for its plot (seconds from the repeat's first step)."""
+
+    configuration: str
+    repeat: int | None
+    t0_ns: int
+    motor_t_s: dict[str, np.ndarray]
+    current_a: dict[str, np.ndarray]
+    command_t_s: dict[str, np.ndarray]
+    command_current_a: dict[str, np.ndarray]
+    scale_t_s: np.ndarray
+    scale_n: np.ndarray
+    kept_t_s: np.ndarray
+    kept_n: np.ndarray
+    windows_s: tuple[tuple[float, float], ...]
+    predicted_scale_n: float | None
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """The analysis of one log."""
+
+    label: str
+    log_name: str
+    sha256: str
+    size_bytes: int
+    protocol: str
+    rig: str
+    simulated: bool
+    software_version: str
+    git_describe: str
+    start_ns: int | None
+    end_ns: int | None
+    run_outcome: str  # completed | aborted | interrupted | unknown
+    run_reason: str
+    outcome: Outcome
+    marginal_band: float
+    scale_sign: int
+    baseline: str | None
+    configurations: tuple[ConfigurationResult, ...]
+    ratios: tuple[RatioRow, ...]
+    warnings: tuple[str, ...]
+    integrity: tuple[str, ...]
+    traces: tuple[RepeatTrace, ...] = field(repr=False, default=())
+
+    @property
+    def duration_s(self) -> float:
+        """From the run's start to its end (or the last message), s."""
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) / 1e9
+
+    def count(self, verdict: Verdict) -> int:
+        """How many configurations got ``verdict``."""
+        return sum(1 for c in self.configurations if c.verdict is verdict)
+
+
+@dataclass(frozen=True)
+class TrendPoint:
+    """One configuration in one run of a trend."""
+
+    run_label: str
+    start_ns: int | None
+    verdict: Verdict
+    measured_n: float | None
+    half_width_n: float | None
+    predicted_n: float | None
+    relative_error: float | None
+
+
+@dataclass(frozen=True)
+class Trend:
+    """Runs of one protocol in time order, per configuration."""
+
+    protocol: str
+    run_labels: tuple[str, ...]
+    series: tuple[tuple[str, tuple[TrendPoint, ...]], ...]  # (configuration, points)
+
+
+@dataclass(frozen=True)
+class Report:
+    """A report over one or more logs."""
+
+    runs: tuple[RunReport, ...]
+    trends: tuple[Trend, ...]
+
+    @property
+    def outcome(self) -> Outcome:
+        """fail if any run failed, else aborted if any run aborted, else pass."""
+        outcomes = {run.outcome for run in self.runs}
+        for worst in (Outcome.FAIL, Outcome.ABORTED):
+            if worst in outcomes:
+                return worst
+        return Outcome.PASS
+
+    @property
+    def exit_code(self) -> int:
+        """0 when everything passes, 1 otherwise."""
+        return self.outcome.exit_code
