@@ -133,7 +133,22 @@ def _run(
         result = run_plan(plan, loaded, loaded_rig, ask, options)
         progress.update(task, completed=result.steps_done)
     _summary(result)
-    return result.exit_code
+    return _report(result)
+
+
+def _report(result: RunResult) -> int:
+    """The report from the log just closed; the run's own exit code wins when it is not 0."""
+    from benchrig.cli.report_cmd import print_summary
+    from benchrig.errors import LogError
+    from benchrig.report import report_for_run
+
+    try:
+        report = report_for_run(result.log_path, result.run_dir)
+    except LogError as err:
+        console.print(f"[bold red]no report[/]: {err}")
+        return result.exit_code or 1
+    print_summary(report)
+    return result.exit_code or report.exit_code
 
 
 def _summary(result: RunResult) -> None:

@@ -203,11 +203,32 @@ class StepExecutor:
         q_now = self.measured_link_angles()
         target = inverse_kinematics(self.lengths, target_foot[0], target_foot[1], mode)
         path = self._foot_line(q_now, target_foot, mode, speed)
+        if path is not None and not self._inside_windows(path):
+            path = None  # the line would wind a motor out of its window: turn the other way
         if path is None:
-            goal = {"A": float(target.q_a), "D": float(target.q_d)}
+            goal = {
+                m: self._goal_turn(m, float(getattr(target, f"q_{m.lower()}")), q_now[m])
+                for m in MOTORS
+            }
             path = _joint_move(self.lengths, q_now, goal, target.foot)
         self._check_windows(path)
         return path
+
+    def _goal_turn(self, motor: str, link_rad: float, now_rad: float) -> float:
+        """The whole turn of a goal link angle that keeps the motor inside its window, nearest
+        the present angle (the planner checked that one exists)."""
+        low, high = self._spec(motor).limits.position
+        cal = self.bench.calibration[motor]
+        candidates = [link_rad + 2.0 * np.pi * k for k in range(-2, 3)]
+        inside = [q for q in candidates if low <= cal.motor_position(q) <= high]
+        return min(inside or candidates, key=lambda q: abs(q - now_rad))
+
+    def _inside_windows(self, path: JointPath) -> bool:
+        try:
+            self._check_windows(path)
+        except FaultError:
+            return False
+        return True
 
     def _foot_line(
         self, q_now: dict[str, float], target_foot: tuple[float, float], mode: str, speed: float
@@ -215,8 +236,8 @@ class StepExecutor:
         branch = "down"
         try:
             here = forward_kinematics(self.lengths, q_now["A"], q_now["D"], branch)
-        except UnreachablePose as err:
-            raise FaultError(f"the leg's measured joint angles do not assemble: {err}") from err
+        except UnreachablePose:
+            return None  # e.g. both elbows at one point (N = 0, links hanging): move the joints
         start = (float(here.foot[0]), float(here.foot[1]))
         line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
         if not line.feasible:
@@ -399,6 +420,18 @@ class StepExecutor:
         )
         if not cycle.feasible:
             raise FaultError("the walking path is not feasible in the present geometry")
+        q_now = self.measured_link_angles()
+        cycle = JointPath(
+            cycle.t_s,
+            cycle.foot_m,
+            cycle.foot_velocity_m_s,
+            _unwrap_to(cycle.q_a, q_now["A"]),
+            _unwrap_to(cycle.q_d, q_now["D"]),
+            cycle.q_a_dot,
+            cycle.q_d_dot,
+            cycle.state,
+        )
+        self._check_windows(cycle)
         self._track(cycle)
         self.pose = p["start_pose"]
         return f"{p['cycles']} cycles"
@@ -415,8 +448,8 @@ def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
 def _joint_move(
     lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, float], goal_foot: Any
 ) -> JointPath:
-    """A min-jerk joint-space move (peak joint speed about 1.5 rad/s), checked to assemble."""
-    goal = {m: float(_unwrap_to(np.array([goal[m]]), q_now[m])[0]) for m in MOTORS}
+    """A min-jerk joint-space move to ``goal`` (link angles on the turn to reach; peak joint
+    speed 1.5 rad/s), checked to assemble on the way."""
     span = max(abs(goal[m] - q_now[m]) for m in MOTORS)
     duration = max(0.5, 1.875 * span / 1.5)
     t = np.arange(0.0, duration + 0.5 / PATH_RATE_HZ, 1.0 / PATH_RATE_HZ)
@@ -424,7 +457,7 @@ def _joint_move(
     q_a = q_now["A"] + s * (goal["A"] - q_now["A"])
     q_d = q_now["D"] + s * (goal["D"] - q_now["D"])
     states = forward_kinematics(lengths, q_a, q_d, "down")
-    if not states.reachable.all():
+    if not states.reachable[1:].all():  # the start may be singular: it is where the leg is
         raise FaultError(
             "no safe joint-space move to the target: the leg would not assemble on "
             "the way; move it by hand near the target and run again"
