@@ -20,6 +20,8 @@ from benchrig.runner.programs import Limp, Program
 
 log = logging.getLogger(__name__)
 
+#: After a host stall a program's clock advances at most this many periods in one cycle.
+MAX_STEP_PERIODS = 3.0
 #: Check the live interlocks (foot force) every this many cycles, to keep the loop light.
 INTERLOCK_EVERY = 10
 
@@ -40,7 +42,8 @@ class Streamer:
         self.interlock = interlock
         self._lock = threading.Lock()
         self._program: Program = Limp()
-        self._program_t0 = time.perf_counter()
+        self._program_clock_s = 0.0  # program time: advances at most MAX_STEP_PERIODS a cycle
+        self._last_tick = time.perf_counter()
         self._program_serial = 0
         self._stop = threading.Event()
         self._stopped = threading.Event()
@@ -64,14 +67,16 @@ class Streamer:
         """Switch to ``program`` from now on; returns its serial for ``program_time_s``."""
         with self._lock:
             self._program = program
-            self._program_t0 = time.perf_counter()
+            self._program_clock_s = 0.0
+            self._last_tick = time.perf_counter()
             self._program_serial += 1
             return self._program_serial
 
     def program_time_s(self) -> float:
-        """Seconds since the present program started."""
+        """Program time of the present program (s): wall time, except that a host stall does
+        not make a trajectory jump ahead (each cycle advances at most a few periods)."""
         with self._lock:
-            return time.perf_counter() - self._program_t0
+            return self._program_clock_s
 
     def current_program(self) -> Program:
         """The program being streamed."""
@@ -99,9 +104,11 @@ class Streamer:
 
     def wait_program_done(self, margin_s: float = 0.0) -> None:
         """Wait until the present program has run its duration (plus ``margin_s``)."""
-        remaining = self.current_program().duration_s + margin_s - self.program_time_s()
-        if remaining > 0:
-            self.wait(remaining)
+        while True:
+            remaining = self.current_program().duration_s + margin_s - self.program_time_s()
+            if remaining <= 0:
+                break
+            self.wait(min(remaining, 0.05) + 0.001)
         self.check()
 
     def stop(self, timeout_s: float = 1.0) -> None:
@@ -143,7 +150,10 @@ class Streamer:
 
     def _cycle(self) -> None:
         with self._lock:
-            program, t = self._program, time.perf_counter() - self._program_t0
+            now = time.perf_counter()
+            self._program_clock_s += min(now - self._last_tick, MAX_STEP_PERIODS * self.period_s)
+            self._last_tick = now
+            program, t = self._program, self._program_clock_s
         tickets: dict[str, int] = {}
         for name, motor in self.motors.items():
             setpoint = program.setpoint(name, t)
