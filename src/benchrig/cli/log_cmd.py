@@ -110,15 +110,30 @@ def _print_story(story: dict[str, Any]) -> None:
 def replay(
     log: Path = _LOG_ARG,
     as_json: bool = typer.Option(False, "--json", help="Print the story as JSON."),
+    rerun: bool = typer.Option(False, "--rerun", help="Rebuild the Rerun views from the log."),
+    save: Path | None = typer.Option(
+        None, "--save", help="With --rerun: write FILE.rrd instead of opening the viewer."
+    ),
 ) -> None:
     """Tell the story of a run from its log: what ran, how it ended, what went wrong."""
     from benchrig.record import describe, open_log
 
-    story = describe(open_log(log))
+    opened = open_log(log)
+    story = describe(opened)
     if as_json:
         print_json(story)
     else:
         _print_story(story)
+    if rerun:
+        from benchrig.viz import rebuild_from_log
+
+        rebuild_from_log(opened, save=save, spawn=save is None)
+        if save is not None and not as_json:
+            console.print(f"Rerun recording written to {save}")
+    elif save is not None:
+        from benchrig.errors import InputError
+
+        raise InputError("--save needs --rerun (it names the .rrd file to write)")
 
 
 _FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "data_hex")

@@ -46,9 +46,16 @@ def run_cmd(
     ),
     dry_run: bool = typer.Option(False, "--dry-run", help="Plan and print; nothing moves."),
     operator: str | None = typer.Option(None, "--operator", help="Operator name for the log."),
+    view: bool = typer.Option(False, "--view", help="Show the run live in the Rerun viewer."),
+    rerun_save: Path | None = typer.Option(
+        None, "--rerun-save", help="Write the live Rerun recording to FILE.rrd."
+    ),
+    rerun_connect: str | None = typer.Option(
+        None, "--rerun-connect", help="Stream to a running Rerun viewer at this URL."
+    ),
 ) -> None:
     """Run a protocol on a rig (default: the built-in simulated rig), record it, report it."""
-    from benchrig.cli.run_session import execute
+    from benchrig.cli.run_session import ViewRequest, execute
 
     code = execute(
         protocol,
@@ -58,5 +65,6 @@ def run_cmd(
         sim_faults=list(sim_fault or []),
         dry_run=dry_run,
         operator=operator,
+        view=ViewRequest(view, rerun_save, rerun_connect),
     )
     raise typer.Exit(code)

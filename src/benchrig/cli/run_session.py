@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,6 +17,16 @@ if TYPE_CHECKING:
     from benchrig.protocol import Loaded, Protocol, Rig
     from benchrig.protocol.plan import Plan, PlanStep
     from benchrig.runner import RunResult
+    from benchrig.viz import RerunSink
+
+
+@dataclass(frozen=True)
+class ViewRequest:
+    """The Rerun options of `benchrig run`: none of them, the default, means no viewer."""
+
+    spawn: bool = False
+    save: Path | None = None
+    connect: str | None = None
 
 
 class TerminalAsk:
@@ -56,6 +67,7 @@ def execute(
     sim_faults: list[str],
     dry_run: bool,
     operator: str | None,
+    view: ViewRequest | None = None,
 ) -> int:
     """Load, plan, (run), report; returns the exit code."""
     from benchrig.protocol import load_protocol, load_rig
@@ -86,7 +98,16 @@ def execute(
     if dry_run:
         console.print(steps_table(plan))
         return 0
-    return _run(plan, loaded, loaded_rig, out, yes=yes, sim_faults=sim_faults, operator=operator)
+    return _run(
+        plan,
+        loaded,
+        loaded_rig,
+        out,
+        yes=yes,
+        sim_faults=sim_faults,
+        operator=operator,
+        view=view or ViewRequest(),
+    )
 
 
 def _run(
@@ -98,8 +119,13 @@ def _run(
     yes: bool,
     sim_faults: list[str],
     operator: str | None,
+    view: ViewRequest,
 ) -> int:
     from benchrig.runner import RunOptions, run_plan
+    from benchrig.viz import RerunSink, ViewerTarget
+
+    target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
+    sinks = [RerunSink(target, plan=plan)] if target is not None else []
 
     progress = Progress(
         TextColumn("{task.description}"),
@@ -128,12 +154,29 @@ def _run(
         sim_faults=sim_faults,
         on_step=on_step,
         on_started=on_started,
+        extra_sinks=sinks,
     )
-    with progress:
-        result = run_plan(plan, loaded, loaded_rig, ask, options)
-        progress.update(task, completed=result.steps_done)
+    try:
+        with progress:
+            result = run_plan(plan, loaded, loaded_rig, ask, options)
+            progress.update(task, completed=result.steps_done)
+    finally:
+        for sink in sinks:
+            _close_view(sink)
     _summary(result)
+    if view.save is not None:
+        console.print(f"Rerun recording: {view.save}")
     return _report(result)
+
+
+def _close_view(sink: RerunSink) -> None:
+    """Close the live view; a viewer that failed does not change how the run ended."""
+    from benchrig.errors import InputError
+
+    try:
+        sink.close()
+    except InputError as err:
+        console.print(f"[yellow]warning:[/] the live view failed: {err}")
 
 
 def _report(result: RunResult) -> int:

@@ -26,7 +26,9 @@ def view_cmd(
         None, "--save", help="Write the recording to FILE.rrd instead of opening a viewer."
     ),
     connect: str | None = typer.Option(
-        None, "--connect", help="Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy."
+        None,
+        "--connect",
+        help="Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.",
     ),
     stride_mm: float = typer.Option(80.0, "--stride-mm", help="Length of the flat stance."),
     kappa_max: float = typer.Option(
@@ -55,5 +57,7 @@ def view_cmd(
             if summary.stance_y_m is not None and summary.mean_fx_per_nm is not None
             else f"no stance ({summary.note})"
         )
-        console.print(f"{summary.name}: usable area {summary.area_m2:.4f} m², {stance}")
-    console.print(f"model view sent to {target.describe()}")
+        console.print(
+            f"{summary.name}: usable area {summary.area_m2:.4f} m², {stance}", soft_wrap=True
+        )
+    console.print(f"model view sent to {target.describe()}", soft_wrap=True)

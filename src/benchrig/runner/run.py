@@ -89,6 +89,12 @@ class _Tee:
     def write_can(self, msg: Any, direction: str, bus: str) -> None:
         self.recorder.write_can(msg, direction, bus)  # type: ignore[arg-type]
 
+    def to_extras(self, topic: str, message: dict[str, Any]) -> None:
+        """A message the recorder writes itself (the lifecycle), for the live sinks only."""
+        t = time.time_ns()
+        for sink in self.extra:
+            sink.write(topic, message, t)
+
     def check(self) -> None:
         """Raise if the recorder failed (a full disk): a run that cannot be logged stops."""
         error = self.recorder.error
@@ -201,6 +207,8 @@ def run_plan(
         simulated=rig.model.simulated,
     )
     sink = _Tee(recorder, options.extra_sinks)
+    run_info = {"protocol": plan.protocol, "rig": rig.model.rig, "simulated": rig.model.simulated}
+    sink.to_extras("/run/lifecycle", {"event": "started", **run_info})
     outcome, reason, tb, exit_code = "completed", "all steps done", None, 0
     progress = {"done": 0}
     session: RigSession | None = None
@@ -248,6 +256,17 @@ def run_plan(
         if recorder.error is not None and outcome != "aborted":
             outcome, exit_code = "aborted", 3
             reason = f"the log cannot be written any more: {recorder.error}"
+        sink.to_extras(
+            "/run/lifecycle",
+            {
+                "event": "ended",
+                **run_info,
+                "outcome": outcome,
+                "reason": reason,
+                "traceback": tb,
+                "exit_code": exit_code,
+            },
+        )
         try:
             recorder.close(outcome, reason, tb, exit_code)
         except (OSError, TimeoutError) as err:  # the log keeps what reached the disk

@@ -1,0 +1,688 @@
+"""The one translation layer: benchrig log messages -> Rerun entities, live or from a log.
+
+``Translator.feed(rec, batch)`` takes a batch of messages as columns per topic (``Columns``) and
+sends everything it derives with ``send_columns``. It keeps the little state that crosses a
+batch boundary (last joint angles, geometries in effect, last command kind, open prompt), and
+every lookup is by log time ("the latest value at or before t"), so a whole log fed as one
+batch and the same messages fed live in many small batches in log-time order give the same
+entities with the same values. The live sink and ``rebuild_from_log`` both use this class.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import rerun as rr
+from numpy.typing import NDArray
+
+from benchrig.model import LINK_NAMES, LinkLengths
+from benchrig.record import schemas
+from benchrig.viz import paths, style
+from benchrig.viz.columns import Columns, FloatArray, IntArray
+from benchrig.viz.context import LEG_MOTORS, RunContext
+from benchrig.viz.leg import LegDrawing, draw_leg, workspace_layer
+from benchrig.viz.send import send_row, send_scalars, send_states, send_texts, time_column
+
+#: Command kinds that are mode frames, not MIT torque commands (no torque series point).
+MODE_FRAMES = frozenset({"enable", "disable", "zero"})
+#: Steps whose start ends the force picture (the foot moves or is let go): arrows cleared.
+CLEAR_FORCES_AT = frozenset({"release", "set_geometry", "pose", "follow_path"})
+#: Steps whose start makes the foot target and stance stale (another geometry comes).
+CLEAR_TARGET_AT = frozenset({"set_geometry"})
+#: Stage axes that get series styling up front (so live and rebuilt recordings match).
+STAGE_AXES: tuple[str, ...] = ("N", "B", "C")
+
+_LEVELS = {"info": "INFO", "warning": "WARN", "error": "ERROR", "debug": "DEBUG"}
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """How the run views are drawn; live and rebuild must use the same options to match."""
+
+    #: The leg is drawn at most this often (first motor reply in each period); None: every
+    #: reply. 100 Hz is smoother than the viewer redraws and keeps a long run light.
+    leg_rate_hz: float | None = 100.0
+    #: Grid of the workspace outline and heat map (the paper's table reproduces at 1 mm).
+    workspace_resolution_m: float = 0.001
+    #: Length of the force arrows, m per N.
+    arrow_m_per_n: float = style.ARROW_M_PER_N
+    #: Forward-kinematics assembly of the measured leg.
+    branch: str = "down"
+
+    def __post_init__(self) -> None:
+        if self.leg_rate_hz is not None and not self.leg_rate_hz > 0:
+            raise ValueError(f"leg_rate_hz must be > 0 Hz or None, got {self.leg_rate_hz!r}")
+        if not self.workspace_resolution_m > 0:
+            raise ValueError(
+                f"workspace_resolution_m must be > 0 m, got {self.workspace_resolution_m!r}"
+            )
+
+
+@dataclass
+class _Carry:
+    """State that crosses batch boundaries."""
+
+    joint: dict[str, float] = field(default_factory=lambda: dict.fromkeys(LEG_MOTORS, math.nan))
+    leg_bin: int | None = None
+    geometry_ns: list[int] = field(default_factory=list)
+    geometry: list[LinkLengths | None] = field(default_factory=list)  # None: not drawable
+    command_kind: dict[str, str | None] = field(default_factory=dict)
+    motor_error: dict[str, int] = field(default_factory=dict)
+    repeat: str = ""
+    #: Since when the operator may have been waiting: the last step start or prompt answer.
+    wait_from_ns: int | None = None
+    #: Per scalar entity: whether its last row had a value (else the line is broken there).
+    series_kept: dict[str, bool] = field(default_factory=dict)
+
+
+@dataclass
+class _Texts:
+    """Text-log rows gathered during one batch, per entity."""
+
+    rows: dict[str, list[tuple[int, str, str]]] = field(default_factory=dict)
+
+    def add(self, entity: str, time_ns: int, level: str, text: str) -> None:
+        self.rows.setdefault(entity, []).append((time_ns, level, text))
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        for entity, rows in self.rows.items():
+            send_texts(
+                rec, entity, [r[0] for r in rows], [r[2] for r in rows], [r[1] for r in rows]
+            )
+
+
+class _Joints:
+    """The leg motors' joint angles of one batch, looked up as "latest at or before t"."""
+
+    def __init__(self, batch: Mapping[str, Columns], carry: dict[str, float]) -> None:
+        self.times: dict[str, IntArray] = {}
+        self.values: dict[str, FloatArray] = {}
+        self.carry = carry
+        for motor in LEG_MOTORS:
+            columns = batch.get(schemas.motor_state_topic(motor))
+            if columns is not None and len(columns):
+                self.times[motor] = columns.times_ns
+                self.values[motor] = columns.num("joint_angle_rad")
+
+    def all_times(self) -> IntArray:
+        """Every reply time of either motor in this batch, sorted, once each."""
+        parts = list(self.times.values())
+        if not parts:
+            return np.empty(0, dtype=np.int64)
+        return np.unique(np.concatenate(parts))
+
+    def at(self, motor: str, times_ns: IntArray) -> FloatArray:
+        """Angle of ``motor`` in effect at each time (the carried one before this batch)."""
+        if motor not in self.times:
+            return np.full(len(times_ns), self.carry[motor])
+        index = np.searchsorted(self.times[motor], times_ns, side="right") - 1
+        found = self.values[motor][np.clip(index, 0, None)]
+        return np.where(index >= 0, found, self.carry[motor])
+
+    def last(self) -> dict[str, float]:
+        """The angles in effect after this batch."""
+        return {
+            m: float(self.values[m][-1]) if m in self.values else self.carry[m] for m in LEG_MOTORS
+        }
+
+
+class Translator:
+    """Turns batches of benchrig messages into Rerun entities (see the module docstring)."""
+
+    def __init__(
+        self, context: RunContext | None = None, options: ViewOptions | None = None
+    ) -> None:
+        self.context = context or RunContext()
+        self.options = options or ViewOptions()
+        self._carry = _Carry()
+        self.rows_sent = 0
+
+    # ------------------------------------------------------------------ static styling
+
+    def log_static(self, rec: rr.RecordingStream) -> None:
+        """Colours, names, sizes and the leg's y-flip: logged once, before any batch."""
+        ui = rr.components.Radius.ui_points
+        rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+        rec.log(
+            paths.LEG_LINKS,
+            rr.LineStrips2D.from_fields(
+                colors=[style.LINK_RGB[name] for name in style.LINK_ORDER],
+                labels=list(style.LINK_ORDER),
+                show_labels=False,
+                radii=ui(style.LINK_WIDTH_UI / 2),
+                draw_order=style.DRAW_LINKS,
+            ),
+            static=True,
+        )
+        rec.log(
+            paths.LEG_JOINTS,
+            rr.Points2D.from_fields(
+                colors=[style.JOINT_RGB],
+                labels=list(style.JOINT_ORDER),
+                show_labels=False,
+                radii=ui(style.JOINT_RADIUS_UI),
+                draw_order=style.DRAW_JOINTS,
+            ),
+            static=True,
+        )
+        for entity, colour, label in (
+            (paths.FOOT_MEASURED, style.FOOT_MEASURED_RGB, "foot (measured)"),
+            (paths.FOOT_TARGET, style.FOOT_TARGET_RGB, "foot target"),
+        ):
+            rec.log(
+                entity,
+                rr.Points2D.from_fields(
+                    colors=[colour],
+                    labels=[label],
+                    show_labels=False,
+                    radii=ui(style.FOOT_RADIUS_UI),
+                    draw_order=style.DRAW_FOOT,
+                ),
+                static=True,
+            )
+        for entity, colour in (
+            (paths.FORCE_PREDICTED, style.FORCE_PREDICTED_RGB),
+            (paths.FORCE_MEASURED, style.FORCE_MEASURED_RGB),
+        ):
+            rec.log(
+                entity,
+                rr.Arrows2D.from_fields(
+                    colors=[colour], radii=ui(style.ARROW_RADIUS_UI), draw_order=style.DRAW_FORCES
+                ),
+                static=True,
+            )
+        rec.log(
+            paths.WORKSPACE_OUTLINE,
+            rr.LineStrips2D.from_fields(
+                colors=[style.OUTLINE_RGB],
+                radii=ui(style.OUTLINE_WIDTH_UI / 2),
+                draw_order=style.DRAW_OUTLINE,
+            ),
+            static=True,
+        )
+        rec.log(
+            paths.STANCE,
+            rr.LineStrips2D.from_fields(
+                colors=[style.STANCE_RGB],
+                radii=ui(style.OUTLINE_WIDTH_UI),
+                draw_order=style.DRAW_STANCE,
+            ),
+            static=True,
+        )
+        for motor in self.context.motors:
+            commanded, reported = style.MOTOR_RGB.get(motor, style.DEFAULT_MOTOR_RGB)
+            for quantity, unit in (("current", "A"), ("torque", "N·m"), ("joint_angle", "rad")):
+                for which, colour, width in (
+                    ("commanded", commanded, 1.5),
+                    ("reported", reported, 2.0),
+                ):
+                    rec.log(
+                        paths.motor(motor, f"{quantity}/{which}"),
+                        rr.SeriesLines(
+                            colors=[colour], widths=[width], names=[f"{motor} {which} ({unit})"]
+                        ),
+                        static=True,
+                    )
+            rec.log(
+                paths.motor(motor, "temperature"),
+                rr.SeriesLines(colors=[reported], widths=[2.0], names=[f"{motor} (°C)"]),
+                static=True,
+            )
+        rec.log(  # readings of a display: points, not a line across the pauses
+            paths.SCALE_MEASURED,
+            rr.SeriesPoints(
+                colors=[style.SCALE_MEASURED_RGB],
+                markers=["circle"],
+                marker_sizes=[3.0],
+                names=["scale, measured (N)"],
+            ),
+            static=True,
+        )
+        rec.log(
+            paths.SCALE_PREDICTED,
+            rr.SeriesPoints(
+                colors=[style.SCALE_PREDICTED_RGB],
+                markers=["diamond"],
+                marker_sizes=[5.0],
+                names=["scale, predicted (N)"],
+            ),
+            static=True,
+        )
+        for axis in STAGE_AXES:
+            colour = style.STAGE_RGB.get(axis, style.OUTLINE_RGB)
+            for which, width in (("position", 2.0), ("target", 1.0)):
+                rec.log(
+                    paths.stage(axis, which),
+                    rr.SeriesLines(colors=[colour], widths=[width], names=[f"{axis} {which} (mm)"]),
+                    static=True,
+                )
+
+    # ------------------------------------------------------------------ batches
+
+    def feed(self, rec: rr.RecordingStream, batch: Mapping[str, Columns]) -> None:
+        """Translate one batch (messages of each topic in log-time order) and send it."""
+        texts = _Texts()
+        geometry = batch.get(schemas.PROTOCOL_GEOMETRY)
+        if geometry is not None and len(geometry):
+            self._geometry(rec, geometry, texts)
+        joints = _Joints(batch, self._carry.joint)
+        self._leg(rec, joints)
+        for topic, columns in batch.items():
+            if not len(columns):
+                continue
+            parts = topic.strip("/").split("/")
+            if len(parts) == 3 and parts[0] == "motor" and parts[2] == "state":
+                self._motor_state(rec, parts[1], columns, texts)
+            elif len(parts) == 3 and parts[0] == "motor" and parts[2] == "command":
+                self._motor_command(rec, parts[1], columns)
+            elif len(parts) == 3 and parts[0] == "stage" and parts[2] == "position":
+                self._stage(rec, parts[1], columns)
+        scale = batch.get(schemas.SCALE_SAMPLE)
+        if scale is not None and len(scale):
+            self._scale(rec, scale, joints)
+        prediction = batch.get(schemas.MODEL_PREDICTION)
+        if prediction is not None and len(prediction):
+            self._prediction(rec, prediction)
+        self._protocol(
+            rec, batch.get(schemas.PROTOCOL_STEP), batch.get(schemas.PROTOCOL_PROMPT), texts
+        )
+        events = batch.get(schemas.RUN_EVENT)
+        if events is not None and len(events):
+            self._events(events, texts)
+        lifecycle = batch.get(schemas.RUN_LIFECYCLE)
+        if lifecycle is not None and len(lifecycle):
+            self._lifecycle(lifecycle, texts)
+        texts.send(rec)
+        self._carry.joint = joints.last()
+
+    def _scalars(
+        self, rec: rr.RecordingStream, entity: str, times: IntArray, values: FloatArray
+    ) -> None:
+        rows, kept = send_scalars(
+            rec, entity, times, values, self._carry.series_kept.get(entity, False)
+        )
+        self._carry.series_kept[entity] = kept
+        self.rows_sent += rows
+
+    # ------------------------------------------------------------------ geometry and leg
+
+    def geometry_at(self, times_ns: IntArray) -> NDArray[np.int64]:
+        """Index into the geometries seen so far in effect at each time (-1: none yet)."""
+        if not self._carry.geometry_ns:
+            return np.full(len(times_ns), -1, dtype=np.int64)
+        starts = np.asarray(self._carry.geometry_ns, dtype=np.int64)
+        return (np.searchsorted(starts, times_ns, side="right") - 1).astype(np.int64)
+
+    def _geometry(self, rec: rr.RecordingStream, columns: Columns, texts: _Texts) -> None:
+        lengths_by_link = {name: columns.num(f"lengths_m.{name}") for name in LINK_NAMES}
+        names = columns.text("configuration")
+        lanes_t: list[int] = []
+        lanes: list[str] = []
+        for row, time_ns in enumerate(columns.times_ns.tolist()):
+            name = names[row] or "unnamed"
+            try:
+                lengths = LinkLengths(**{k: float(v[row]) for k, v in lengths_by_link.items()})
+            except ValueError as err:  # GeometryError is a ValueError too
+                # The leg is not drawn until a good geometry comes (the old one is gone).
+                self._carry.geometry_ns.append(time_ns)
+                self._carry.geometry.append(None)
+                texts.add(paths.LOG_EVENTS, time_ns, "WARN", f"geometry {name} not drawn: {err}")
+                continue
+            self._carry.geometry_ns.append(time_ns)
+            self._carry.geometry.append(lengths)
+            lanes_t.append(time_ns)
+            lanes.append(name)
+            self._workspace(rec, time_ns, lengths, name, texts)
+        send_states(rec, paths.CONFIGURATION_LANE, lanes_t, lanes)
+
+    def _workspace(
+        self, rec: rr.RecordingStream, time_ns: int, lengths: LinkLengths, name: str, texts: _Texts
+    ) -> None:
+        layer = workspace_layer(lengths, self.options.workspace_resolution_m)
+        send_row(rec, paths.WORKSPACE_OUTLINE, time_ns, rr.LineStrips2D(list(layer.outline)))
+        send_row(
+            rec,
+            paths.WORKSPACE_MAP,
+            time_ns,
+            rr.Image(layer.image, color_model="RGBA", draw_order=style.DRAW_MAP),
+            rr.Transform3D(
+                translation=[*layer.translation_m, 0.0],
+                scale=[layer.pixel_m, layer.pixel_m, 1.0],
+            ),
+        )
+        low, high = layer.fx_range_per_nm
+        cm = " ".join(f"{k} {v * 100:g}" for k, v in lengths.as_dict().items())
+        texts.add(
+            paths.LOG_PROTOCOL,
+            time_ns,
+            "INFO",
+            f"geometry {name}: {cm} cm; usable workspace {layer.area_m2:.4f} m²; heat map "
+            f"max |F_x| {low:.1f} (dark) to {high:.1f} (yellow) N per N·m",
+        )
+
+    def _foot(self, times_ns: IntArray, q_a: FloatArray, q_d: FloatArray) -> LegDrawing:
+        """FK at each time in the geometry in effect then; ``ok`` False where there is none."""
+        n = len(times_ns)
+        drawing = LegDrawing(
+            np.full((n, 6, 2, 2), np.nan),
+            np.full((n, 5, 2), np.nan),
+            np.full((n, 2), np.nan),
+            np.zeros(n, dtype=bool),
+        )
+        which = self.geometry_at(times_ns)
+        for index in np.unique(which[which >= 0]).tolist():
+            lengths = self._carry.geometry[index]
+            if lengths is None:
+                continue
+            rows = which == index
+            part = draw_leg(lengths, q_a[rows], q_d[rows], self.options.branch)
+            drawing.strips[rows] = part.strips
+            drawing.joints[rows] = part.joints
+            drawing.foot[rows] = part.foot
+            drawing.ok[rows] = part.ok
+        return drawing
+
+    def _leg(self, rec: rr.RecordingStream, joints: _Joints) -> None:
+        times = joints.all_times()
+        if not len(times):
+            return
+        if self.options.leg_rate_hz is not None:
+            period_ns = max(1, round(1e9 / self.options.leg_rate_hz))
+            bins = times // period_ns
+            previous = np.empty_like(bins)
+            previous[0] = -1 if self._carry.leg_bin is None else self._carry.leg_bin
+            previous[1:] = bins[:-1]
+            self._carry.leg_bin = int(bins[-1])
+            times = times[bins != previous]
+        drawing = self._foot(times, joints.at("A", times), joints.at("D", times))
+        ok = drawing.ok
+        drawing, times = drawing.select(ok), times[ok]
+        count = len(drawing)
+        if not count:
+            return
+        index = [time_column(times)]
+        rec.send_columns(
+            paths.LEG_LINKS,
+            indexes=index,
+            columns=rr.LineStrips2D.columns(
+                strips=drawing.strips.reshape(count * 6, 2, 2).astype(np.float32)
+            ).partition(np.full(count, 6)),
+        )
+        rec.send_columns(
+            paths.LEG_JOINTS,
+            indexes=index,
+            columns=rr.Points2D.columns(positions=drawing.joints.reshape(count * 5, 2)).partition(
+                np.full(count, 5)
+            ),
+        )
+        rec.send_columns(
+            paths.FOOT_MEASURED,
+            indexes=index,
+            columns=rr.Points2D.columns(positions=drawing.foot),
+        )
+        self.rows_sent += 3 * count
+
+    # ------------------------------------------------------------------ motors
+
+    def _motor_state(
+        self, rec: rr.RecordingStream, motor: str, columns: Columns, texts: _Texts
+    ) -> None:
+        times = columns.times_ns
+        for quantity, name in (
+            ("current/reported", "current_a"),
+            ("torque/reported", "torque_nm"),
+            ("joint_angle/reported", "joint_angle_rad"),
+            ("temperature", "temperature_c"),
+        ):
+            self._scalars(rec, paths.motor(motor, quantity), times, columns.num(name))
+        codes = columns.num("error")
+        codes = np.where(np.isfinite(codes), codes, 0.0).astype(np.int64)
+        previous = np.empty_like(codes)
+        previous[0] = self._carry.motor_error.get(motor, 0)
+        previous[1:] = codes[:-1]
+        changed = np.flatnonzero(codes != previous)
+        if len(changed):
+            names = columns.text("error_name")
+            for row in changed.tolist():
+                code = int(codes[row])
+                text = (
+                    f"motor {motor}: error {names[row] or '?'} (code {code})"
+                    if code
+                    else f"motor {motor}: error cleared"
+                )
+                texts.add(paths.LOG_EVENTS, int(times[row]), "WARN" if code else "INFO", text)
+        self._carry.motor_error[motor] = int(codes[-1])
+
+    def _motor_command(self, rec: rr.RecordingStream, motor: str, columns: Columns) -> None:
+        times = columns.times_ns
+        kind_list = columns.text("kind")
+        kinds = np.array(kind_list, dtype=object)
+        self._scalars(rec, paths.motor(motor, "current/commanded"), times, columns.num("current_a"))
+        torque = columns.num("torque_nm")
+        mode_frame = np.array([kind in MODE_FRAMES for kind in kind_list], dtype=bool)
+        self._scalars(
+            rec, paths.motor(motor, "torque/commanded"), times, np.where(mode_frame, np.nan, torque)
+        )
+        calibration = self.context.calibration.get(motor)
+        if calibration is not None:
+            kp = columns.num("kp")
+            with np.errstate(invalid="ignore"):
+                positioned = (kp > 0) & ~mode_frame
+            angle = calibration.link_angle(columns.num("position_rad"))
+            self._scalars(
+                rec,
+                paths.motor(motor, "joint_angle/commanded"),
+                times,
+                np.where(positioned, angle, np.nan),
+            )
+        previous = np.empty_like(kinds)
+        previous[0] = self._carry.command_kind.get(motor)
+        previous[1:] = kinds[:-1]
+        changed = np.flatnonzero(kinds != previous)
+        self._carry.command_kind[motor] = kinds[-1]
+        self.rows_sent += send_states(
+            rec,
+            paths.motor(motor, "mode"),
+            times[changed].tolist(),
+            [kinds[i] or "" for i in changed.tolist()],
+        )
+
+    def _stage(self, rec: rr.RecordingStream, axis: str, columns: Columns) -> None:
+        for which, name in (("position", "position_mm"), ("target", "target_mm")):
+            self._scalars(rec, paths.stage(axis, which), columns.times_ns, columns.num(name))
+
+    # ------------------------------------------------------------------ forces
+
+    def _arrows(
+        self,
+        rec: rr.RecordingStream,
+        entity: str,
+        times: IntArray,
+        origins: FloatArray,
+        vectors_n: FloatArray,
+        labels: Sequence[str],
+    ) -> None:
+        keep = np.isfinite(origins).all(axis=1) & np.isfinite(vectors_n).all(axis=1)
+        if not keep.any():
+            return
+        rec.send_columns(
+            entity,
+            indexes=[time_column(times[keep])],
+            columns=rr.Arrows2D.columns(
+                origins=origins[keep],
+                vectors=vectors_n[keep] * self.options.arrow_m_per_n,
+                labels=[labels[i] for i in np.flatnonzero(keep).tolist()],
+            ),
+        )
+        self.rows_sent += int(keep.sum())
+
+    def _scale(self, rec: rr.RecordingStream, columns: Columns, joints: _Joints) -> None:
+        times = columns.times_ns
+        force = columns.num("force_n")
+        self._scalars(rec, paths.SCALE_MEASURED, times, force)
+        foot = self._foot(times, joints.at("A", times), joints.at("D", times)).foot
+        fx = self.context.scale_sign * force
+        vectors = np.stack((fx, np.zeros_like(fx)), axis=1)
+        self._arrows(
+            rec, paths.FORCE_MEASURED, times, foot, vectors, [f"{v:.1f} N" for v in force.tolist()]
+        )
+
+    def _prediction(self, rec: rr.RecordingStream, columns: Columns) -> None:
+        times = columns.times_ns
+        self._scalars(rec, paths.SCALE_PREDICTED, times, columns.num("scale_force_n"))
+        fx, fy = columns.num("fx_n"), columns.num("fy_n")
+        foot = self._foot(times, columns.num("q_a_rad"), columns.num("q_d_rad")).foot
+        labels = [f"F_x {x:.1f} N" for x in fx.tolist()]
+        self._arrows(rec, paths.FORCE_PREDICTED, times, foot, np.stack((fx, fy), axis=1), labels)
+
+    # ------------------------------------------------------------------ protocol and logs
+
+    def _protocol(
+        self,
+        rec: rr.RecordingStream,
+        steps: Columns | None,
+        prompts: Columns | None,
+        texts: _Texts,
+    ) -> None:
+        events: list[tuple[int, int, int]] = []  # (time, 0 step | 1 prompt, row)
+        if steps is not None:
+            events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
+        if prompts is not None:
+            events += [(t, 1, row) for row, t in enumerate(prompts.times_ns.tolist())]
+        if not events:
+            return
+        events.sort()
+        lanes: dict[str, tuple[list[int], list[str]]] = {
+            paths.STEP_LANE: ([], []),
+            paths.REPEAT_LANE: ([], []),
+            paths.PROMPT_LANE: ([], []),
+        }
+        targets: list[tuple[int, tuple[float, float] | None]] = []
+        stances: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
+        clear_forces: list[int] = []
+
+        def lane(entity: str, time_ns: int, state: str) -> None:
+            lanes[entity][0].append(time_ns)
+            lanes[entity][1].append(state)
+
+        step = _StepFields(steps) if steps is not None else None
+        prompt = _PromptFields(prompts) if prompts is not None else None
+        for time_ns, source, row in events:
+            if source == 1 and prompt is not None:
+                # The message is written once answered: the wait ran from the step's start.
+                question, answer = prompt.text[row] or "", prompt.answer[row] or ""
+                lane(paths.PROMPT_LANE, self._carry.wait_from_ns or time_ns, question or "prompt")
+                lane(paths.PROMPT_LANE, time_ns, "")
+                self._carry.wait_from_ns = time_ns
+                by = prompt.answered_by[row] or "operator"
+                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
+                continue
+            if step is None:
+                continue
+            index = step.index[row]
+            kind, label = step.kind[row] or "step", step.label[row] or ""
+            what = f"{kind}: {label}" if label else kind
+            if step.event[row] == "start":
+                self._carry.wait_from_ns = time_ns
+                if kind in CLEAR_FORCES_AT:
+                    clear_forces.append(time_ns)
+                if kind in CLEAR_TARGET_AT:
+                    targets.append((time_ns, None))
+                lane(paths.STEP_LANE, time_ns, what)
+                repeat = step.repeat[row]
+                state = f"repeat {int(repeat) + 1}" if math.isfinite(repeat) else ""
+                if state != self._carry.repeat:
+                    lane(paths.REPEAT_LANE, time_ns, state)
+                    self._carry.repeat = state
+                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
+                target = self.context.targets.get(index) if index is not None else None
+                if target is not None:
+                    targets.append((time_ns, target.foot_m))
+                    if target.stance_end_m is not None:
+                        stances.append((time_ns, target.foot_m, target.stance_end_m))
+            elif step.ok[row] is False:
+                lane(paths.STEP_LANE, time_ns, f"FAILED {what}")
+                detail = step.detail[row] or ""
+                texts.add(paths.LOG_PROTOCOL, time_ns, "ERROR", f"x step {index} failed: {detail}")
+            else:
+                lane(paths.STEP_LANE, time_ns, "")
+                detail = step.detail[row] or ""
+                texts.add(paths.LOG_PROTOCOL, time_ns, "DEBUG", f"  step {index} done: {detail}")
+        for entity, (times, states) in lanes.items():
+            self.rows_sent += send_states(rec, entity, times, states)
+        if targets:  # a target, or an empty row that clears it (and the stance)
+            rec.send_columns(
+                paths.FOOT_TARGET,
+                indexes=[time_column([t for t, _ in targets])],
+                columns=rr.Points2D.columns(
+                    positions=np.array([p for _, p in targets if p is not None]).reshape(-1, 2)
+                ).partition([0 if p is None else 1 for _, p in targets]),
+            )
+            for time_ns, point in targets:
+                if point is None:
+                    send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([]))
+        for time_ns, start, end in stances:
+            send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([[start, end]]))
+        if clear_forces:
+            empty = np.empty((0, 2))
+            for entity in (paths.FORCE_PREDICTED, paths.FORCE_MEASURED):
+                rec.send_columns(
+                    entity,
+                    indexes=[time_column(clear_forces)],
+                    columns=rr.Arrows2D.columns(vectors=empty).partition([0] * len(clear_forces)),
+                )
+
+    def _events(self, columns: Columns, texts: _Texts) -> None:
+        levels, sources, messages = (
+            columns.text("level"),
+            columns.text("source"),
+            columns.text("message"),
+        )
+        for row, time_ns in enumerate(columns.times_ns.tolist()):
+            level = _LEVELS.get((levels[row] or "info").lower(), "INFO")
+            texts.add(paths.LOG_EVENTS, time_ns, level, f"{sources[row] or '?'}: {messages[row]}")
+
+    def _lifecycle(self, columns: Columns, texts: _Texts) -> None:
+        event, protocol, rig = columns.text("event"), columns.text("protocol"), columns.text("rig")
+        simulated, outcome, reason = (
+            columns.flag("simulated"),
+            columns.text("outcome"),
+            columns.text("reason"),
+        )
+        for row, time_ns in enumerate(columns.times_ns.tolist()):
+            if event[row] == "started":
+                where = "simulated rig" if simulated[row] else "rig"
+                text = f"run started: {protocol[row] or '?'} on {where} {rig[row] or '?'}"
+                texts.add(paths.LOG_RUN, time_ns, "INFO", text)
+            else:
+                level = {"completed": "INFO", "interrupted": "WARN"}.get(
+                    outcome[row] or "", "ERROR"
+                )
+                text = f"run {outcome[row] or 'ended'}: {reason[row] or ''}".rstrip(": ")
+                texts.add(paths.LOG_RUN, time_ns, level, text)
+
+
+class _StepFields:
+    """The fields of ``/protocol/step`` used above, read once per batch."""
+
+    def __init__(self, columns: Columns) -> None:
+        self.event = columns.text("event")
+        index = columns.num("index")
+        self.index: list[int | None] = [int(v) if math.isfinite(v) else None for v in index]
+        self.kind = columns.text("kind")
+        self.label = columns.text("label")
+        self.repeat = columns.num("repeat").tolist()
+        self.ok = columns.flag("ok")
+        self.detail = columns.text("detail")
+
+
+class _PromptFields:
+    """The fields of ``/protocol/prompt`` used above."""
+
+    def __init__(self, columns: Columns) -> None:
+        self.text = columns.text("text")
+        self.answer = columns.text("answer")
+        self.answered_by = columns.text("answered_by")
