@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -53,10 +54,25 @@ def _ours(thread: threading.Thread) -> bool:
     return thread.is_alive() and not thread.name.startswith(_PERSISTENT_THREAD_PREFIXES)
 
 
+def _pty_fds() -> set[str]:
+    """The pseudo-terminal file descriptors this process holds."""
+    found = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith(("/dev/pts/", "/dev/ptmx")):
+            found.add(f"{fd}->{target}")
+    return found
+
+
 @pytest.fixture(autouse=True)
-def no_leaked_threads() -> Iterator[None]:
-    """Fail a test that leaves a thread of its own running (a bus, a port, a recorder)."""
+def no_leaks() -> Iterator[None]:
+    """Fail a test that leaves a thread of its own running (a bus, a port, a recorder) or a
+    pseudo-terminal open (a twin's serial port)."""
     before = set(threading.enumerate())
+    ptys_before = _pty_fds()
     yield
     deadline = time.monotonic() + 2.0
     while True:
@@ -65,6 +81,8 @@ def no_leaked_threads() -> Iterator[None]:
             break
         time.sleep(0.02)
     assert not leaked, f"threads left running: {[t.name for t in leaked]}"
+    ptys = _pty_fds() - ptys_before
+    assert not ptys, f"pty fds left open: {sorted(ptys)}"
 
 
 @dataclass

@@ -3,8 +3,9 @@
 from benchrig.plots.model_plots import (
     LINK_COLOURS,
     draw_linkage,
+    draw_map,
     save_force_maps,
     save_workspace_plot,
 )
 
-__all__ = ["LINK_COLOURS", "draw_linkage", "save_force_maps", "save_workspace_plot"]
+__all__ = ["LINK_COLOURS", "draw_linkage", "draw_map", "save_force_maps", "save_workspace_plot"]

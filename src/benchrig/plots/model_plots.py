@@ -71,9 +71,9 @@ def draw_linkage(ax: Axes, lengths: LinkLengths, state: LegState, label: str | N
     ax.plot([foot[0]], [foot[1]], "*", color="black", ms=10, label=label)
 
 
-def _masked_map(
-    ax: Axes, grid: WorkspaceGrid, values: np.ndarray, title: str, unit: str, cmap: str
-) -> None:
+def draw_map(ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit: str) -> None:
+    """A map over the grid with a colour bar (1st-97th percentile: the singular edges would
+    swamp the scale) and the usable-workspace outline in black."""
     finite = values[np.isfinite(values)]
     vmin, vmax = np.percentile(finite, [1, 97]) if finite.size else (0.0, 1.0)
     image = ax.imshow(
@@ -85,11 +85,22 @@ def _masked_map(
         vmax=float(vmax),
         interpolation="nearest",
     )
-    bar = ax.figure.colorbar(image, ax=ax, shrink=0.85)
-    bar.set_label(unit)
-    ax.contour(
-        grid.xs, grid.ys, grid.usable.astype(float), levels=[0.5], colors="black", linewidths=0.8
-    )
+    ax.figure.colorbar(image, ax=ax, shrink=0.85).set_label(unit)
+    if grid.usable.any():
+        ax.contour(
+            grid.xs,
+            grid.ys,
+            grid.usable.astype(float),
+            levels=[0.5],
+            colors="black",
+            linewidths=0.8,
+        )
+
+
+def _masked_map(
+    ax: Axes, grid: WorkspaceGrid, values: np.ndarray, title: str, unit: str, cmap: str
+) -> None:
+    draw_map(ax, grid, values, cmap, unit)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

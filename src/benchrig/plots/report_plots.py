@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from benchrig.model import LegState, WorkspaceGrid
-from benchrig.plots.model_plots import draw_linkage
+from benchrig.plots.model_plots import draw_linkage, draw_map
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -321,28 +321,7 @@ def force_map_svg(
     with _style():
         fig = _figure(5.4, 4.2)
         ax = fig.add_subplot(1, 1, 1)
-        values = grid.max_fx_per_nm
-        finite = values[np.isfinite(values)]
-        vmin, vmax = np.percentile(finite, [1, 97]) if finite.size else (0.0, 1.0)
-        image = ax.imshow(
-            values,
-            origin="lower",
-            extent=grid.extent_m,
-            cmap="viridis",
-            vmin=float(vmin),
-            vmax=float(vmax),
-            interpolation="nearest",
-        )
-        fig.colorbar(image, ax=ax, shrink=0.85).set_label("max |F_x| per N·m (N/(N·m))")
-        if grid.usable.any():
-            ax.contour(
-                grid.xs,
-                grid.ys,
-                grid.usable.astype(float),
-                levels=[0.5],
-                colors="black",
-                linewidths=0.8,
-            )
+        draw_map(ax, grid, grid.max_fx_per_nm, "viridis", "max |F_x| per N·m (N/(N·m))")
         if planned is not None and bool(np.all(planned.reachable)):
             draw_linkage(ax, grid.lengths, planned, label="planned pose")
         if measured_foot_m is not None and all(math.isfinite(v) for v in measured_foot_m):
