@@ -94,3 +94,16 @@ def test_version_and_help(run_cli):
 
     assert run_cli("--version").stdout.strip() == f"benchrig {__version__}"
     assert "sim" in run_cli("--help").stdout
+
+
+def test_forces_writes_a_png_of_three_maps(run_cli, tmp_path):
+    plot = tmp_path / "maps.png"
+    result = run_cli(
+        "sim", "forces", "-c", "retracted-BC", "--plot", str(plot), "--resolution-mm", "4"
+    )
+    assert result.exit_code == 0, result.stderr
+    data = plot.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width = int.from_bytes(data[16:20], "big")
+    height = int.from_bytes(data[20:24], "big")
+    assert width > 2.5 * height  # three panels side by side

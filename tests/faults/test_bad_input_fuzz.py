@@ -128,7 +128,7 @@ def test_mutated_rig_files_load_or_are_refused_cleanly(tmp_path, seed):
 LOG = ROOT / "fixtures" / "logs" / "quick_pull_pass.mcap"
 
 
-@pytest.mark.parametrize("command", [["replay"], ["export", "--to", "csv"]])
+@pytest.mark.parametrize("command", [["replay"], ["export", "--to", "csv"], ["report"]])
 @settings(
     max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
@@ -148,8 +148,11 @@ def test_corrupted_and_cut_logs_give_a_clear_message_or_what_they_hold(
     args = [command[0], str(path), *command[1:]]
     if command[0] == "export":
         args.append(str(tmp_path / "out"))
+    if command[0] == "report":
+        args += ["--out", str(tmp_path / "report")]
     result = run_cli(*args)
-    assert result.exit_code in (0, 2), result.stderr
+    # replay and export: 0 (what it holds) or 2 (unreadable); report: 0/1 (verdict) or 2.
+    assert result.exit_code in ((0, 1, 2) if command[0] == "report" else (0, 2)), result.stderr
     assert "Traceback" not in result.stderr
     if result.exit_code == 2:
         assert result.stderr.startswith("error: ")
