@@ -59,12 +59,14 @@ class StepExecutor:
 
     # -- helpers --------------------------------------------------------------------------------
 
-    def _spec(self, motor: str) -> Any:
+    def motor_spec(self, motor: str) -> Any:
+        """The rig file entry of one motor."""
         return self.bench.rig.motors[motor]
 
-    def _gains(self, which: str) -> tuple[dict[str, float], dict[str, float]]:
-        kp = {m: getattr(self._spec(m), f"{which}_kp") for m in MOTORS}
-        kd = {m: getattr(self._spec(m), f"{which}_kd") for m in MOTORS}
+    def gains(self, which: str) -> tuple[dict[str, float], dict[str, float]]:
+        """MIT gains (kp, kd per motor) of the rig for ``pose`` or ``hold``."""
+        kp = {m: getattr(self.motor_spec(m), f"{which}_kp") for m in MOTORS}
+        kd = {m: getattr(self.motor_spec(m), f"{which}_kd") for m in MOTORS}
         return kp, kd
 
     def measured_link_angles(self) -> dict[str, float]:
@@ -217,7 +219,7 @@ class StepExecutor:
     def _goal_turn(self, motor: str, link_rad: float, now_rad: float) -> float:
         """The whole turn of a goal link angle that keeps the motor inside its window, nearest
         the present angle (the planner checked that one exists)."""
-        low, high = self._spec(motor).limits.position
+        low, high = self.motor_spec(motor).limits.position
         cal = self.bench.calibration[motor]
         candidates = [link_rad + 2.0 * np.pi * k for k in range(-2, 3)]
         inside = [q for q in candidates if low <= cal.motor_position(q) <= high]
@@ -273,7 +275,7 @@ class StepExecutor:
             positions = (q - self.bench.calibration[m].offset_rad) / self.bench.calibration[
                 m
             ].direction
-            low, high = self._spec(m).limits.position
+            low, high = self.motor_spec(m).limits.position
             if positions.min() < low or positions.max() > high:
                 raise FaultError(
                     f"the move would take motor {m} to "
@@ -282,7 +284,7 @@ class StepExecutor:
                 )
 
     def _track(self, path: JointPath) -> None:
-        kp, kd = self._gains("pose")
+        kp, kd = self.gains("pose")
         self.streamer.set_program(TrackPath(path, self.bench.calibration, kp, kd))
         self.streamer.wait_program_done(POSE_SETTLE_S)
         self.held_motor_position = {
@@ -322,8 +324,8 @@ class StepExecutor:
 
     def _do_ramp_current(self, step: PlanStep) -> str:
         target = step.params["motor_current_a"]
-        kt = {m: self._spec(m).torque_constant for m in MOTORS}
-        _, kd = self._gains("hold")
+        kt = {m: self.motor_spec(m).torque_constant for m in MOTORS}
+        _, kd = self.gains("hold")
         ramp = CurrentRamp(
             dict(self.motor_current_a), dict(target), step.params["duration_s"], kt, kd
         )
@@ -331,7 +333,7 @@ class StepExecutor:
         self.streamer.wait_program_done()
         self.motor_current_a = dict(target)
         if all(abs(v) < 1e-12 for v in target.values()) and self.pose is not None:
-            kp, kd_pose = self._gains("pose")
+            kp, kd_pose = self.gains("pose")
             self.streamer.set_program(HoldPosition(dict(self.held_motor_position), kp, kd_pose))
         states = self.latest_states()
         return ", ".join(f"{m} {states[m].current_a:+.2f} A" for m in MOTORS)

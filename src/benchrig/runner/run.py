@@ -301,7 +301,7 @@ def _execute(
     )
     executor = StepExecutor(plan, bench, streamer, sink, ask)
     streamer.interlock = executor.check_interlock
-    kp, kd = executor._gains("pose")
+    kp, kd = executor.gains("pose")
     here = {m: bench.motors[m].state.position_rad for m in MOTORS}  # type: ignore[union-attr]
     streamer.set_program(HoldPosition(here, kp, kd))
     streamer.start()
@@ -335,8 +335,8 @@ def _ramp_down(streamer: Streamer, executor: StepExecutor) -> None:
         present = dict(executor.motor_current_a)
     if not streamer.running or all(abs(v) < 1e-12 for v in present.values()):
         return
-    kt = {m: executor._spec(m).torque_constant for m in MOTORS}
-    _, kd = executor._gains("hold")
+    kt = {m: executor.motor_spec(m).torque_constant for m in MOTORS}
+    _, kd = executor.gains("hold")
     streamer.set_program(CurrentRamp(present, {"A": 0.0, "D": 0.0}, GRACEFUL_RAMP_S, kt, kd))
     streamer.wait_program_done()
     executor.motor_current_a = {"A": 0.0, "D": 0.0}
