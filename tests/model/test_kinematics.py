@@ -172,3 +172,20 @@ def test_scalar_unreachable_pose_says_which_loop_and_by_how_much():
     # Elbows at (-0.1, 0) and (0.2, 0): 0.3 m apart, but B + C is only 0.2 m.
     with pytest.raises(UnreachablePose, match=r"cannot assemble.*0\.3000 m apart.*by 0\.1000 m"):
         forward_kinematics(short, math.pi, 0.0)
+
+
+def test_force_at_joints_is_the_statics_at_the_forward_pose():
+    from benchrig.model import foot_force_at_joints
+
+    lengths = preset("elongated-N")
+    target = inverse_kinematics(lengths, np.array([0.05, 0.1]), np.array([-0.15, -0.2]))
+    got = foot_force_at_joints(lengths, target.q_a, target.q_d, [0.5, -0.3], [0.7, 0.2])
+    want = foot_force(jacobian(lengths, target), np.array([0.5, -0.3]), np.array([0.7, 0.2]))
+    assert got.fx_n == pytest.approx(want[:, 0])
+    assert got.fy_n == pytest.approx(want[:, 1])
+    assert (got.condition >= 1.0).all()
+    # Angles that cannot assemble (elbows 0.3 m apart, B + C = 0.2 m) give NaN, not an error.
+    short = LinkLengths(A=0.1, B=0.1, C=0.1, D=0.1, E=0.0, N=0.1)
+    apart = foot_force_at_joints(short, [math.pi, math.pi / 2], [0.0, math.pi / 2], 1.0, 1.0)
+    assert np.isnan(apart.fx_n[0])
+    assert np.isfinite(apart.fx_n[1])

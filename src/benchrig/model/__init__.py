@@ -35,8 +35,10 @@ from benchrig.model.lengths import (
 )
 from benchrig.model.stance import Stance, best_stance
 from benchrig.model.statics import (
+    JointForce,
     MaxForce,
     foot_force,
+    foot_force_at_joints,
     force_map_matrix,
     joint_torques,
     max_force_per_nm,
@@ -59,6 +61,7 @@ __all__ = [
     "PRESET_ORDER",
     "WORKING_MODES",
     "GeometryError",
+    "JointForce",
     "LegState",
     "LinkLengths",
     "MaxForce",
@@ -71,6 +74,7 @@ __all__ = [
     "condition_number",
     "determinant",
     "foot_force",
+    "foot_force_at_joints",
     "force_map_matrix",
     "forward_kinematics",
     "inverse",

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from benchrig.model.jacobian import inverse
-from benchrig.model.kinematics import FloatArray
+from benchrig.model.jacobian import condition_number, inverse, jacobian
+from benchrig.model.kinematics import FloatArray, forward_kinematics
+from benchrig.model.lengths import LinkLengths
 
 
 def force_map_matrix(jac: FloatArray) -> FloatArray:
@@ -60,3 +61,33 @@ def max_force_per_nm(jac: FloatArray) -> MaxForce:
         signs_x=np.where(row_x >= 0.0, 1.0, -1.0),
         signs_y=np.where(row_y >= 0.0, 1.0, -1.0),
     )
+
+
+@dataclass(frozen=True)
+class JointForce:
+    """The foot force of a leg held at measured joint angles under measured torques."""
+
+    fx_n: FloatArray
+    fy_n: FloatArray
+    condition: FloatArray
+
+
+def foot_force_at_joints(
+    lengths: LinkLengths,
+    q_a: ArrayLike,
+    q_d: ArrayLike,
+    tau_a: ArrayLike,
+    tau_d: ArrayLike,
+    branch: str = "down",
+) -> JointForce:
+    """F = J^-T(q) tau at the pose the driven joint angles give (forward kinematics in
+    ``branch``): the prediction for a clamped foot from what the motors report. Vectorised;
+    NaN where the angles do not assemble."""
+    qa, qd = (
+        np.atleast_1d(np.asarray(q_a, dtype=np.float64)),
+        np.atleast_1d(np.asarray(q_d, dtype=np.float64)),
+    )
+    state = forward_kinematics(lengths, qa, qd, branch)
+    jac = jacobian(lengths, state)
+    force = foot_force(jac, tau_a, tau_d)
+    return JointForce(force[..., 0], force[..., 1], condition_number(jac))

@@ -13,13 +13,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from benchrig.model import (
-    LinkLengths,
-    condition_number,
-    foot_force,
-    forward_kinematics,
-    jacobian,
-)
+from benchrig.model import LinkLengths, foot_force_at_joints
 from benchrig.report.source import MOTORS, RigModel
 
 FloatArray = NDArray[np.float64]
@@ -102,10 +96,8 @@ def predict(
     if len(states) == 0:
         empty = np.empty(0)
         return Prediction(q, tau, empty, empty, empty, empty)
-    leg = forward_kinematics(lengths, q["A"], q["D"], branch)
-    jac = jacobian(lengths, leg)
-    force = foot_force(jac, tau["A"], tau["D"])
-    fx, fy = force[..., 0], force[..., 1]
+    force = foot_force_at_joints(lengths, q["A"], q["D"], tau["A"], tau["D"], branch)
+    fx, fy = force.fx_n, force.fy_n
     with np.errstate(invalid="ignore"):
         scale = np.where(np.isfinite(fx), np.maximum(rig.scale_sign * fx, 0.0), np.nan)
-    return Prediction(q, tau, fx, fy, scale, condition_number(jac))
+    return Prediction(q, tau, fx, fy, scale, force.condition)

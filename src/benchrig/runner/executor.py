@@ -17,11 +17,9 @@ from benchrig.devices import MotorState, ScaleReading
 from benchrig.errors import DeviceError, DeviceTimeout, FaultError, LimitError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
-    condition_number,
-    foot_force,
+    foot_force_at_joints,
     forward_kinematics,
     inverse_kinematics,
-    jacobian,
     wrap_angle,
 )
 from benchrig.model.paths import JointPath, approach_path, min_jerk, walk_cycle
@@ -487,17 +485,15 @@ def predict_from_states(
         m: cal[m].direction * states[m].current_a * bench.rig.motors[m].torque_constant
         for m in MOTORS
     }
-    state = forward_kinematics(lengths, np.array([q["A"]]), np.array([q["D"]]), branch)
-    jac = jacobian(lengths, state)
-    force = foot_force(jac, tau["A"], tau["D"])[0]
-    sign = bench.rig.scale.sign
+    force = foot_force_at_joints(lengths, q["A"], q["D"], tau["A"], tau["D"], branch)
+    fx, fy = float(force.fx_n[0]), float(force.fy_n[0])
     return {
-        "fx_n": float(force[0]),
-        "fy_n": float(force[1]),
-        "scale_force_n": max(0.0, sign * float(force[0])),
+        "fx_n": fx,
+        "fy_n": fy,
+        "scale_force_n": max(0.0, bench.rig.scale.sign * fx),
         "q_a_rad": q["A"],
         "q_d_rad": q["D"],
         "tau_a_nm": tau["A"],
         "tau_d_nm": tau["D"],
-        "condition_number": float(condition_number(jac)[0]),
+        "condition_number": float(force.condition[0]),
     }
