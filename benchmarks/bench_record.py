@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import can
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
@@ -27,34 +28,20 @@ from benchrig.record import Recorder, open_log, schemas
 from benchrig.record.encode import encode_can
 
 
-class _Frame:
-    """A python-can-like frame (the recorder duck-types ``can.Message``)."""
-
-    __slots__ = (
-        "arbitration_id",
-        "data",
-        "dlc",
-        "is_error_frame",
-        "is_extended_id",
-        "is_remote_frame",
-        "timestamp",
-    )
-
-    def __init__(self, index: int) -> None:
-        self.arbitration_id = 0x2900 | (1 + index % 2)
-        self.is_extended_id = True
-        self.data = bytearray((index * 2654435761 % (1 << 64)).to_bytes(8, "little"))
-        self.dlc = 8
-        self.is_error_frame = False
-        self.is_remote_frame = False
-        self.timestamp = 1.7e9 + index * 1.25e-4
+def _frames(count: int) -> list[can.Message]:
+    """V3 replies of motors 1 and 2 with varied payloads, as the recorder sees them."""
+    return [
+        can.Message(
+            arbitration_id=0x2900 | (1 + i % 2),
+            is_extended_id=True,
+            data=(i * 2654435761 % (1 << 64)).to_bytes(8, "little"),
+            timestamp=1.7e9 + i * 1.25e-4,
+        )
+        for i in range(count)
+    ]
 
 
-def _frames(count: int) -> list[_Frame]:
-    return [_Frame(i) for i in range(count)]
-
-
-def _recorder_rate(path: Path, frames: list[_Frame], total: int) -> dict[str, float]:
+def _recorder_rate(path: Path, frames: list[can.Message], total: int) -> dict[str, float]:
     recorder = Recorder(path, queue_size=total + 16, overwrite=True)
     recorder.start({"benchrig": {"rig_name": "bench"}}, [])
     write = recorder.write_can
@@ -74,7 +61,7 @@ def _recorder_rate(path: Path, frames: list[_Frame], total: int) -> dict[str, fl
     }
 
 
-def _bare_rate(frames: list[_Frame], total: int) -> float:
+def _bare_rate(frames: list[can.Message], total: int) -> float:
     payloads = [
         encode_can(
             "can0",
@@ -105,7 +92,7 @@ def _bare_rate(frames: list[_Frame], total: int) -> float:
 
 
 def _sustained(
-    path: Path, frames: list[_Frame], rate_hz: float, duration_s: float
+    path: Path, frames: list[can.Message], rate_hz: float, duration_s: float
 ) -> dict[str, Any]:
     """A producer thread paced at ``rate_hz`` (in bursts of 100 frames, like a busy loop)."""
     recorder = Recorder(path, overwrite=True)
@@ -137,7 +124,7 @@ def _sustained(
     }
 
 
-def _mixed_log(path: Path, frames: list[_Frame], total: int) -> None:
+def _mixed_log(path: Path, frames: list[can.Message], total: int) -> None:
     """A run-like log: CAN both ways plus motor states (one in five messages)."""
     recorder = Recorder(path, queue_size=total + 16, overwrite=True)
     recorder.start({"benchrig": {"rig_name": "bench"}}, [])

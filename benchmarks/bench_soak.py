@@ -28,16 +28,18 @@ QUANTUM_NM = 24.0 / 4095
 def _random_fault(rng: random.Random, horizon_s: float) -> list[str]:
     at = round(rng.uniform(1.0, horizon_s), 2)
     motor = rng.choice("AD")
-    return rng.choice([
-        [],
-        ["weak_motor=0.7"],
-        [f"motor_silent={motor}@{at}"],
-        [f"scale_disconnect={at}"],
-        [f"over_temperature={motor}@{at}"],
-        [f"bus_errors=40@{at}"],
-        ["torque_constant_error=0.9"],
-        ["friction=0.05"],
-    ])
+    return rng.choice(
+        [
+            [],
+            ["weak_motor=0.7"],
+            [f"motor_silent={motor}@{at}"],
+            [f"scale_disconnect={at}"],
+            [f"over_temperature={motor}@{at}"],
+            [f"bus_errors=40@{at}"],
+            ["torque_constant_error=0.9"],
+            ["friction=0.05"],
+        ]
+    )
 
 
 def _energised(sim) -> list[str]:
@@ -45,8 +47,12 @@ def _energised(sim) -> list[str]:
     for joint, twin in sim.twins.items():
         last = twin.last_frame()
         fields = last.fields if last is not None else {}
-        off = (last is not None and fields.get("kp", 1) == 0 and fields.get("kd", 1) == 0
-               and abs(fields.get("torque_nm", 1.0)) <= QUANTUM_NM)
+        off = (
+            last is not None
+            and fields.get("kp", 1) == 0
+            and fields.get("kd", 1) == 0
+            and abs(fields.get("torque_nm", 1.0)) <= QUANTUM_NM
+        )
         applied = abs(sim.world.joints[joint].firmware_torque_nm)
         if not off or applied > QUANTUM_NM:
             left.append(joint)
@@ -55,8 +61,9 @@ def _energised(sim) -> list[str]:
 
 def run(quick: bool = False) -> dict[str, object]:
     runs = 6 if quick else 50
-    protocol_path = ROOT / ("fixtures/protocols/quick_pull.yaml" if quick
-                            else "protocols/pull_force.yaml")
+    protocol_path = ROOT / (
+        "fixtures/protocols/quick_pull.yaml" if quick else "protocols/pull_force.yaml"
+    )
     protocol, rig = load_protocol(protocol_path), load_rig(None)
     plan = make_plan(protocol, rig)
     rng = random.Random(20261212)
@@ -69,9 +76,17 @@ def run(quick: bool = False) -> dict[str, object]:
             faults = [] if i == 0 else _random_fault(rng, 0.9 * plan.duration_s)
             seen = {}
             started = time.perf_counter()
-            result = run_plan(plan, protocol, rig, lambda text, action: "yes", RunOptions(
-                out_dir=Path(tmp), sim_faults=faults,
-                on_session=lambda s, seen=seen: seen.setdefault("sim", s.sim)))
+            result = run_plan(
+                plan,
+                protocol,
+                rig,
+                lambda text, action: "yes",
+                RunOptions(
+                    out_dir=Path(tmp),
+                    sim_faults=faults,
+                    on_session=lambda s, seen=seen: seen.setdefault("sim", s.sim),
+                ),
+            )
             durations["faulty" if faults else "clean"].append(time.perf_counter() - started)
             outcomes[result.outcome] += 1
             left = _energised(seen["sim"])

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import can
 import numpy as np
 import rerun as rr
 
@@ -36,29 +37,6 @@ from benchrig.viz.paths import TIMELINE
 TARGET_S = 3.0
 OFFSET_RAD = -math.pi / 2
 CALIBRATION = {"A": (OFFSET_RAD, 1.0), "D": (OFFSET_RAD, -1.0)}
-
-
-class _Frame:
-    """A python-can-like frame (the recorder duck-types ``can.Message``)."""
-
-    __slots__ = (
-        "arbitration_id",
-        "data",
-        "dlc",
-        "is_error_frame",
-        "is_extended_id",
-        "is_remote_frame",
-        "timestamp",
-    )
-
-    def __init__(self, arbitration_id: int) -> None:
-        self.arbitration_id = arbitration_id
-        self.is_extended_id = False
-        self.data = bytearray(8)
-        self.dlc = 8
-        self.is_error_frame = False
-        self.is_remote_frame = False
-        self.timestamp = 0.0
 
 
 def _plan(lengths: dict[str, float]) -> dict[str, Any]:
@@ -94,7 +72,10 @@ def write_synthetic_log(path: Path, duration_s: float, rate_hz: float = 1000.0) 
         lengths, 0.01 + 0.04 * np.sin(np.pi * t), -0.15 + 0.02 * np.cos(np.pi * t)
     )
     q = {"A": foot.q_a, "D": foot.q_d}
-    frames = {"A": _Frame(0x68), "D": _Frame(0x69)}
+    frames = {
+        name: can.Message(arbitration_id=cid, is_extended_id=False, data=bytes(8), timestamp=0.0)
+        for name, cid in (("A", 0x68), ("D", 0x69))
+    }
     every = max(1, round(rate_hz / 10))
     per_second = max(1, round(rate_hz))
     for i in range(cycles):

@@ -283,6 +283,22 @@ class Planner:
             )
         return self._stance_cache[key]
 
+    def _stance_or_problem(
+        self,
+        spec: StanceStart,
+        state: _State,
+        mode: str,
+        path: PathKey,
+        field_name: str,
+        clearance_m: float = 0.0,
+    ) -> Any:
+        """The best stance in the present geometry, or None with the reason as a problem."""
+        try:
+            return self._stance(spec, state.lengths, mode, clearance_m)
+        except UnreachablePose as err:
+            self.problem(path, field_name, f"{err} in {lengths_text(state.lengths)}")
+            return None
+
     def _solve_pose(
         self,
         foot: tuple[float, float],
@@ -366,10 +382,10 @@ class Planner:
             self.problem(path, name, "the foot is clamped: release it before moving")
         stance_info = None
         if step.stance_start is not None:
-            try:
-                stance = self._stance(step.stance_start, state.lengths, step.mode)
-            except UnreachablePose as err:
-                self.problem(path, "pose.stance_start", f"{err} in {lengths_text(state.lengths)}")
+            stance = self._stance_or_problem(
+                step.stance_start, state, step.mode, path, "pose.stance_start"
+            )
+            if stance is None:
                 return
             foot = stance.start_xy_m
             stance_info = {
@@ -624,10 +640,10 @@ class Planner:
         if state.clamped:
             self.problem(path, name, "the foot is clamped: release it before walking")
             return
-        try:
-            stance = self._stance(step.stance, state.lengths, step.mode, step.swing_height)
-        except UnreachablePose as err:
-            self.problem(path, f"{name}.stance", f"{err} in {lengths_text(state.lengths)}")
+        stance = self._stance_or_problem(
+            step.stance, state, step.mode, path, f"{name}.stance", step.swing_height
+        )
+        if stance is None:
             return
         start = (stance.x_start_m, stance.y_m)
         end = (stance.x_end_m, stance.y_m)

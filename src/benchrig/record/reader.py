@@ -196,15 +196,7 @@ class BenchLog:
     def iter_raw(self, topic: str) -> Iterator[tuple[int, int, int, bytes]]:
         """``(log_time_ns, publish_time_ns, sequence, payload)`` in file order (for copying)."""
         for block in self._blocks(topic):
-            for start, end, log_time, publish, seq in zip(
-                block.start.tolist(),
-                block.end.tolist(),
-                block.log_time.tolist(),
-                block.publish_time.tolist(),
-                block.sequence.tolist(),
-                strict=True,
-            ):
-                yield log_time, publish, seq, block.buf[start:end]
+            yield from block.messages()
 
     def schema(self, topic: str) -> dict[str, Any] | None:
         """The JSON schema of a topic as stored in the log."""

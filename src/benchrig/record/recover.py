@@ -144,16 +144,9 @@ def _copy_messages(writer: Writer, log: BenchLog) -> int:
         if channel_id not in channel_ids:
             continue
         rows = [
-            (log_time, publish, seq, bytes(block.buf[start:end]))
+            (log_time, publish, seq, bytes(payload))
             for block in scan.blocks[channel_id]
-            for start, end, log_time, publish, seq in zip(
-                block.start.tolist(),
-                block.end.tolist(),
-                block.log_time.tolist(),
-                block.publish_time.tolist(),
-                block.sequence.tolist(),
-                strict=True,
-            )
+            for log_time, publish, seq, payload in block.messages()
         ]
         times = np.asarray([row[0] for row in rows], dtype=np.uint64)
         entries.append((times, channel_ids[channel_id], rows))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import struct
 import threading
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -100,6 +101,18 @@ class MessageBlock:
     log_time: np.ndarray
     publish_time: np.ndarray
     sequence: np.ndarray
+
+    def messages(self) -> Iterator[tuple[int, int, int, bytes]]:
+        """``(log_time_ns, publish_time_ns, sequence, payload)`` of each message, in order."""
+        for start, end, log_time, publish, seq in zip(
+            self.start.tolist(),
+            self.end.tolist(),
+            self.log_time.tolist(),
+            self.publish_time.tolist(),
+            self.sequence.tolist(),
+            strict=True,
+        ):
+            yield log_time, publish, seq, self.buf[start:end]
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,11 @@ from dataclasses import dataclass
 
 import contourpy
 import numpy as np
+import rerun as rr
 from numpy.typing import NDArray
 
 from benchrig.model import LegState, LinkLengths, WorkspaceGrid, forward_kinematics, workspace
+from benchrig.viz import style
 from benchrig.viz.style import colour_range, heat_colours
 
 FloatArray = NDArray[np.float64]
@@ -114,4 +116,16 @@ def workspace_layer(lengths: LinkLengths, resolution_m: float) -> WorkspaceLayer
         pixel_m=grid.resolution_m,
         area_m2=grid.area_m2,
         fx_range_per_nm=(low, high),
+    )
+
+
+def link_strips_style() -> rr.LineStrips2D:
+    """The static look of the six links (paper colours, labels, width), for the run view and
+    the model view alike; the strips themselves are sent per pose."""
+    return rr.LineStrips2D.from_fields(
+        colors=[style.LINK_RGB[name] for name in style.LINK_ORDER],
+        labels=list(style.LINK_ORDER),
+        show_labels=False,
+        radii=rr.components.Radius.ui_points(style.LINK_WIDTH_UI / 2),
+        draw_order=style.DRAW_LINKS,
     )

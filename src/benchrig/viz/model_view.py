@@ -29,7 +29,7 @@ from benchrig.model import (
 )
 from benchrig.viz import paths, style
 from benchrig.viz.blueprint import model_blueprint
-from benchrig.viz.leg import drawing_from_state, workspace_grid, workspace_layer
+from benchrig.viz.leg import drawing_from_state, link_strips_style, workspace_grid, workspace_layer
 from benchrig.viz.stream import APPLICATION_ID, ViewerTarget, open_recording
 
 log = logging.getLogger(__name__)
@@ -97,13 +97,7 @@ def _log_static_space(
     )
     rec.log(
         paths.model(name, "leg/links"),
-        rr.LineStrips2D.from_fields(
-            colors=[style.LINK_RGB[k] for k in style.LINK_ORDER],
-            labels=list(style.LINK_ORDER),
-            show_labels=False,
-            radii=ui(style.LINK_WIDTH_UI / 2),
-            draw_order=style.DRAW_LINKS,
-        ),
+        link_strips_style(),
         static=True,
     )
     rec.log(

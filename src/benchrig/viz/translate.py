@@ -23,7 +23,7 @@ from benchrig.record import schemas
 from benchrig.viz import paths, style
 from benchrig.viz.columns import Columns, FloatArray, IntArray
 from benchrig.viz.context import LEG_MOTORS, RunContext
-from benchrig.viz.leg import LegDrawing, draw_leg, workspace_layer
+from benchrig.viz.leg import LegDrawing, draw_leg, link_strips_style, workspace_layer
 from benchrig.viz.send import send_row, send_scalars, send_states, send_texts, time_column
 
 #: Command kinds that are mode frames, not MIT torque commands (no torque series point).
@@ -148,13 +148,7 @@ class Translator:
         rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
         rec.log(
             paths.LEG_LINKS,
-            rr.LineStrips2D.from_fields(
-                colors=[style.LINK_RGB[name] for name in style.LINK_ORDER],
-                labels=list(style.LINK_ORDER),
-                show_labels=False,
-                radii=ui(style.LINK_WIDTH_UI / 2),
-                draw_order=style.DRAW_LINKS,
-            ),
+            link_strips_style(),
             static=True,
         )
         rec.log(
