@@ -128,7 +128,9 @@ def test_refined_stance_is_allowed_and_locally_optimal(grids_1mm_05mm, name, cle
     assert ok.all(), f"max kappa {np.nanmax(kappa):.4f}"
     # No better stance 0.2 mm above or below (the x position re-optimised at each height).
     for dy in (-2e-4, 2e-4):
-        _, mean = problem.best_left_end(stance.y_m + dy, x_left + 0.04, x_left - 3e-3, x_left + 3e-3)
+        _, mean = problem.best_left_end(
+            stance.y_m + dy, x_left + 0.04, x_left - 3e-3, x_left + 3e-3
+        )
         assert mean <= stance.mean_fx_per_nm + 1e-9
     # And at least as good as the grid's best stance (trapezoid vs exact quadrature aside).
     grid_stance = best_stance(

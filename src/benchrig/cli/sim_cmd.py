@@ -15,6 +15,8 @@ if TYPE_CHECKING:
 
 sim_app = typer.Typer(help="Explore the five-bar leg model (no hardware).", no_args_is_help=True)
 
+#: --direction: where the stance goes (the planner's -1 / +1).
+DIRECTIONS = {"-x": -1, "+x": 1}
 CONFIG_HELP = "A preset: baseline, retracted-AD, elongated-AD, ... elongated-N."
 LENGTHS_HELP = "Override single lengths, e.g. 'A=0.12,N=5 cm' (metres unless a unit is given)."
 
@@ -189,21 +191,42 @@ def stance_cmd(
         10.0, "--kappa-max", help="Keep the stance at condition number <= this (0: no ceiling)."
     ),
     resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05),
+    clearance_mm: float = typer.Option(
+        0.0, "--clearance-mm", min=0.0, help="Swing height that must fit above the stance."
+    ),
+    direction: str = typer.Option(
+        "-x", "--direction", help="Where the foot goes: -x (starts at the +x end) or +x."
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
-    """The flat stance of a given stride with the greatest mean max-|F_x|, and its start pose."""
+    """The flat stance of a given stride with the greatest mean max-|F_x|, its start pose, both
+    ends' forces and the start's sensitivity to a foot error (resolution-converged with a
+    condition-number ceiling)."""
     from benchrig.model import best_stance, jacobian, max_force_per_nm
 
     if stride_mm <= 0:
         raise InputError(f"--stride-mm must be > 0, got {stride_mm:g}")
+    if direction not in DIRECTIONS:
+        raise InputError(f"--direction must be -x or +x, got {direction!r}")
     geometry = _lengths(config, lengths)
     ceiling = kappa_max if kappa_max else None
-    stance = best_stance(geometry, stride_mm / 1000.0, resolution_mm / 1000.0, kappa_max=ceiling)
+    stance = best_stance(
+        geometry,
+        stride_mm / 1000.0,
+        resolution_mm / 1000.0,
+        direction=DIRECTIONS[direction],
+        kappa_max=ceiling,
+        clearance_m=clearance_mm / 1000.0,
+    )
     start_force = max_force_per_nm(jacobian(geometry, stance.start))
     result: dict[str, Any] = {
         "configuration": config,
         "lengths_m": _lengths_dict(geometry),
         "stride_m": stance.stride_m,
+        "direction": direction,
+        "clearance_m": clearance_mm / 1000.0,
+        "resolution_m": resolution_mm / 1000.0,
+        "refined": stance.refined,
         "y_m": stance.y_m,
         "x_start_m": stance.x_start_m,
         "x_end_m": stance.x_end_m,
@@ -211,6 +234,10 @@ def stance_cmd(
         "mean_max_fx_per_nm": stance.mean_fx_per_nm,
         "min_max_fx_per_nm": stance.min_fx_per_nm,
         "max_condition_number": stance.max_condition,
+        "start_max_fx_per_nm": stance.start_fx_per_nm,
+        "other_end_max_fx_per_nm": stance.end_fx_per_nm,
+        "start_sensitivity_per_mm": stance.start_sensitivity_per_mm,
+        "other_end_sensitivity_per_mm": stance.end_sensitivity_per_mm,
         "start_pose": {
             "foot_m": [stance.x_start_m, stance.y_m],
             "q_rad": {k: float(getattr(stance.start, f"q_{k.lower()}")) for k in "ABCD"},
@@ -222,14 +249,16 @@ def stance_cmd(
         print_json(result)
         return
     console.print(
-        f"{config}: best {stance.stride_m * 1000:g} mm stance at y = {stance.y_m:.3f} m from x = "
-        f"{stance.x_start_m:.3f} to {stance.x_end_m:.3f} m; mean max|F_x| "
+        f"{config}: best {stance.stride_m * 1000:g} mm stance at y = {stance.y_m:.4f} m from x = "
+        f"{stance.x_start_m:.4f} to {stance.x_end_m:.4f} m; mean max|F_x| "
         f"{stance.mean_fx_per_nm:.2f} N per N·m (min {stance.min_fx_per_nm:.2f}, κ <= "
-        f"{stance.max_condition:.2f})"
+        f"{stance.max_condition:.2f}){'' if stance.refined else ' [grid result, not refined]'}"
     )
     q = result["start_pose"]["q_rad"]
     console.print(
         "start pose q (rad): "
         + ", ".join(f"{k} {v:+.4f}" for k, v in q.items())
-        + f"; max|F_x| there {float(start_force.fx_per_nm):.2f} N per N·m"
+        + f"; max|F_x| there {stance.start_fx_per_nm:.2f} N per N·m "
+        f"({stance.start_sensitivity_per_mm * 100:.1f} % per mm of foot error), at the other "
+        f"end {stance.end_fx_per_nm:.2f} ({stance.end_sensitivity_per_mm * 100:.1f} % per mm)"
     )

@@ -1,4 +1,5 @@
-"""The five-bar leg model: geometry, kinematics, Jacobian, statics, workspace, stance search.
+"""The five-bar leg model: geometry, kinematics, Jacobian, statics, workspace, stance search,
+the sensitivity of a pose and the uncertainty of a prediction.
 
 Pure NumPy and vectorised: every function takes scalars or arrays of any shape. This room imports
 nothing of benchrig but ``benchrig.errors``.
@@ -33,6 +34,7 @@ from benchrig.model.lengths import (
     preset,
     resolve_lengths,
 )
+from benchrig.model.sensitivity import force_gradient, max_fx_at, relative_sensitivity_per_m
 from benchrig.model.stance import Stance, best_stance
 from benchrig.model.statics import (
     JointForce,
@@ -42,6 +44,19 @@ from benchrig.model.statics import (
     force_map_matrix,
     joint_torques,
     max_force_per_nm,
+)
+from benchrig.model.uncertainty import (
+    ConfigurationState,
+    Measured,
+    MotorReading,
+    PredictionUncertainties,
+    Propagated,
+    measurement_uncertainty,
+    normalised_error,
+    propagate,
+    propagate_all,
+    ratio_uncertainties,
+    state_at_pose,
 )
 from benchrig.model.workspace import (
     DEFAULT_RESOLUTION_M,
@@ -60,11 +75,16 @@ __all__ = [
     "PRESETS",
     "PRESET_ORDER",
     "WORKING_MODES",
+    "ConfigurationState",
     "GeometryError",
     "JointForce",
     "LegState",
     "LinkLengths",
     "MaxForce",
+    "Measured",
+    "MotorReading",
+    "PredictionUncertainties",
+    "Propagated",
     "Stance",
     "UnreachablePose",
     "WorkspaceGrid",
@@ -75,6 +95,7 @@ __all__ = [
     "determinant",
     "foot_force",
     "foot_force_at_joints",
+    "force_gradient",
     "force_map_matrix",
     "forward_kinematics",
     "inverse",
@@ -83,9 +104,17 @@ __all__ = [
     "jacobian",
     "joint_torques",
     "max_force_per_nm",
+    "max_fx_at",
+    "measurement_uncertainty",
+    "normalised_error",
     "preset",
+    "propagate",
+    "propagate_all",
+    "ratio_uncertainties",
+    "relative_sensitivity_per_m",
     "resolve_lengths",
     "singular_values",
+    "state_at_pose",
     "working_mode",
     "workspace",
     "workspace_area",

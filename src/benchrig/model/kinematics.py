@@ -63,6 +63,12 @@ def _unit(angle: FloatArray) -> FloatArray:
     return np.stack((np.cos(angle), np.sin(angle)), axis=-1)
 
 
+def _along(length: float | FloatArray, angle: FloatArray) -> FloatArray:
+    """length * u(angle), shape (..., 2); ``length`` may be an array broadcasting with
+    ``angle`` (a batch of perturbed geometries, ``benchrig.model.uncertainty``)."""
+    return np.asarray(length, dtype=np.float64)[..., None] * _unit(angle)
+
+
 def _mode_signs(mode: str) -> tuple[float, float]:
     if mode not in WORKING_MODES:
         raise UnreachablePose(
@@ -198,7 +204,7 @@ def forward_kinematics(
     qa, qd = np.broadcast_arrays(
         np.asarray(q_a, dtype=np.float64), np.asarray(q_d, dtype=np.float64)
     )
-    b_o = lengths.A * _unit(qa)
+    b_o = _along(lengths.A, qa)
     c_o = np.stack((lengths.N + lengths.D * np.cos(qd), lengths.D * np.sin(qd)), axis=-1)
     bc = c_o - b_o
     dist = np.hypot(bc[..., 0], bc[..., 1])
@@ -212,9 +218,9 @@ def forward_kinematics(
         )
     side = -1.0 if branch == "down" else 1.0
     q_b = np.arctan2(bc[..., 1], bc[..., 0]) + side * gamma_b
-    e_o = b_o + lengths.B * _unit(q_b)
+    e_o = b_o + _along(lengths.B, q_b)
     q_c = np.arctan2(e_o[..., 1] - c_o[..., 1], e_o[..., 0] - c_o[..., 0])
-    foot = c_o + lengths.foot_arm_m * _unit(q_c)
+    foot = c_o + _along(lengths.foot_arm_m, q_c)
     return _masked_state(qa, q_b, q_c, qd, b_o, c_o, e_o, foot, closes)
 
 

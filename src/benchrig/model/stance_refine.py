@@ -52,7 +52,9 @@ class StanceProblem:
         self, x: ArrayLike, y: ArrayLike
     ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
         """(allowed, max-|F_x| per N·m, condition number) with the foot at (x, y)."""
-        state = inverse_kinematics(self.lengths, np.asarray(x, float), np.asarray(y, float), self.mode)
+        state = inverse_kinematics(
+            self.lengths, np.asarray(x, float), np.asarray(y, float), self.mode
+        )
         jac = jacobian(self.lengths, state)
         fx = max_force_per_nm(jac).fx_per_nm
         kappa = condition_number(jac)
@@ -125,7 +127,9 @@ class StanceProblem:
         b = np.where(right_bad >= n, x_hi, ends[ys.size :])
         return a, b
 
-    def best_left_end(self, y: float, x_ref: float, x0_min: float, x0_max: float) -> tuple[float, float]:
+    def best_left_end(
+        self, y: float, x_ref: float, x0_min: float, x0_max: float
+    ) -> tuple[float, float]:
         """The best left end x0 in [x0_min, x0_max] of a stance at height y and its mean force;
         (nan, -inf) if none fits."""
         bounds = self.run_bounds(self.band_rows(y), x_ref, x0_min, x0_max + self.stride_m)
@@ -200,7 +204,9 @@ class Candidate:
     step_m: float
 
 
-def refine(problem: StanceProblem, candidates: list[Candidate]) -> tuple[float, float, float] | None:
+def refine(
+    problem: StanceProblem, candidates: list[Candidate]
+) -> tuple[float, float, float] | None:
     """(x_left, y, mean max-|F_x|) of the best continuous stance near the candidate rows, or None
     if none fits once the ends are exact."""
     best: tuple[float, float, float] | None = None
