@@ -21,6 +21,7 @@ ALLOWED: dict[str, set[str]] = {
     "plots": {"errors", "model"},
     "viz": {"errors", "model", "record", "plots"},
     "report": {"errors", "units", "model", "record", "protocol", "plots"},
+    "design": {"errors", "units", "model"},
 }
 #: The one runtime module allowed to start the twins (the built-in simulated rig).
 SIM_GATE = "benchrig/runner/rigs.py"

@@ -23,9 +23,10 @@ LENGTHS_HELP = "Override single lengths, e.g. 'A=0.12,N=5 cm' (metres unless a u
 
 def register(app: typer.Typer) -> None:
     """Add the `sim` group to the root app."""
-    from benchrig.cli import sim_view
+    from benchrig.cli import sim_view, sweep_cmd
 
     sim_view.register(sim_app)
+    sweep_cmd.register(sim_app)
     app.add_typer(sim_app, name="sim")
 
 

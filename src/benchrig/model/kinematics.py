@@ -63,10 +63,15 @@ def _unit(angle: FloatArray) -> FloatArray:
     return np.stack((np.cos(angle), np.sin(angle)), axis=-1)
 
 
+def _column(length: float | FloatArray) -> FloatArray:
+    """A length as a column against (..., 2) positions (arrays of lengths broadcast per pose)."""
+    return np.asarray(length, dtype=np.float64)[..., None]
+
+
 def _along(length: float | FloatArray, angle: FloatArray) -> FloatArray:
     """length * u(angle), shape (..., 2); ``length`` may be an array broadcasting with
     ``angle`` (a batch of perturbed geometries, ``benchrig.model.uncertainty``)."""
-    return np.asarray(length, dtype=np.float64)[..., None] * _unit(angle)
+    return _column(length) * _unit(angle)
 
 
 def _mode_signs(mode: str) -> tuple[float, float]:
@@ -115,7 +120,7 @@ def inverse_kinematics(
     c_o = np.stack((lengths.N + lengths.D * np.cos(q_d), lengths.D * np.sin(q_d)), axis=-1)
     foot = np.stack((xb, yb), axis=-1)
     # E_o lies on C_o -> foot, L_C from C_o.
-    e_o = (lengths.C * foot + lengths.E * c_o) / arm
+    e_o = (_column(lengths.C) * foot + _column(lengths.E) * c_o) / _column(arm)
     r_a = np.hypot(e_o[..., 0], e_o[..., 1])
     gamma_a, closes_a, excess_a = _cosine_angle(np.full_like(r_a, lengths.A), lengths.B, r_a)
     q_a = np.arctan2(e_o[..., 1], e_o[..., 0]) + sign_a * gamma_a
@@ -131,7 +136,7 @@ def inverse_kinematics(
             float(r_d),
             float(r_a),
         )
-    b_o = lengths.A * _unit(q_a)
+    b_o = _along(lengths.A, q_a)
     q_b = np.arctan2(e_o[..., 1] - b_o[..., 1], e_o[..., 0] - b_o[..., 0])
     q_c = np.arctan2(yb - c_o[..., 1], xb - c_o[..., 0])
     return _masked_state(q_a, q_b, q_c, q_d, b_o, c_o, e_o, foot, reachable)

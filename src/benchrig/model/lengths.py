@@ -6,9 +6,14 @@ import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, replace
+from typing import cast
+
+import numpy as np
+from numpy.typing import NDArray
 
 from benchrig.errors import GeometryError
 
+FloatArray = NDArray[np.float64]
 LINK_NAMES: tuple[str, ...] = ("A", "B", "C", "D", "E", "N")
 
 
@@ -60,6 +65,31 @@ class LinkLengths:
     def foot_arm_m(self) -> float:
         """Distance from the elbow C_o to the foot E_F: link C plus the ankle extension E."""
         return self.C + self.E
+
+
+@dataclass(frozen=True)
+class LengthArrays:
+    """Link lengths as arrays (one geometry per element), for evaluating many geometries in one
+    vectorised call (perturbed draws, a batch of designs). Not validated: a perturbed zero-length
+    link may go slightly negative, which the formulas read as an offset the other way. Pass it
+    where a ``LinkLengths`` is expected through ``as_lengths``."""
+
+    A: FloatArray | float
+    B: FloatArray | float
+    C: FloatArray | float
+    D: FloatArray | float
+    E: FloatArray | float
+    N: FloatArray | float
+
+    @property
+    def foot_arm_m(self) -> FloatArray | float:
+        """C + E per geometry."""
+        return self.C + self.E
+
+    def as_lengths(self) -> LinkLengths:
+        """This batch typed as ``LinkLengths`` for the model functions (which only read the
+        attributes elementwise and broadcast them against the poses)."""
+        return cast(LinkLengths, self)
 
 
 _BASE_CM = {"A": 10.0, "B": 20.0, "C": 20.0, "D": 10.0, "E": 5.0, "N": 10.0}

@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -57,7 +57,7 @@ from benchrig.model.kinematics import (
     forward_kinematics,
     inverse_kinematics,
 )
-from benchrig.model.lengths import LINK_NAMES, LinkLengths
+from benchrig.model.lengths import LINK_NAMES, LengthArrays, LinkLengths
 from benchrig.model.statics import foot_force, max_force_per_nm
 
 Method = Literal["linear", "monte-carlo"]
@@ -248,24 +248,7 @@ def _lengths_batch(
     for j, src in enumerate(sources):
         if src.kind == "length" and getattr(state.lengths, src.item) == src.length_m:
             values[src.item] = values[src.item] + deltas[:, j : j + 1]
-    return cast(LinkLengths, _ArrayLengths(**values))
-
-
-@dataclass(frozen=True)
-class _ArrayLengths:
-    """Duck-typed ``LinkLengths`` with array lengths (no validation: a perturbed zero-length link
-    may go negative, which the formulas read as an offset the other way)."""
-
-    A: FloatArray | float
-    B: FloatArray | float
-    C: FloatArray | float
-    D: FloatArray | float
-    E: FloatArray | float
-    N: FloatArray | float
-
-    @property
-    def foot_arm_m(self) -> FloatArray | float:
-        return self.C + self.E
+    return LengthArrays(**values).as_lengths()
 
 
 def _evaluate(
