@@ -7,12 +7,15 @@ bits on any worker.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-from benchrig.design.space import IntArray, SweepSettings, lengths_of
+from benchrig.design.space import IntArray, SweepSettings, lengths_of, to_um
 from benchrig.errors import UnreachablePose
-from benchrig.model import WorkspaceGrid, best_stance
+from benchrig.model import LinkLengths, WorkspaceGrid, best_stance
 from benchrig.model.workspace import workspaces
 
 STATUS_OK = "ok"
@@ -56,6 +59,14 @@ def evaluate_batch(
     out["status"] = np.array(status, dtype=object)
     out["reason"] = np.array(reason, dtype=object)
     return out
+
+
+def score_geometries(settings: SweepSettings, geometries: Sequence[LinkLengths]) -> Any:
+    """``evaluate_batch`` of a few named geometries (presets, a paper's pair) as a DataFrame."""
+    import pandas as pd
+
+    table = np.array([[to_um(getattr(g, c[0])) for c in LENGTH_COLUMNS] for g in geometries])
+    return pd.DataFrame(evaluate_batch(settings, np.arange(len(geometries)), table))
 
 
 def _score(settings: SweepSettings, grid: WorkspaceGrid) -> dict[str, float | str]:

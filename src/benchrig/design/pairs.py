@@ -6,11 +6,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from benchrig.design.evaluate import LENGTH_COLUMNS, STATUS_OK, evaluate_batch
+from benchrig.design.evaluate import STATUS_OK, score_geometries
 from benchrig.design.pareto import AREA, FORCE
-from benchrig.design.space import SweepSettings, to_um
+from benchrig.design.space import SweepSettings
 from benchrig.errors import InputError
 from benchrig.model import LINK_NAMES, preset
 
@@ -75,14 +73,14 @@ def morphing_pairs(
 
 def paper_pair(settings: SweepSettings) -> dict[str, Any]:
     """The paper's own pair (N, B, C actuated), scored with the sweep's settings."""
-    import pandas as pd
-
-    base = preset("baseline").as_dict()
-    designs = []
-    for change in (PAPER_SEARCH_CM, PAPER_RESCUE_CM):
-        lengths = {**base, **{k: v / 100.0 for k, v in change.items()}}
-        designs.append([to_um(lengths[c[0]]) for c in LENGTH_COLUMNS])
-    rows = pd.DataFrame(evaluate_batch(settings, np.arange(2), np.array(designs)))
+    base = preset("baseline")
+    rows = score_geometries(
+        settings,
+        [
+            base.with_overrides(**{k: v / 100.0 for k, v in change.items()})
+            for change in (PAPER_SEARCH_CM, PAPER_RESCUE_CM)
+        ],
+    )
     search, rescue = rows.iloc[0], rows.iloc[1]
     if search["status"] != STATUS_OK or rescue["status"] != STATUS_OK:
         reason = search["reason"] or rescue["reason"]

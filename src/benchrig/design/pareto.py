@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from benchrig.design.evaluate import LENGTH_COLUMNS, STATUS_OK, evaluate_batch
-from benchrig.design.space import SweepSettings, to_um
+from benchrig.design.evaluate import LENGTH_COLUMNS, STATUS_OK, score_geometries
+from benchrig.design.space import SweepSettings
 from benchrig.model import PRESET_ORDER, preset
 
 AREA, FORCE = "area_m2", "stance_mean_fx_per_nm"
@@ -45,12 +45,7 @@ def picks(frame: Any) -> dict[str, Any]:
 
 def preset_rows(settings: SweepSettings) -> Any:
     """The paper's nine presets scored with the sweep's settings, as a frame with a ``name``."""
-    import pandas as pd
-
-    table = np.array(
-        [[to_um(preset(n).as_dict()[k[0]]) for k in LENGTH_COLUMNS] for n in PRESET_ORDER]
-    )
-    rows = pd.DataFrame(evaluate_batch(settings, np.arange(len(PRESET_ORDER)), table))
+    rows = score_geometries(settings, [preset(n) for n in PRESET_ORDER])
     rows.insert(0, "name", list(PRESET_ORDER))
     return rows
 
