@@ -5,6 +5,7 @@ and `sim stance` compute), and against calling `benchrig sim workspace` once per
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 import tempfile
@@ -29,7 +30,7 @@ def _loop(settings: SweepSettings, table: np.ndarray) -> None:
         np.nanmedian(kappa)
         with np.errstate(invalid="ignore"):
             np.max(grid.max_fy_per_nm[grid.usable][kappa <= settings.kappa_max], initial=0.0)
-        try:
+        with contextlib.suppress(UnreachablePose):
             best_stance(
                 grid.lengths,
                 settings.stride_m,
@@ -38,8 +39,6 @@ def _loop(settings: SweepSettings, table: np.ndarray) -> None:
                 clearance_m=settings.clearance_m,
                 refine_result=False,
             )
-        except UnreachablePose:
-            pass
 
 
 def _on_cluster(space: DesignSpace, settings: SweepSettings, workers: int) -> tuple[float, float]:
@@ -67,7 +66,8 @@ def run(quick: bool = False) -> dict[str, object]:
     for start in range(0, len(sample), 16):
         evaluate_batch(settings, ids[: len(sample[start : start + 16])], sample[start : start + 16])
     batch_s = (time.perf_counter() - t0) / len(sample)
-    cli = [sys.executable, "-m", "benchrig", "sim", "workspace", "-c", "baseline", "--resolution-mm", "2", "--json"]  # fmt: skip
+    cli = [sys.executable, "-m", "benchrig", "sim", "workspace", "-c", "baseline"]
+    cli += ["--resolution-mm", "2", "--json"]
     t0 = time.perf_counter()
     for _ in range(3):
         subprocess.run(cli, check=True, capture_output=True)

@@ -5,6 +5,7 @@ Every process runs in a session of its own, so the tests can check that none is 
 import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -139,7 +140,8 @@ def test_local_sweep_writes_the_contract_columns_and_a_progress_bar(local_run):
     assert set(CONTRACT) <= set(frame.columns)
     assert len(frame) == summary["designs"] == summary["evaluated"] == 9
     assert summary["workers"] == 2 and summary["where"] == "local cluster"
-    assert "designs/s" in stderr and "9/9" in stderr
+    assert re.search(r"9/9 \d+\.\d designs/s", stderr), stderr
+    assert "remaining 0:00:00" in stderr
     assert plot.stat().st_size > 10_000
     assert set(summary["picks"]) == {"search", "rescue"}
 

@@ -4,6 +4,7 @@ morphing pairs read from their results (registered on the `sim` group)."""
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -109,7 +110,14 @@ def sweep_cmd(
     plan = plan_sweep(space, settings, out, resume)
     with open_client(scheduler, workers) as client, _progress() as progress:
         task = progress.add_task("designs", total=space.size, completed=plan.already_done)
-        outcome = run_sweep(client, plan, batch_size, on_batch=lambda n: progress.advance(task, n))
+        started, evaluated = time.perf_counter(), [0]
+
+        def advance(designs: int) -> None:
+            evaluated[0] += designs
+            rate = evaluated[0] / max(time.perf_counter() - started, 1e-9)
+            progress.update(task, advance=designs, rate=rate)
+
+        outcome = run_sweep(client, plan, batch_size, on_batch=advance)
     summary = _summary(out, outcome, scheduler)
     if plot is not None:
         _plot(out, settings, plot)

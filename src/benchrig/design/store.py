@@ -93,10 +93,11 @@ def done_ids(out: Path) -> set[int]:
     return done
 
 
-def read_results(out: Path) -> Any:
+def read_results(out: Path | str) -> Any:
     """The whole dataset as a pandas DataFrame sorted by design id."""
     import pandas as pd
 
+    out = Path(out)
     parts = sorted(out.glob("part-*.parquet"))
     if not parts:
         raise InputError(f"{out}: no results (no part-*.parquet files)")
