@@ -11,7 +11,15 @@ import time
 
 import numpy as np
 
-from benchrig.model import UnreachablePose, inverse_kinematics, preset, workspace
+from benchrig.model import (
+    UnreachablePose,
+    best_stance,
+    inverse_kinematics,
+    preset,
+    propagate,
+    state_at_pose,
+    workspace,
+)
 
 
 def _scalar_calls(lengths, xs, ys):
@@ -61,6 +69,32 @@ def _best_of(fn, repeats):
     return min(times), statistics.median(times)
 
 
+def _stance_and_uncertainty(repeats: int) -> dict[str, object]:
+    """The refined stance against the grid's alone (same grid), and Monte Carlo against linear
+    propagation (same states, default budget)."""
+    lengths = preset("baseline")
+    grid = workspace(lengths, 0.001)
+
+    def stance(refine: bool) -> object:
+        return best_stance(lengths, 0.08, kappa_max=6.0, grid=grid, refine_result=refine)
+
+    grid_s, _ = _best_of(lambda: stance(False), repeats)
+    refined_s, _ = _best_of(lambda: stance(True), max(2, repeats // 2))
+    calibration = {"A": (math.radians(-90.0), 1), "D": (math.radians(-90.0), -1)}
+    start = best_stance(lengths, 0.08, kappa_max=6.0, grid=grid).start_xy_m
+    state = state_at_pose("baseline", lengths, start, 1.0, calibration, {"A": 0.78, "D": 0.78})
+    linear_s, _ = _best_of(lambda: propagate(state), repeats)
+    mc_s, _ = _best_of(lambda: propagate(state, method="monte-carlo"), 2)
+    return {
+        "stance_grid_1mm_s": round(grid_s, 4),
+        "stance_refined_1mm_s": round(refined_s, 3),
+        "stance_refine_cost_ratio": round(refined_s / grid_s, 1),
+        "uncertainty_linear_s": round(linear_s, 4),
+        "uncertainty_monte_carlo_20k_draws_s": round(mc_s, 3),
+        "monte_carlo_vs_linear_cost_ratio": round(mc_s / linear_s, 1),
+    }
+
+
 def run(quick: bool = False) -> dict[str, object]:
     repeats = 3 if quick else 7
     cli = [sys.executable, "-m", "benchrig", "sim", "workspace", "--json"]
@@ -93,7 +127,9 @@ def run(quick: bool = False) -> dict[str, object]:
         p is not None and np.allclose(p, (check.q_a[i], check.q_b[i], check.q_c[i], check.q_d[i]))
         for i, p in enumerate(loop)
     )
+    stance_figures = _stance_and_uncertainty(repeats)
     return {
+        **stance_figures,
         "cli_workspace_9_presets_1mm_best_s": round(cli_best, 3),
         "cli_workspace_9_presets_1mm_median_s": round(cli_median, 3),
         "cli_workspace_target_s": 1.5,

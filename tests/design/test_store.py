@@ -70,6 +70,14 @@ def test_resume_skips_done_designs_and_refuses_other_settings(tmp_path):
         )
 
 
+def test_a_sweep_that_wrote_no_part_can_be_started_again(tmp_path):
+    out = tmp_path / "r"
+    plan_sweep(SPACE, SETTINGS, out)  # e.g. the scheduler could not be reached
+    other = SweepSettings(resolution_m=0.004)
+    assert plan_sweep(SPACE, other, out).todo.size == 4
+    assert plan_sweep(SPACE, other, out, resume=True).already_done == 0
+
+
 def test_resume_into_an_empty_directory_starts_the_sweep(tmp_path):
     assert open_output(tmp_path / "new", sweep_metadata(SPACE, SETTINGS), resume=True) == set()
     assert (tmp_path / "new" / "_sweep.json").exists()

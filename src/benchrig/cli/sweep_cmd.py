@@ -72,7 +72,9 @@ def sweep_cmd(
     clearance_mm: float = typer.Option(30.0, "--clearance-mm", min=0.0, help="Swing height."),
     direction: str = typer.Option("-x", "--direction", help="Stance direction: -x or +x."),
     refine_stance: bool = typer.Option(
-        False, "--refine-stance", help="Refine each stance in continuous coordinates (~10x slower)."
+        False,
+        "--refine-stance",
+        help="Refine each stance in continuous coordinates (about 0.5 s more a design).",
     ),
     scheduler: str | None = typer.Option(
         None, "--scheduler", help="Run on an existing dask.distributed scheduler, tcp://HOST:PORT."

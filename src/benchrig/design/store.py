@@ -57,7 +57,7 @@ def open_output(out: Path, meta: dict[str, Any], resume: bool) -> set[int]:
     parts = sorted(out.glob("part-*.parquet")) if out.is_dir() else []
     meta_path = out / META_NAME
     if not resume:
-        if parts or meta_path.exists():
+        if parts:  # metadata alone (a sweep that never got a result) is simply replaced
             raise InputError(
                 f"{out}: already holds a sweep; pass --resume to continue it, or choose "
                 "another --out"
