@@ -16,8 +16,8 @@ from benchrig.model import LINK_NAMES, LinkLengths, preset
 from benchrig.units import parse_quantity
 
 IntArray = NDArray[np.int64]
-#: Designs in one sweep at most (the id column is int64; the product is materialised).
-MAX_DESIGNS = 20_000_000
+#: Designs in one sweep at most: the product is materialised (48 bytes a design).
+MAX_DESIGNS = 5_000_000
 _UM_PER_M = 1_000_000
 
 
