@@ -13,14 +13,15 @@ ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "units": {"errors"},
     "model": {"errors"},
+    "plan": {"errors", "model"},
     "devices": {"errors", "units"},
     "sim": {"errors", "units", "model", "devices"},
-    "protocol": {"errors", "units", "model"},
+    "protocol": {"errors", "units", "model", "plan"},
     "record": {"errors"},
-    "runner": {"errors", "units", "model", "devices", "protocol", "record"},
+    "runner": {"errors", "units", "model", "plan", "devices", "protocol", "record"},
     "plots": {"errors", "model"},
-    "viz": {"errors", "model", "record", "plots"},
-    "report": {"errors", "units", "model", "record", "protocol", "plots"},
+    "viz": {"errors", "model", "plan", "record", "plots"},
+    "report": {"errors", "units", "model", "plan", "record", "protocol", "plots"},
 }
 #: The one runtime module allowed to start the twins (the built-in simulated rig).
 SIM_GATE = "benchrig/runner/rigs.py"

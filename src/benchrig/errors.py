@@ -22,6 +22,10 @@ class GeometryError(InputError, ValueError):
     """Link lengths that do not describe a buildable five-bar leg."""
 
 
+class CalibrationError(InputError, ValueError):
+    """A motor calibration or torque model that cannot be (direction not +-1, k_t not > 0)."""
+
+
 class UnreachablePose(InputError, ValueError):
     """A foot target (or joint pair) that the linkage cannot assemble, with the reason."""
 

@@ -10,6 +10,7 @@ import threading
 import numpy as np
 import pytest
 
+from benchrig.plan import RampCurrentStep
 from benchrig.runner.executor import StepExecutor
 
 QUANTUM_NM = 24.0 / 4095  # one step of the V3 torque field
@@ -20,9 +21,9 @@ def _signal_during_ramp(signum: int, delays_s: tuple[float, ...]):
     sent = threading.Event()
 
     def on_step(step) -> None:
-        if step.kind != "ramp_current" or sent.is_set():
+        if not isinstance(step, RampCurrentStep) or sent.is_set():
             return
-        if not any(step.params["current_a"].values()):
+        if not any(step.params.current_a.values()):
             return
         sent.set()
         for delay in delays_s:

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from benchrig.errors import ProtocolError, RigError
+from benchrig.plan import RampCurrentStep
 from benchrig.protocol import load_protocol, load_rig
 from benchrig.protocol.planner import make_plan
 
@@ -92,14 +93,16 @@ def test_pull_force_plan_matches_the_paper_experiment():
     plan = _plan(ROOT / "protocols" / "pull_force.yaml")
     assert [c.name for c in plan.configurations] == ["baseline", "retracted-BC", "elongated-N"]
     ramps = [
-        s for s in plan.steps if s.kind == "ramp_current" and any(s.params["current_a"].values())
+        s
+        for s in plan.steps
+        if isinstance(s, RampCurrentStep) and any(s.params.current_a.values())
     ]
     assert len(ramps) == 15  # three configurations x five repeats
-    assert {abs(v) for s in ramps for v in s.params["current_a"].values()} == {1.0}
+    assert {abs(v) for s in ramps for v in s.params.current_a.values()} == {1.0}
     samples = [s for s in plan.steps if s.kind == "sample_scale"]
     assert sorted({s.repeat for s in samples}) == [0, 1, 2, 3, 4]
     # The ramp direction tensions the cable: the predicted scale force is positive.
-    assert all(s.params["predicted_scale_n"] > 10.0 for s in ramps)
+    assert all(s.params.predicted_scale_n > 10.0 for s in ramps)
     assert plan.duration_s < 60.0
 
 

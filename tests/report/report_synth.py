@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from benchrig.protocol import load_protocol, load_rig
-from benchrig.protocol.plan import MOTORS, Plan
+from benchrig.plan import MOTORS, Plan, PoseStep, RampCurrentStep, SampleScaleStep
 from benchrig.protocol.planner import make_plan
 from benchrig.record import Recorder
 
@@ -92,10 +92,10 @@ class Synthetic:
             s
             for s in self.plan.steps
             if s.configuration == configuration
-            and s.kind == "ramp_current"
-            and s.params["predicted_scale_n"] > 0
+            and isinstance(s, RampCurrentStep)
+            and s.params.predicted_scale_n > 0
         )
-        return float(step.params["predicted_scale_n"])
+        return float(step.params.predicted_scale_n)
 
 
 def plan_protocol(tmp_path: Path, text: str) -> Synthetic:
@@ -122,15 +122,7 @@ def _metadata(plan: Plan) -> dict[str, dict[str, str]]:
             "rig_path": "<built-in>",
             "rig_sha256": "1" * 64,
         },
-        "model": {
-            "torque_constant_nm_per_a": json.dumps(plan.torque_constant_nm_per_a),
-            "calibration": json.dumps(plan.calibration),
-            "scale_sign": str(plan.scale_sign),
-            "control_rate_hz": repr(plan.control_rate_hz),
-            "configurations": json.dumps(
-                {c.name: c.lengths.as_dict() for c in plan.configurations}
-            ),
-        },
+        "model": plan.model_record(),
     }
 
 
@@ -232,7 +224,7 @@ def write_log(
         [
             ("protocol.yaml", "application/yaml", synthetic.protocol_raw),
             ("rig.yaml", "application/yaml", synthetic.rig_raw),
-            ("plan.json", "application/json", json.dumps(plan.to_json_dict(), indent=1).encode()),
+            ("plan.json", "application/json", plan.to_json()),
         ],
         protocol=plan.protocol,
         rig=plan.rig,
@@ -256,27 +248,27 @@ def write_log(
             )
             outcome, reason = "aborted", "DeviceTimeout: synthetic fault"
             break
-        if step.kind == "pose":
-            writer.position = dict(step.params["pose"]["motor_position_rad"])
-        if step.kind == "ramp_current":
+        if isinstance(step, PoseStep):
+            writer.position = dict(step.params.pose.motor_position_rad)
+        if isinstance(step, RampCurrentStep):
             writer.states(STEP_NS // 2)
             writer.scale(OUTSIDE_WINDOW_N, True, None)  # stable but outside any window
             writer.current = {
-                m: synthetic.current_factor * step.params["motor_current_a"][m] for m in MOTORS
+                m: synthetic.current_factor * step.params.motor_current_a[m] for m in MOTORS
             }
             live = {
                 "configuration": step.configuration,
                 "repeat": step.repeat,
-                "fx_n": step.params["predicted_fx_n"],
-                "fy_n": step.params["predicted_fy_n"],
-                "scale_force_n": step.params["predicted_scale_n"],
+                "fx_n": step.params.predicted_fx_n,
+                "fy_n": step.params.predicted_fy_n,
+                "scale_force_n": step.params.predicted_scale_n,
                 "q_a_rad": 0.0,
                 "q_d_rad": 0.0,
                 "tau_a_nm": 0.0,
                 "tau_d_nm": 0.0,
                 "condition_number": None,
             }
-        if step.kind == "sample_scale":
+        if isinstance(step, SampleScaleStep):
             readings = synthetic.samples.get((step.configuration, step.repeat or 0), [])
             if unstable_outlier_n is not None:
                 writer.scale(unstable_outlier_n, False, None)

@@ -9,8 +9,8 @@ import pytest
 
 from benchrig.devices import MitCommand
 from benchrig.errors import DeviceError
-from benchrig.model import foot_force, forward_kinematics, jacobian, preset
-from benchrig.sim import Calibration, SimWorld, WorldParams
+from benchrig.model import Calibration, foot_force, forward_kinematics, jacobian, preset
+from benchrig.sim import SimWorld, WorldParams
 
 
 class FakeClock:

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from rich.table import Table
 
-if TYPE_CHECKING:
-    from benchrig.protocol.plan import Plan
+from benchrig.plan import Plan, PlanStep, PoseStep, RampCurrentStep
 
 
 def _lengths_cm(values: dict[str, float]) -> str:
@@ -27,6 +24,16 @@ def configurations_table(plan: Plan) -> Table:
     return table
 
 
+def _detail(step: PlanStep) -> str:
+    """The step's label, with a pose's condition number and a ramp's predicted pull."""
+    match step:
+        case PoseStep():
+            return f"{step.label}, κ {step.params.pose.condition_number:.1f}"
+        case RampCurrentStep() if any(step.params.current_a.values()):
+            return f"{step.label} → {step.params.predicted_scale_n:.1f} N"
+    return step.label
+
+
 def steps_table(plan: Plan, compact: bool = True) -> Table:
     """One row per step (repeats after the first folded when ``compact``)."""
     table = Table(
@@ -44,12 +51,6 @@ def steps_table(plan: Plan, compact: bool = True) -> Table:
         if compact and step.repeat not in (None, 0):
             folded += 1
             continue
-        detail = step.label
-        if step.kind == "pose":
-            pose = step.params["pose"]
-            detail += f", κ {pose['condition_number']:.1f}"
-        if step.kind == "ramp_current" and any(step.params["current_a"].values()):
-            detail += f" → {step.params['predicted_scale_n']:.1f} N"
         repeat = "" if step.repeat is None else str(step.repeat + 1)
         line = step.position.rsplit(":", 2)[-2]
         table.add_row(
@@ -57,7 +58,7 @@ def steps_table(plan: Plan, compact: bool = True) -> Table:
             step.configuration,
             repeat,
             step.kind,
-            detail,
+            _detail(step),
             f"{step.duration_s:.1f}",
             line,
         )

@@ -14,8 +14,8 @@ from benchrig.cli.plan_view import steps_table
 from benchrig.errors import RigError
 
 if TYPE_CHECKING:
+    from benchrig.plan import Plan, PlanStep
     from benchrig.protocol import Loaded, Protocol, Rig
-    from benchrig.protocol.plan import Plan, PlanStep
     from benchrig.runner import RunResult
     from benchrig.viz import RerunSink
 

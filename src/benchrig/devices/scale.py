@@ -36,6 +36,10 @@ class Scale(Protocol):
         """The next stable reading, or ``DeviceTimeout``."""
         ...
 
+    def flush(self) -> None:
+        """Drop readings queued before now, so the next read is fresh (no-op if none queue)."""
+        ...
+
     def close(self) -> None:
         """Release the device (safe to call twice)."""
         ...
@@ -218,6 +222,9 @@ class ManualScale:
     def read_stable(self, timeout_s: float = 5.0) -> ScaleReading:
         """Same as :meth:`read`: a person types a settled value."""
         return self.read(timeout_s)
+
+    def flush(self) -> None:
+        """Nothing queues: every reading is typed when asked for."""
 
     def close(self) -> None:
         """Nothing to release."""

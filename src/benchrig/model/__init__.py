@@ -5,6 +5,7 @@ nothing of benchrig but ``benchrig.errors``.
 """
 
 from benchrig.errors import GeometryError, UnreachablePose
+from benchrig.model.calibration import Calibration, MotorModel
 from benchrig.model.jacobian import (
     condition_number,
     determinant,
@@ -60,11 +61,13 @@ __all__ = [
     "PRESETS",
     "PRESET_ORDER",
     "WORKING_MODES",
+    "Calibration",
     "GeometryError",
     "JointForce",
     "LegState",
     "LinkLengths",
     "MaxForce",
+    "MotorModel",
     "Stance",
     "UnreachablePose",
     "WorkspaceGrid",

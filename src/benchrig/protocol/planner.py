@@ -3,19 +3,23 @@
 IK for every pose in its geometry, the usable workspace and the rig's condition ceiling, motor
 position windows, currents, torques and the predicted foot force within the rig's limits, the
 devices a step needs, and an estimated duration. Every problem is collected and reported at once.
+The result is a typed ``benchrig.plan.Plan``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Literal, TypedDict
 
 import numpy as np
 
 from benchrig.errors import ProtocolError, UnreachablePose
 from benchrig.model import (
+    Calibration,
     LinkLengths,
+    MotorModel,
+    Stance,
     assembly_branch,
     best_stance,
     condition_number,
@@ -25,28 +29,38 @@ from benchrig.model import (
     max_force_per_nm,
     preset,
 )
-from benchrig.model.paths import approach_duration_s, approach_path, walk_cycle
-from benchrig.protocol.loader import Loaded
-from benchrig.protocol.plan import MOTORS, Plan, PlannedConfiguration, PlannedPose, PlanStep
-from benchrig.protocol.rig_schema import Rig
-from benchrig.protocol.schema import (
+from benchrig.model.kinematics import WorkingMode
+from benchrig.model.paths import JointPath, approach_duration_s, approach_path, walk_cycle
+from benchrig.plan import (
+    MOTORS,
+    ClampParams,
     ClampStep,
-    Configuration,
+    DurationParams,
+    FollowPathParams,
     FollowPathStep,
     HoldStep,
+    Plan,
+    PlannedConfiguration,
+    PlannedPose,
+    PlanStep,
+    Point,
+    PoseParams,
     PoseStep,
+    PromptParams,
     PromptStep,
-    Protocol,
+    RampCurrentParams,
     RampCurrentStep,
     ReleaseStep,
-    RepeatStep,
+    SampleScaleParams,
     SampleScaleStep,
+    SetGeometryParams,
     SetGeometryStep,
-    SetupActuators,
-    SetupPrompt,
-    StanceStart,
+    StanceInfo,
     WaitStep,
 )
+from benchrig.protocol import schema as spec
+from benchrig.protocol.loader import Loaded
+from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
 
 #: Nominal rate of the crane scale's indicator (lines per second), for duration estimates.
@@ -54,6 +68,8 @@ SCALE_RATE_HZ = 10.0
 #: Approach speed and distance assumed for the first pose (start unknown until the motors answer).
 FIRST_APPROACH_DISTANCE_M = 0.1
 PROMPT_DURATION_S = 0.2
+#: Foot speed of the approach to a walk's start (m/s).
+WALK_APPROACH_SPEED_M_S = 0.1
 
 
 @dataclass
@@ -63,22 +79,43 @@ class _State:
     lengths: LinkLengths
     pose: PlannedPose | None = None
     clamped: bool = False
-    current_a: dict[str, float] = field(default_factory=lambda: {"A": 0.0, "D": 0.0})
-    motor_current_a: dict[str, float] = field(default_factory=lambda: {"A": 0.0, "D": 0.0})
+    current_a: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MOTORS, 0.0))
+    motor_current_a: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MOTORS, 0.0))
+
+
+@dataclass(frozen=True)
+class _At:
+    """Where a step is planned: its path in the protocol file, its configuration and repeat."""
+
+    path: PathKey
+    config: PlannedConfiguration
+    repeat: int | None
+
+
+class _Header(TypedDict):
+    """The fields every plan step has (``benchrig.plan.StepHeader``)."""
+
+    index: int
+    label: str
+    configuration: str
+    repeat: int | None
+    position: str
+    duration_s: float
 
 
 class Planner:
     """Walks a protocol over its configurations, producing plan steps and problems."""
 
-    def __init__(self, protocol: Loaded[Protocol], rig: Loaded[Rig]) -> None:
+    def __init__(self, protocol: Loaded[spec.Protocol], rig: Loaded[Rig]) -> None:
         self.loaded = protocol
         self.protocol = protocol.model
         self.rig = rig.model
         self.rig_name = str(rig.path)
+        self.motors: dict[str, MotorModel] = self.rig.motor_models()
         self.problems: list[tuple[str, str]] = []  # (position, message)
         self.steps: list[PlanStep] = []
         self.configurations: list[PlannedConfiguration] = []
-        self._stance_cache: dict[tuple[Any, ...], Any] = {}
+        self._stance_cache: dict[tuple[object, ...], Stance] = {}
 
     # -- helpers -------------------------------------------------------------------------------
 
@@ -89,34 +126,21 @@ class Planner:
         """Record one problem at the step's position, naming the field."""
         self.problems.append((self._pos(path), f"{field_name}: {message}"))
 
-    def _add(
-        self,
-        kind: str,
-        label: str,
-        config: str,
-        repeat: int | None,
-        path: PathKey,
-        estimate_s: float,
-        **params: Any,
-    ) -> None:
-        self.steps.append(
-            PlanStep(
-                len(self.steps),
-                kind,
-                label,
-                config,
-                repeat,
-                self._pos(path),
-                round(estimate_s, 3),
-                params,
-            )
+    def _header(self, at: _At, label: str, estimate_s: float) -> _Header:
+        return _Header(
+            index=len(self.steps),
+            label=label,
+            configuration=at.config.name,
+            repeat=at.repeat,
+            position=self._pos(at.path),
+            duration_s=round(estimate_s, 3),
         )
 
     # -- the walk ------------------------------------------------------------------------------
 
     def plan(self) -> Plan:
         """The plan, or ``ProtocolError`` listing every problem found."""
-        state = _State(lengths=self._rig_lengths())
+        state = _State(lengths=LinkLengths(**self.rig.geometry))
         for ci, config in enumerate(self.protocol.configurations):
             planned = self._configuration(ci, config, state.lengths)
             if planned is None:
@@ -130,15 +154,7 @@ class Planner:
                     f"{config.name!r} needs other link lengths than the bench has, but "
                     "no set_geometry step brings it there",
                 )
-        if self.problems:
-            ordered = sorted(set(self.problems), key=_position_key)
-            lines = [f"{pos}: {msg}" for pos, msg in ordered]
-            raise ProtocolError(
-                f"{self.loaded.path}: the protocol does not plan on rig {self.rig.rig!r} "
-                f"({len(lines)} problem{'s' if len(lines) > 1 else ''}):\n  " + "\n  ".join(lines),
-                lines,
-            )
-        motors = self.rig.motors
+        self._raise_problems()
         return Plan(
             protocol=self.protocol.protocol,
             rig=self.rig.rig,
@@ -148,21 +164,61 @@ class Planner:
             marginal_band=self.protocol.expectations.marginal_band,
             control_rate_hz=self.rig.control_rate,
             scale_sign=self.rig.scale.sign,
-            torque_constant_nm_per_a={m: motors[m].torque_constant for m in MOTORS},
-            calibration={
-                m: {
-                    "offset_rad": motors[m].calibration.offset,
-                    "direction": float(motors[m].calibration.direction),
-                }
-                for m in MOTORS
-            },
+            torque_constant_nm_per_a={m: self.motors[m].torque_constant_nm_per_a for m in MOTORS},
+            calibration={m: self.motors[m].calibration for m in MOTORS},
         )
 
-    def _rig_lengths(self) -> LinkLengths:
-        return LinkLengths(**self.rig.geometry)
+    def _raise_problems(self) -> None:
+        if not self.problems:
+            return
+        ordered = sorted(set(self.problems), key=_position_key)
+        lines = [f"{pos}: {msg}" for pos, msg in ordered]
+        raise ProtocolError(
+            f"{self.loaded.path}: the protocol does not plan on rig {self.rig.rig!r} "
+            f"({len(lines)} problem{'s' if len(lines) > 1 else ''}):\n  " + "\n  ".join(lines),
+            lines,
+        )
+
+    def _walk(
+        self,
+        steps: list[spec.Step],
+        base: PathKey,
+        config: PlannedConfiguration,
+        state: _State,
+        repeat: int | None,
+    ) -> None:
+        for i, step in enumerate(steps):
+            at = _At((*base, i), config, repeat)
+            if isinstance(step, spec.RepeatStep):
+                for r in range(step.times):
+                    self._walk(step.steps, (*at.path, "repeat", "steps"), config, state, r)
+            else:
+                self._step(step, at, state)
+
+    def _step(self, step: spec.Step, at: _At, state: _State) -> None:
+        """Plan one step of the protocol (repeats are unrolled by ``_walk``)."""
+        match step:
+            case spec.SetGeometryStep():
+                self._set_geometry(at, state)
+            case spec.PoseStep():
+                self._pose(step, at, state)
+            case spec.ClampStep() | spec.ReleaseStep():
+                self._clamp_like(step, at, state)
+            case spec.RampCurrentStep():
+                self._ramp_current(step, at, state)
+            case spec.HoldStep() | spec.WaitStep():
+                self._timed(step, at)
+            case spec.PromptStep():
+                self._prompt(step, at)
+            case spec.SampleScaleStep():
+                self._sample_scale(step, at)
+            case spec.FollowPathStep():
+                self._follow_path(step, at, state)
+
+    # -- configurations ------------------------------------------------------------------------
 
     def _configuration(
-        self, ci: int, config: Configuration, current: LinkLengths
+        self, ci: int, config: spec.Configuration, current: LinkLengths
     ) -> PlannedConfiguration | None:
         path: PathKey = ("configurations", ci)
         try:
@@ -170,33 +226,14 @@ class Planner:
         except ValueError as err:
             self.problem(path, f"configurations[{ci}].lengths", str(err))
             return None
-        axes = self.rig.stage.axes if self.rig.stage else {}
-        moves: dict[str, float] = {}
-        by_hand: dict[str, float] = {}
-        for link, length in lengths.as_dict().items():
-            if math.isclose(length, getattr(current, link), abs_tol=1e-9) and link not in axes:
-                continue
-            axis = axes.get(link)
-            if axis is not None and not isinstance(config.setup, SetupPrompt):
-                low, high = axis.travel
-                if not low - 1e-9 <= length <= high + 1e-9:
-                    self.problem(
-                        path,
-                        f"configurations[{ci}]",
-                        f"{config.name!r} needs {link} = {length * 100:g} cm, outside the "
-                        f"{link} axis range [{low * 100:g}, {high * 100:g}] cm",
-                    )
-                moves[link] = length * 1000.0
-            elif not math.isclose(length, getattr(current, link), abs_tol=1e-9):
-                by_hand[link] = length
-        if by_hand and isinstance(config.setup, SetupActuators):
+        moves, by_hand = self._geometry_changes(ci, config, lengths, current)
+        if by_hand and isinstance(config.setup, spec.SetupActuators):
             self.problem(
                 path,
                 f"configurations[{ci}].setup",
                 f"setup 'actuators' cannot change {', '.join(sorted(by_hand))}: the rig "
                 "has no axis for them (use setup: {method: prompt})",
             )
-        text = config.setup.text if isinstance(config.setup, SetupPrompt) else None
         tol = config.expect or self.protocol.expectations.default
         published = self.protocol.published.get(config.name)
         return PlannedConfiguration(
@@ -205,79 +242,81 @@ class Planner:
             lengths=lengths,
             axis_moves_mm=moves,
             prompt_changes=by_hand,
-            setup_text=text,
+            setup_text=config.setup.text if isinstance(config.setup, spec.SetupPrompt) else None,
             tolerance_abs_n=tol.abs,
             tolerance_rel=tol.rel,
             published_force_n=published.force if published else None,
             published_uncertainty_n=published.uncertainty if published else None,
         )
 
-    def _walk(
-        self,
-        steps: list[Any],
-        base: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        for i, step in enumerate(steps):
-            path: PathKey = (*base, i)
-            if isinstance(step, RepeatStep):
-                for r in range(step.times):
-                    self._walk(step.steps, (*path, "repeat", "steps"), config, state, r)
-                continue
-            handler = getattr(self, f"_step_{step.kind}")
-            handler(step, path, config, state, repeat)
-
-    # -- steps ---------------------------------------------------------------------------------
-
-    def _step_set_geometry(
-        self,
-        step: SetGeometryStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        if state.clamped:
-            self.problem(path, "set_geometry", "the foot is clamped: release it first")
+    def _geometry_changes(
+        self, ci: int, config: spec.Configuration, lengths: LinkLengths, current: LinkLengths
+    ) -> tuple[dict[str, float], dict[str, float]]:
+        """Stage moves (axis -> target mm) and lengths the operator sets by hand (link -> m)."""
         axes = self.rig.stage.axes if self.rig.stage else {}
-        duration = 0.0
-        for link, target_mm in config.axis_moves_mm.items():
-            axis = axes[link]
-            now_mm = getattr(state.lengths, link) * 1000.0
-            duration += abs(target_mm - now_mm) / (axis.speed * 1000.0)
+        by_prompt = isinstance(config.setup, spec.SetupPrompt)
+        moves: dict[str, float] = {}
+        by_hand: dict[str, float] = {}
+        for link, length in lengths.as_dict().items():
+            unchanged = math.isclose(length, getattr(current, link), abs_tol=1e-9)
+            axis = axes.get(link)
+            if axis is not None and not by_prompt:
+                self._check_travel(ci, config.name, link, length, axis.travel)
+                moves[link] = length * 1000.0
+            elif not unchanged:
+                by_hand[link] = length
+        return moves, by_hand
+
+    def _check_travel(
+        self, ci: int, name: str, link: str, length: float, travel: tuple[float, float]
+    ) -> None:
+        low, high = travel
+        if not low - 1e-9 <= length <= high + 1e-9:
+            self.problem(
+                ("configurations", ci),
+                f"configurations[{ci}]",
+                f"{name!r} needs {link} = {length * 100:g} cm, outside the "
+                f"{link} axis range [{low * 100:g}, {high * 100:g}] cm",
+            )
+
+    # -- geometry --------------------------------------------------------------------------------
+
+    def _set_geometry(self, at: _At, state: _State) -> None:
+        config = at.config
+        if state.clamped:
+            self.problem(at.path, "set_geometry", "the foot is clamped: release it first")
+        axes = self.rig.stage.axes if self.rig.stage else {}
+        duration = sum(
+            abs(target_mm - getattr(state.lengths, link) * 1000.0) / (axes[link].speed * 1000.0)
+            for link, target_mm in config.axis_moves_mm.items()
+        )
         prompt = None
         if config.prompt_changes:
             changes = ", ".join(f"{k} to {v * 100:g} cm" for k, v in config.prompt_changes.items())
             prompt = config.setup_text or f"Set link {changes} for {config.name!r}"
             duration += PROMPT_DURATION_S
-        self._add(
-            "set_geometry",
-            lengths_text(config.lengths),
-            config.name,
-            repeat,
-            path,
-            duration,
-            lengths_m=config.lengths.as_dict(),
-            axis_moves_mm=dict(config.axis_moves_mm),
-            prompt=prompt,
+        params = SetGeometryParams(
+            lengths_m=config.lengths, axis_moves_mm=dict(config.axis_moves_mm), prompt=prompt
         )
+        header = self._header(at, lengths_text(config.lengths), duration)
+        self.steps.append(SetGeometryStep(**header, params=params))
         state.lengths = config.lengths
         state.pose = None  # the foot moved with the geometry: the next pose starts from afresh
 
+    # -- poses ---------------------------------------------------------------------------------
+
     def _stance(
-        self, spec: StanceStart, lengths: LinkLengths, mode: str, clearance_m: float = 0.0
-    ) -> Any:
-        ceiling = spec.kappa_max or self.rig.limits.condition_number_max
-        key = (lengths, spec, mode, ceiling, clearance_m)
+        self, target: spec.StanceStart, lengths: LinkLengths, mode: str, clearance_m: float = 0.0
+    ) -> Stance:
+        ceiling = target.kappa_max or self.rig.limits.condition_number_max
+        key = (lengths, target, mode, ceiling, clearance_m)
         if key not in self._stance_cache:
             self._stance_cache[key] = best_stance(
                 lengths,
-                spec.stride,
-                spec.resolution,
+                target.stride,
+                target.resolution,
                 mode,
-                spec.direction,
+                target.direction,
                 kappa_max=ceiling,
                 clearance_m=clearance_m,
             )
@@ -285,263 +324,252 @@ class Planner:
 
     def _stance_or_problem(
         self,
-        spec: StanceStart,
+        target: spec.StanceStart,
         state: _State,
         mode: str,
-        path: PathKey,
+        at: _At,
         field_name: str,
         clearance_m: float = 0.0,
-    ) -> Any:
+    ) -> Stance | None:
         """The best stance in the present geometry, or None with the reason as a problem."""
         try:
-            return self._stance(spec, state.lengths, mode, clearance_m)
+            return self._stance(target, state.lengths, mode, clearance_m)
         except UnreachablePose as err:
-            self.problem(path, field_name, f"{err} in {lengths_text(state.lengths)}")
+            self.problem(at.path, field_name, f"{err} in {lengths_text(state.lengths)}")
             return None
 
     def _solve_pose(
         self,
-        foot: tuple[float, float],
-        mode: str,
+        foot: Point,
+        mode: WorkingMode,
         lengths: LinkLengths,
-        path: PathKey,
-        source: str,
-        stance: dict[str, float] | None,
+        at: _At,
+        source: Literal["foot", "stance_start"],
+        stance: StanceInfo | None,
         name: str,
     ) -> PlannedPose | None:
+        """The pose of a foot target, or None with every reason it cannot be one as problems."""
         try:
-            state = inverse_kinematics(lengths, foot[0], foot[1], mode)
+            solved = inverse_kinematics(lengths, foot[0], foot[1], mode)
         except UnreachablePose as err:
-            self.problem(path, name, f"{err} in {lengths_text(lengths)}")
+            self.problem(at.path, name, f"{err} in {lengths_text(lengths)}")
             return None
-        jac = jacobian(lengths, state)
+        jac = jacobian(lengths, solved)
         kappa = float(condition_number(jac))
+        ok = self._check_usable(foot, bool(solved.usable), kappa, at, name)
+        q = {k: float(getattr(solved, f"q_{k.lower()}")) for k in "ABCD"}
+        motor_pos = self._motor_positions(q, at, name)
+        if not ok or motor_pos is None:
+            return None
+        forces = max_force_per_nm(jac)
+        return PlannedPose(
+            foot_m=(float(foot[0]), float(foot[1])),
+            mode=mode,
+            q_rad=q,
+            motor_position_rad=motor_pos,
+            condition_number=kappa,
+            max_fx_per_nm=float(forces.fx_per_nm),
+            fx_torque_signs=(_sign(forces.signs_x[0]), _sign(forces.signs_x[1])),
+            source=source,
+            stance=stance,
+            branch="up" if str(assembly_branch(solved)) == "up" else "down",
+        )
+
+    def _check_usable(self, foot: Point, usable: bool, kappa: float, at: _At, name: str) -> bool:
+        """Inside the usable workspace and below the rig's condition ceiling (else problems)."""
         ceiling = self.rig.limits.condition_number_max
-        ok = True
-        if not bool(state.usable):
+        where = f"foot ({foot[0]:.4f}, {foot[1]:.4f}) m"
+        if not usable:
             self.problem(
-                path,
+                at.path,
                 name,
-                f"foot ({foot[0]:.4f}, {foot[1]:.4f}) m is outside the usable "
-                "workspace: an elbow is below the foot",
+                f"{where} is outside the usable workspace: an elbow is below the foot",
             )
-            ok = False
         if not kappa <= ceiling:
             self.problem(
-                path,
+                at.path,
                 name,
-                f"foot ({foot[0]:.4f}, {foot[1]:.4f}) m is near-singular: "
+                f"{where} is near-singular: "
                 f"condition number {kappa:.1f} above the rig's ceiling {ceiling:g}",
             )
-            ok = False
-        q = {k: float(getattr(state, f"q_{k.lower()}")) for k in "ABCD"}
-        motor_pos = {}
+        return usable and kappa <= ceiling
+
+    def _motor_positions(self, q: dict[str, float], at: _At, name: str) -> dict[str, float] | None:
+        """The motor angles of link angles, each inside its window (None: a problem each)."""
+        positions: dict[str, float] = {}
+        inside = True
         for motor in MOTORS:
-            spec = self.rig.motors[motor]
-            low, high = spec.limits.position
-            position = _motor_turn(
-                q[motor], spec.calibration.offset, spec.calibration.direction, (low, high)
-            )
-            motor_pos[motor] = position
+            low, high = self.rig.motors[motor].limits.position
+            position = _motor_turn(q[motor], self.motors[motor].calibration, (low, high))
+            positions[motor] = position
             if not low <= position <= high:
+                inside = False
                 self.problem(
-                    path,
+                    at.path,
                     name,
                     f"motor {motor} would be at {position:+.3f} rad, outside "
                     f"its position window [{low:+.3f}, {high:+.3f}] rad",
                 )
-                ok = False
-        if not ok:
-            return None
-        forces = max_force_per_nm(jac)
-        signs = (int(forces.signs_x[0]), int(forces.signs_x[1]))
-        branch = str(assembly_branch(state))
-        return PlannedPose(
-            (float(foot[0]), float(foot[1])),
-            mode,
-            q,
-            motor_pos,
-            kappa,
-            float(forces.fx_per_nm),
-            signs,
-            source,
-            stance,
-            branch,
-        )
+        return positions if inside else None
 
-    def _step_pose(
-        self,
-        step: PoseStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
+    def _pose_target(
+        self, step: spec.PoseStep, state: _State, at: _At
+    ) -> tuple[Point, StanceInfo | None] | None:
+        """The foot target of a pose step and the stance it starts (None: a problem)."""
+        if step.stance_start is None:
+            assert step.foot is not None  # the schema asks for exactly one target
+            return step.foot, None
+        stance = self._stance_or_problem(
+            step.stance_start, state, step.mode, at, "pose.stance_start"
+        )
+        if stance is None:
+            return None
+        info = StanceInfo(
+            y_m=stance.y_m,
+            x_start_m=stance.x_start_m,
+            x_end_m=stance.x_end_m,
+            mean_fx_per_nm=stance.mean_fx_per_nm,
+        )
+        return stance.start_xy_m, info
+
+    def _approach_distance(
+        self, state: _State, pose: PlannedPose, speed: float, mode: WorkingMode, at: _At
+    ) -> float:
+        """Distance of the straight approach from the last pose (checked to stay usable)."""
+        if state.pose is None:
+            return FIRST_APPROACH_DISTANCE_M
+        start = state.pose.foot_m
+        distance = math.dist(start, pose.foot_m)
+        if distance > 1e-6:
+            line = approach_path(state.lengths, start, pose.foot_m, speed, 50.0, mode)
+            if not line.feasible or not line.state.usable.all():
+                self.problem(
+                    at.path,
+                    "pose",
+                    f"the straight approach from ({start[0]:.3f}, {start[1]:.3f}) m "
+                    "leaves the usable workspace",
+                )
+        return distance
+
+    def _pose(self, step: spec.PoseStep, at: _At, state: _State) -> None:
         name = "pose"
         if state.clamped:
-            self.problem(path, name, "the foot is clamped: release it before moving")
-        stance_info = None
-        if step.stance_start is not None:
-            stance = self._stance_or_problem(
-                step.stance_start, state, step.mode, path, "pose.stance_start"
-            )
-            if stance is None:
-                return
-            foot = stance.start_xy_m
-            stance_info = {
-                "y_m": stance.y_m,
-                "x_start_m": stance.x_start_m,
-                "x_end_m": stance.x_end_m,
-                "mean_fx_per_nm": stance.mean_fx_per_nm,
-            }
-            source = "stance_start"
-        else:
-            foot = step.foot
-            source = "foot"
-        pose = self._solve_pose(foot, step.mode, state.lengths, path, source, stance_info, name)
+            self.problem(at.path, name, "the foot is clamped: release it before moving")
+        target = self._pose_target(step, state, at)
+        if target is None:
+            return
+        source: Literal["foot", "stance_start"] = "foot" if target[1] is None else "stance_start"
+        pose = self._solve_pose(target[0], step.mode, state.lengths, at, source, target[1], name)
         if pose is None:
             return
-        if state.pose is not None:
-            distance = math.dist(state.pose.foot_m, pose.foot_m)
-            if distance > 1e-6:
-                line = approach_path(
-                    state.lengths, state.pose.foot_m, pose.foot_m, step.speed, 50.0, step.mode
-                )
-                if not line.feasible or not line.state.usable.all():
-                    self.problem(
-                        path,
-                        name,
-                        "the straight approach from "
-                        f"({state.pose.foot_m[0]:.3f}, {state.pose.foot_m[1]:.3f}) m "
-                        "leaves the usable workspace",
-                    )
-        else:
-            distance = FIRST_APPROACH_DISTANCE_M
-        duration = approach_duration_s(distance, step.speed)
-        self._add(
-            "pose",
-            f"foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m",
-            config.name,
-            repeat,
-            path,
-            duration,
-            pose=_pose_dict(pose),
-            speed_m_s=step.speed,
-        )
+        distance = self._approach_distance(state, pose, step.speed, step.mode, at)
+        label = f"foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m"
+        header = self._header(at, label, approach_duration_s(distance, step.speed))
+        self.steps.append(PoseStep(**header, params=PoseParams(pose=pose, speed_m_s=step.speed)))
         state.pose = pose
 
-    def _step_clamp(
-        self,
-        step: ClampStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        self._clamp_like(step, path, config, state, repeat, clamp=True)
+    # -- clamp, prompts, waits -----------------------------------------------------------------
 
-    def _step_release(
-        self,
-        step: ReleaseStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        self._clamp_like(step, path, config, state, repeat, clamp=False)
-
-    def _clamp_like(
-        self,
-        step: ClampStep | ReleaseStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-        clamp: bool,
-    ) -> None:
+    def _clamp_like(self, step: spec.ClampStep | spec.ReleaseStep, at: _At, state: _State) -> None:
+        clamp = isinstance(step, spec.ClampStep)
         kind = "clamp" if clamp else "release"
         if step.method == "actuator" and self.rig.clamp != "actuator":
             self.problem(
-                path,
+                at.path,
                 f"{kind}.method",
                 "the rig has no clamp actuator (rig file: clamp: prompt); use method: prompt",
             )
         if clamp and state.pose is None:
-            self.problem(path, kind, "clamp needs a pose step before it (where is the foot?)")
+            self.problem(at.path, kind, "clamp needs a pose step before it (where is the foot?)")
         if not clamp and any(abs(v) > 1e-9 for v in state.current_a.values()):
-            self.problem(path, kind, "currents are not zero: ramp them to 0 A before releasing")
+            self.problem(at.path, kind, "currents are not zero: ramp them to 0 A before releasing")
         text = step.text or ("Clamp the foot to the rail" if clamp else "Release the foot")
-        self._add(
-            kind,
-            text,
-            config.name,
-            repeat,
-            path,
-            PROMPT_DURATION_S,
-            method=step.method,
-            prompt=text,
+        header = self._header(at, text, PROMPT_DURATION_S)
+        params = ClampParams(method=step.method, prompt=text)
+        self.steps.append(
+            ClampStep(**header, params=params) if clamp else ReleaseStep(**header, params=params)
         )
         state.clamped = clamp
 
-    def _step_ramp_current(
-        self,
-        step: RampCurrentStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
+    def _timed(self, step: spec.HoldStep | spec.WaitStep, at: _At) -> None:
+        params = DurationParams(duration_s=step.duration)
+        if isinstance(step, spec.HoldStep):
+            header = self._header(at, f"hold {step.duration:g} s", step.duration)
+            self.steps.append(HoldStep(**header, params=params))
+        else:
+            header = self._header(at, f"wait {step.duration:g} s", step.duration)
+            self.steps.append(WaitStep(**header, params=params))
+
+    def _prompt(self, step: spec.PromptStep, at: _At) -> None:
+        header = self._header(at, step.text, PROMPT_DURATION_S)
+        self.steps.append(PromptStep(**header, params=PromptParams(prompt=step.text)))
+
+    def _sample_scale(self, step: spec.SampleScaleStep, at: _At) -> None:
+        duration = (
+            step.duration if step.duration is not None else (step.samples or 1) / SCALE_RATE_HZ
+        )
+        what = f"{step.samples} samples" if step.samples else f"for {step.duration:g} s"
+        header = self._header(at, what + (" (stable)" if step.wait_stable else ""), duration)
+        params = SampleScaleParams(
+            samples=step.samples,
+            duration_s=step.duration,
+            wait_stable=step.wait_stable,
+            timeout_s=step.timeout,
+        )
+        self.steps.append(SampleScaleStep(**header, params=params))
+
+    # -- currents ------------------------------------------------------------------------------
+
+    def _ramp_signs(self, step: spec.RampCurrentStep, pose: PlannedPose) -> tuple[int, int]:
+        """Link-torque signs of the ramp: those that tension the scale's cable, or as given."""
+        if step.direction == "max_fx":
+            sign = self.rig.scale.sign
+            return sign * pose.fx_torque_signs[0], sign * pose.fx_torque_signs[1]
+        assert not isinstance(step.direction, str)  # the schema allows max_fx or two signs
+        return step.direction
+
+    def _check_current(self, motor: str, current: float, at: _At) -> float:
+        """The torque of ``current`` on ``motor``, both checked against the rig's limits."""
+        limits = self.rig.motors[motor].limits
+        if current > limits.current:
+            self.problem(
+                at.path,
+                "ramp_current.to",
+                f"{current:g} A for motor {motor} is above the "
+                f"rig's current limit {limits.current:g} A",
+            )
+        torque = self.motors[motor].motor_torque_nm(current)
+        if torque > limits.torque:
+            self.problem(
+                at.path,
+                "ramp_current.to",
+                f"{current:g} A gives {torque:.2f} N·m on motor "
+                f"{motor}, above its torque limit {limits.torque:g} N·m",
+            )
+        return torque
+
+    def _ramp_current(self, step: spec.RampCurrentStep, at: _At, state: _State) -> None:
         name = "ramp_current"
         magnitudes = {m: step.current_a(m) for m in MOTORS}
         if state.pose is None:
-            self.problem(path, name, "a ramp needs a pose step before it")
+            self.problem(at.path, name, "a ramp needs a pose step before it")
             return
         if any(v > 0 for v in magnitudes.values()) and not state.clamped:
-            self.problem(path, name, "the foot is not clamped: a current ramp would swing the leg")
-        if step.direction == "max_fx":
-            signs = tuple(self.rig.scale.sign * s for s in state.pose.fx_torque_signs)
-        else:
-            signs = tuple(step.direction)  # type: ignore[arg-type]
+            self.problem(
+                at.path, name, "the foot is not clamped: a current ramp would swing the leg"
+            )
+        signs = self._ramp_signs(step, state.pose)
         currents, torques, motor_currents = {}, {}, {}
         for motor, sign in zip(MOTORS, signs, strict=True):
-            spec = self.rig.motors[motor]
-            current = magnitudes[motor]
-            if current > spec.limits.current:
-                self.problem(
-                    path,
-                    f"{name}.to",
-                    f"{current:g} A for motor {motor} is above the "
-                    f"rig's current limit {spec.limits.current:g} A",
-                )
-            torque = current * spec.torque_constant
-            if torque > spec.limits.torque:
-                self.problem(
-                    path,
-                    f"{name}.to",
-                    f"{current:g} A gives {torque:.2f} N·m on motor "
-                    f"{motor}, above its torque limit {spec.limits.torque:g} N·m",
-                )
-            currents[motor] = sign * current + 0.0  # + 0.0 turns -0.0 into 0.0
+            torque = self._check_current(motor, magnitudes[motor], at)
+            currents[motor] = sign * magnitudes[motor] + 0.0  # + 0.0 turns -0.0 into 0.0
             torques[motor] = sign * torque + 0.0
-            # Link frame to motor frame: q_link = offset + dir * q_motor, so tau_motor = dir * tau.
-            motor_currents[motor] = spec.calibration.direction * currents[motor] + 0.0
+            motor_currents[motor] = self.motors[motor].calibration.to_motor(currents[motor]) + 0.0
         predicted = _foot_force_at(state.lengths, state.pose, torques["A"], torques["D"])
-        if float(np.hypot(*predicted)) > self.rig.limits.foot_force_max:
-            self.problem(
-                path,
-                f"{name}.to",
-                f"the predicted foot force {np.hypot(*predicted):.1f} "
-                f"N is above the rig's ceiling {self.rig.limits.foot_force_max:g} N",
-            )
+        self._check_foot_force(predicted, at)
         label = f"τ signs A {signs[0]:+d}, D {signs[1]:+d}: {max(magnitudes.values()):g} A"
         label += f" in {step.duration:g} s"
-        self._add(
-            name,
-            label,
-            config.name,
-            repeat,
-            path,
-            step.duration,
+        params = RampCurrentParams(
             from_current_a=dict(state.current_a),
             current_a=currents,
             torque_nm=torques,
@@ -552,105 +580,30 @@ class Planner:
             predicted_scale_n=max(0.0, self.rig.scale.sign * float(predicted[0])),
             duration_s=step.duration,
         )
+        self.steps.append(RampCurrentStep(**self._header(at, label, step.duration), params=params))
         state.current_a = currents
         state.motor_current_a = motor_currents
 
-    def _step_hold(
-        self,
-        step: HoldStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        self._add(
-            "hold",
-            f"hold {step.duration:g} s",
-            config.name,
-            repeat,
-            path,
-            step.duration,
-            duration_s=step.duration,
-        )
+    def _check_foot_force(self, predicted: np.ndarray, at: _At) -> None:
+        ceiling = self.rig.limits.foot_force_max
+        if float(np.hypot(*predicted)) > ceiling:
+            self.problem(
+                at.path,
+                "ramp_current.to",
+                f"the predicted foot force {np.hypot(*predicted):.1f} "
+                f"N is above the rig's ceiling {ceiling:g} N",
+            )
 
-    def _step_wait(
-        self,
-        step: WaitStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        self._add(
-            "wait",
-            f"wait {step.duration:g} s",
-            config.name,
-            repeat,
-            path,
-            step.duration,
-            duration_s=step.duration,
-        )
+    # -- walking -------------------------------------------------------------------------------
 
-    def _step_prompt(
-        self,
-        step: PromptStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        self._add(
-            "prompt", step.text, config.name, repeat, path, PROMPT_DURATION_S, prompt=step.text
-        )
-
-    def _step_sample_scale(
-        self,
-        step: SampleScaleStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        duration = (
-            step.duration if step.duration is not None else (step.samples or 1) / SCALE_RATE_HZ
-        )
-        what = f"{step.samples} samples" if step.samples else f"for {step.duration:g} s"
-        self._add(
-            "sample_scale",
-            what + (" (stable)" if step.wait_stable else ""),
-            config.name,
-            repeat,
-            path,
-            duration,
-            samples=step.samples,
-            duration_s=step.duration,
-            wait_stable=step.wait_stable,
-            timeout_s=step.timeout,
-        )
-
-    def _step_follow_path(
-        self,
-        step: FollowPathStep,
-        path: PathKey,
-        config: PlannedConfiguration,
-        state: _State,
-        repeat: int | None,
-    ) -> None:
-        name = "follow_path"
-        if state.clamped:
-            self.problem(path, name, "the foot is clamped: release it before walking")
-            return
-        stance = self._stance_or_problem(
-            step.stance, state, step.mode, path, f"{name}.stance", step.swing_height
-        )
-        if stance is None:
-            return
-        start = (stance.x_start_m, stance.y_m)
-        end = (stance.x_end_m, stance.y_m)
+    def _walk_cycle(
+        self, step: spec.FollowPathStep, stance: Stance, state: _State, at: _At
+    ) -> JointPath | None:
+        """One cycle of the walk, checked to stay usable (None: a problem)."""
         cycle = walk_cycle(
             state.lengths,
-            start,
-            end,
+            (stance.x_start_m, stance.y_m),
+            (stance.x_end_m, stance.y_m),
             step.stance_duration,
             step.swing_duration,
             step.swing_height,
@@ -660,60 +613,69 @@ class Planner:
         )
         if not cycle.feasible or not cycle.state.usable.all():
             self.problem(
-                path,
-                f"{name}.swing_height",
+                at.path,
+                "follow_path.swing_height",
                 f"the swing of {step.swing_height * 1000:g} mm leaves the usable workspace",
             )
-            return
-        for motor in MOTORS:
-            spec = self.rig.motors[motor]
-            q = cycle.q_a if motor == "A" else cycle.q_d
-            low, high = spec.limits.position
-            first = _motor_turn(
-                float(q[0]), spec.calibration.offset, spec.calibration.direction, (low, high)
-            )
-            positions = np.unwrap(q - spec.calibration.offset) / spec.calibration.direction
+            return None
+        return cycle
+
+    def _check_path_windows(self, cycle: JointPath, at: _At) -> None:
+        """Every motor stays inside its position window along the path."""
+        for motor, q in (("A", cycle.q_a), ("D", cycle.q_d)):
+            cal = self.motors[motor].calibration
+            low, high = self.rig.motors[motor].limits.position
+            first = _motor_turn(float(q[0]), cal, (low, high))
+            positions = cal.to_motor(np.unwrap(q - cal.offset_rad))
             positions += first - positions[0]
             if positions.min() < low or positions.max() > high:
                 self.problem(
-                    path,
-                    name,
+                    at.path,
+                    "follow_path",
                     f"motor {motor} leaves its position window "
                     f"[{low:+.3f}, {high:+.3f}] rad along the path",
                 )
-        pose = self._solve_pose(start, step.mode, state.lengths, path, "stance_start", None, name)
+
+    def _follow_path(self, step: spec.FollowPathStep, at: _At, state: _State) -> None:
+        name = "follow_path"
+        if state.clamped:
+            self.problem(at.path, name, "the foot is clamped: release it before walking")
+            return
+        stance = self._stance_or_problem(
+            step.stance, state, step.mode, at, f"{name}.stance", step.swing_height
+        )
+        if stance is None:
+            return
+        cycle = self._walk_cycle(step, stance, state, at)
+        if cycle is None:
+            return
+        self._check_path_windows(cycle, at)
+        start: Point = (stance.x_start_m, stance.y_m)
+        pose = self._solve_pose(start, step.mode, state.lengths, at, "stance_start", None, name)
         if pose is None:
             return
-        approach = (
-            approach_duration_s(math.dist(state.pose.foot_m, start), 0.1)
-            if state.pose
-            else approach_duration_s(FIRST_APPROACH_DISTANCE_M, 0.1)
-        )
+        distance = math.dist(state.pose.foot_m, start) if state.pose else FIRST_APPROACH_DISTANCE_M
+        approach = approach_duration_s(distance, WALK_APPROACH_SPEED_M_S)
         period = step.stance_duration + step.swing_duration
-        self._add(
-            name,
-            f"walk {step.cycles} cycles, stride {stance.stride_m * 1000:g} mm",
-            config.name,
-            repeat,
-            path,
-            approach + step.cycles * period,
-            stance_start_m=list(start),
-            stance_end_m=list(end),
+        label = f"walk {step.cycles} cycles, stride {stance.stride_m * 1000:g} mm"
+        params = FollowPathParams(
+            stance_start_m=start,
+            stance_end_m=(stance.x_end_m, stance.y_m),
             stance_duration_s=step.stance_duration,
             swing_duration_s=step.swing_duration,
             swing_height_m=step.swing_height,
             cycles=step.cycles,
             mode=step.mode,
-            start_pose=_pose_dict(pose),
+            start_pose=pose,
         )
+        header = self._header(at, label, approach + step.cycles * period)
+        self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
 
 
-def _motor_turn(
-    link_rad: float, offset_rad: float, direction: int, window: tuple[float, float]
-) -> float:
+def _motor_turn(link_rad: float, calibration: Calibration, window: tuple[float, float]) -> float:
     """The motor angle of a link angle, on the turn nearest the middle of the motor window."""
-    base = (link_rad - offset_rad) / direction
+    base = calibration.motor_position(link_rad)
     middle = 0.5 * (window[0] + window[1])
     return base + 2.0 * math.pi * round((middle - base) / (2.0 * math.pi))
 
@@ -725,19 +687,9 @@ def _foot_force_at(
     return np.asarray(foot_force(jacobian(lengths, state), tau_a, tau_d))
 
 
-def _pose_dict(pose: PlannedPose) -> dict[str, Any]:
-    return {
-        "foot_m": list(pose.foot_m),
-        "mode": pose.mode,
-        "q_rad": pose.q_rad,
-        "motor_position_rad": pose.motor_position_rad,
-        "condition_number": pose.condition_number,
-        "max_fx_per_nm": pose.max_fx_per_nm,
-        "fx_torque_signs": list(pose.fx_torque_signs),
-        "source": pose.source,
-        "stance": pose.stance,
-        "branch": pose.branch,
-    }
+def _sign(value: float) -> Literal[-1, 1]:
+    """+1 or -1 of a sign the model computed (never 0)."""
+    return 1 if value >= 0 else -1
 
 
 def lengths_text(lengths: LinkLengths) -> str:
@@ -753,6 +705,6 @@ def _position_key(item: tuple[str, str]) -> tuple[int, int, str]:
         return 0, 0, item[1]
 
 
-def make_plan(protocol: Loaded[Protocol], rig: Loaded[Rig]) -> Plan:
+def make_plan(protocol: Loaded[spec.Protocol], rig: Loaded[Rig]) -> Plan:
     """Resolve and check ``protocol`` on ``rig``; ``ProtocolError`` lists every problem."""
     return Planner(protocol, rig).plan()

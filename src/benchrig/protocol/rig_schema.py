@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from benchrig.model import LINK_NAMES
+from benchrig.model import LINK_NAMES, Calibration, MotorModel
 from benchrig.protocol.quantities import (
     Angle,
     AngularVelocity,
@@ -86,6 +86,11 @@ class MotorSpec(StrictModel):
     pose_kd: float = Field(0.4, ge=0.0, le=5.0, description="MIT kd while posing, N·m·s/rad.")
     hold_kp: float = Field(30.0, ge=0.0, le=500.0, description="MIT kp while clamped, N·m/rad.")
     hold_kd: float = Field(0.8, ge=0.0, le=5.0, description="MIT kd while clamped.")
+
+    def motor_model(self) -> MotorModel:
+        """The motor as the model sees it: its calibration and torque constant."""
+        cal = Calibration(self.calibration.offset, self.calibration.direction)
+        return MotorModel(cal, self.torque_constant)
 
 
 class ScaleSpec(StrictModel):
@@ -200,6 +205,10 @@ class Rig(StrictModel):
         if self.sim is not None and not self.simulated:
             raise ValueError("a 'sim' section needs 'simulated: true'")
         return self
+
+    def motor_models(self) -> dict[str, MotorModel]:
+        """Calibration and torque constant of every motor, by name."""
+        return {name: spec.motor_model() for name, spec in self.motors.items()}
 
     def actuated_links(self) -> set[str]:
         """Links whose length an axis of the stage sets."""

@@ -12,6 +12,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, PRESETS, WORKING_MODES
+from benchrig.model.kinematics import WorkingMode
 from benchrig.protocol.quantities import Duration, Force, Length, Ratio, StrictModel, Velocity
 from benchrig.units import parse_quantity
 
@@ -81,11 +82,16 @@ class Configuration(StrictModel):
 # --- steps ------------------------------------------------------------------------------------
 
 
-def check_mode(value: str) -> str:
-    """A working mode of ``benchrig.model`` (``-+`` ...), else a ValueError naming them."""
-    if value not in WORKING_MODES:
+def check_mode(value: object) -> object:
+    """A working mode of ``benchrig.model`` (``-+`` ...), else a ValueError naming them (a value
+    that is not text is left to the type check)."""
+    if isinstance(value, str) and value not in WORKING_MODES:
         raise ValueError(f"unknown working mode {value!r}; modes: {', '.join(WORKING_MODES)}")
     return value
+
+
+#: An IK working mode, with the modes named when it is not one.
+Mode = Annotated[WorkingMode, BeforeValidator(check_mode)]
 
 
 class StanceStart(StrictModel):
@@ -111,13 +117,8 @@ class PoseStep(StrictModel):
     kind: Literal["pose"] = "pose"
     foot: tuple[Length, Length] | None = Field(None, description="Foot target [x, y].")
     stance_start: StanceStart | None = Field(None, description="Or the best stance's start.")
-    mode: str = Field("-+", description="IK working mode.")
+    mode: Mode = Field("-+", description="IK working mode.")
     speed: Velocity = Field(0.1, gt=0.0, le=2.0, description="Peak foot speed of the approach.")
-
-    @field_validator("mode")
-    @classmethod
-    def _known_mode(cls, value: str) -> str:
-        return check_mode(value)
 
     @model_validator(mode="after")
     def _one_target(self) -> PoseStep:
@@ -241,12 +242,7 @@ class FollowPathStep(StrictModel):
     swing_duration: Duration = Field(0.6, gt=0.0)
     swing_height: Length = Field(0.03, gt=0.0)
     cycles: int = Field(3, ge=1, le=1000)
-    mode: str = "-+"
-
-    @field_validator("mode")
-    @classmethod
-    def _known_mode(cls, value: str) -> str:
-        return check_mode(value)
+    mode: Mode = "-+"
 
 
 class RepeatStep(StrictModel):

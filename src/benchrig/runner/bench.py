@@ -11,7 +11,9 @@ import contextlib
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
+
+import can
 
 from benchrig.devices import (
     Ak60Motor,
@@ -29,23 +31,59 @@ from benchrig.devices import (
     open_bus,
 )
 from benchrig.errors import BenchrigError
+from benchrig.model import Calibration
 from benchrig.protocol.rig_schema import Rig
-from benchrig.runner.programs import Calibration
 
 log = logging.getLogger(__name__)
 
-#: ``ask(text, action) -> answer``: an operator prompt (terminal, --yes, or the twin operator).
-Ask = Callable[[str, "str | None"], str]
+
+@runtime_checkable
+class Operator(Protocol):
+    """Who answers the prompts: ``operator(text, action) -> answer`` (terminal, ``--yes``, the
+    twin operator), and how the log names them."""
+
+    @property
+    def answered_by(self) -> str:
+        """Who answers, as the log's ``/protocol/prompt`` names them."""
+        ...
+
+    def __call__(self, text: str, action: str | None) -> str:
+        """Ask ``text`` (doing ``action`` first, if any) and return the answer."""
+        ...
+
+
+#: An operator, or a plain ``ask(text, action) -> answer`` function (answered by "operator").
+Ask = Operator | Callable[[str, str | None], str]
+
+
+@dataclass(frozen=True)
+class _Answering:
+    """A plain ask function as an ``Operator``."""
+
+    ask: Callable[[str, str | None], str]
+    answered_by: str = "operator"
+
+    def __call__(self, text: str, action: str | None) -> str:
+        return self.ask(text, action)
+
+
+def as_operator(ask: Ask) -> Operator:
+    """``ask`` if it names who answers, else the plain function answered by "operator"."""
+    return ask if isinstance(ask, Operator) else _Answering(ask)
 
 
 class Sink(Protocol):
-    """Where the bench's live data goes: the recorder's ``write``/``write_can`` duck type."""
+    """Where the bench's live data goes (the run's tee to the recorder and live views)."""
 
     def write(self, topic: str, message: dict[str, Any], log_time_ns: int | None = None) -> None:
         """Record one message."""
 
-    def write_can(self, msg: Any, direction: str, bus: str) -> None:
+    def write_can(self, msg: can.Message, direction: str, bus: str) -> None:
         """Record one CAN frame."""
+
+    def check(self) -> None:
+        """Raise if the sink can no longer record (a full disk): a run that cannot be logged
+        stops. A sink that cannot fail does nothing."""
 
 
 @dataclass

@@ -2,14 +2,19 @@
 
 The step thread never talks to the motors directly: the streamer does, continuously. Steps read
 the scale, drive the stage, ask the operator, and write step, geometry and prediction events.
+Torque constants and calibration come from the plan being run (``Plan.motors``); the rig file
+gives the limits and gains.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -17,15 +22,34 @@ from benchrig.devices import MotorState, ScaleReading
 from benchrig.errors import DeviceError, DeviceTimeout, FaultError, LimitError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
+    MotorModel,
     foot_force_at_joints,
     forward_kinematics,
     inverse_kinematics,
     wrap_angle,
 )
+from benchrig.model.kinematics import AssemblyBranch
 from benchrig.model.paths import JointPath, approach_path, min_jerk, walk_cycle
-from benchrig.protocol.plan import MOTORS, Plan, PlanStep
-from benchrig.runner.bench import Ask, Bench, Sink
-from benchrig.runner.programs import CurrentRamp, HoldPosition, TrackPath
+from benchrig.plan import (
+    MOTORS,
+    ClampStep,
+    FollowPathStep,
+    HoldStep,
+    Plan,
+    PlannedPose,
+    PlanStep,
+    Point,
+    PoseStep,
+    PromptStep,
+    RampCurrentStep,
+    ReleaseStep,
+    SampleScaleStep,
+    SetGeometryStep,
+    WaitStep,
+)
+from benchrig.protocol.rig_schema import MotorSpec
+from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
+from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TrackPath
 from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
@@ -36,6 +60,51 @@ POSE_SETTLE_S = 0.25
 ERROR_WINDOW_S = 0.5
 #: Rate at which trajectories are sampled (the streamer interpolates between samples).
 PATH_RATE_HZ = 200.0
+#: Foot speed of the approach to a walk's start (m/s).
+WALK_APPROACH_SPEED_M_S = 0.1
+#: Below this current (A) on both motors a clamped foot pushes on nothing worth checking.
+IDLE_CURRENT_A = 0.05
+
+
+@dataclass(frozen=True)
+class LivePrediction:
+    """F = J^-T(q) tau at one moment, from the reported motor states (``/model/prediction``)."""
+
+    fx_n: float
+    fy_n: float
+    scale_force_n: float
+    q_rad: dict[str, float]
+    tau_nm: dict[str, float]
+    condition_number: float
+
+    def message(self) -> dict[str, float]:
+        """The model fields of a ``/model/prediction`` message."""
+        return {
+            "fx_n": self.fx_n,
+            "fy_n": self.fy_n,
+            "scale_force_n": self.scale_force_n,
+            "q_a_rad": self.q_rad["A"],
+            "q_d_rad": self.q_rad["D"],
+            "tau_a_nm": self.tau_nm["A"],
+            "tau_d_nm": self.tau_nm["D"],
+            "condition_number": self.condition_number,
+        }
+
+
+def predict_from_states(
+    lengths: LinkLengths,
+    states: Mapping[str, MotorState],
+    motors: Mapping[str, MotorModel],
+    scale_sign: int,
+    branch: AssemblyBranch = "down",
+) -> LivePrediction:
+    """F = J^-T(q) tau with q and tau from the reported positions and currents through each
+    motor's model (calibration and torque constant)."""
+    q = {m: motors[m].link_angle(states[m].position_rad) for m in MOTORS}
+    tau = {m: motors[m].link_torque_nm(states[m].current_a) for m in MOTORS}
+    force = foot_force_at_joints(lengths, q["A"], q["D"], tau["A"], tau["D"], branch)
+    fx, fy = float(force.fx_n[0]), float(force.fy_n[0])
+    return LivePrediction(fx, fy, max(0.0, scale_sign * fx), q, tau, float(force.condition[0]))
 
 
 class StepExecutor:
@@ -46,10 +115,11 @@ class StepExecutor:
         self.bench = bench
         self.streamer = streamer
         self.sink = sink
-        self.ask = ask
+        self.ask: Operator = as_operator(ask)
+        self.motors: dict[str, MotorModel] = plan.motors
         self.lengths = LinkLengths(**bench.rig.geometry)
-        self.pose: dict[str, Any] | None = None  # the planned pose in effect
-        self.motor_current_a = {"A": 0.0, "D": 0.0}
+        self.pose: PlannedPose | None = None  # the planned pose in effect
+        self.motor_current_a = dict.fromkeys(MOTORS, 0.0)
         self.held_motor_position: dict[str, float] = {}
         self.clamped = False
         self._error_history: list[tuple[float, int]] = []
@@ -57,20 +127,23 @@ class StepExecutor:
 
     # -- helpers --------------------------------------------------------------------------------
 
-    def motor_spec(self, motor: str) -> Any:
-        """The rig file entry of one motor."""
+    def motor_spec(self, motor: str) -> MotorSpec:
+        """The rig file entry of one motor (its limits and gains)."""
         return self.bench.rig.motors[motor]
 
-    def gains(self, which: str) -> tuple[dict[str, float], dict[str, float]]:
+    def gains(self, which: Literal["pose", "hold"]) -> tuple[dict[str, float], dict[str, float]]:
         """MIT gains (kp, kd per motor) of the rig for ``pose`` or ``hold``."""
-        kp = {m: getattr(self.motor_spec(m), f"{which}_kp") for m in MOTORS}
-        kd = {m: getattr(self.motor_spec(m), f"{which}_kd") for m in MOTORS}
-        return kp, kd
+        specs = {m: self.motor_spec(m) for m in MOTORS}
+        if which == "pose":
+            return {m: s.pose_kp for m, s in specs.items()}, {
+                m: s.pose_kd for m, s in specs.items()
+            }
+        return {m: s.hold_kp for m, s in specs.items()}, {m: s.hold_kd for m, s in specs.items()}
 
     def measured_link_angles(self) -> dict[str, float]:
-        """Link angles of A and D from the latest motor replies through the rig calibration."""
+        """Link angles of A and D from the latest motor replies through the plan's calibration."""
         states = self.latest_states()
-        return {m: self.bench.calibration[m].link_angle(states[m].position_rad) for m in MOTORS}
+        return {m: self.motors[m].link_angle(states[m].position_rad) for m in MOTORS}
 
     def latest_states(self) -> dict[str, MotorState]:
         """The newest reply of each motor."""
@@ -104,30 +177,29 @@ class StepExecutor:
         self.streamer.check()
         self.sink.write(
             "/protocol/prompt",
-            {
-                "text": text,
-                "answer": answer,
-                "answered_by": getattr(self.ask, "answered_by", "operator"),
-                "action": action,
-            },
+            {"text": text, "answer": answer, "answered_by": self.ask.answered_by, "action": action},
         )
         return answer
+
+    def predict(self, states: Mapping[str, MotorState]) -> LivePrediction:
+        """The model's foot force for these motor states, at the pose in effect."""
+        branch: AssemblyBranch = self.pose.branch if self.pose else "down"
+        return predict_from_states(
+            self.lengths, states, self.motors, self.bench.rig.scale.sign, branch
+        )
 
     def check_interlock(self, states: dict[str, MotorState]) -> None:
         """Live foot-force ceiling from the reported currents at the reported pose (called by
         the streamer every few cycles)."""
         self._check_bus_errors()
-        check_sink = getattr(self.sink, "check", None)
-        if callable(check_sink):
-            check_sink()  # the recorder still writes (a full disk stops the run)
-        if not self.clamped or all(abs(s.current_a) < 0.05 for s in states.values()):
+        self.sink.check()  # the recorder still writes (a full disk stops the run)
+        if not self.clamped or all(abs(s.current_a) < IDLE_CURRENT_A for s in states.values()):
             return  # a free foot pushes on nothing
-        branch = self.pose.get("branch", "down") if self.pose else "down"
         try:
-            prediction = predict_from_states(self.lengths, states, self.bench, branch)
+            prediction = self.predict(states)
         except (UnreachablePose, FloatingPointError):
             return
-        force = math.hypot(prediction["fx_n"], prediction["fy_n"])
+        force = math.hypot(prediction.fx_n, prediction.fy_n)
         ceiling = self.bench.rig.limits.foot_force_max
         if force > ceiling:
             raise LimitError(
@@ -157,46 +229,72 @@ class StepExecutor:
         self.event(step, "start")
         started = time.monotonic()
         try:
-            detail = getattr(self, f"_do_{step.kind}")(step) or ""
+            detail = self._dispatch(step)
         except BaseException as err:
             self.event(step, "end", ok=False, detail=f"{type(err).__name__}: {err}")
             raise
         self.event(step, "end", ok=True, detail=detail or f"{time.monotonic() - started:.2f} s")
 
-    # -- steps ----------------------------------------------------------------------------------
+    def _dispatch(self, step: PlanStep) -> str:
+        """The handler of the step's kind; returns the detail its end event reports."""
+        match step:
+            case SetGeometryStep():
+                return self._do_set_geometry(step)
+            case PoseStep():
+                return self._do_pose(step)
+            case ClampStep():
+                return self._do_clamp(step)
+            case ReleaseStep():
+                return self._do_release(step)
+            case RampCurrentStep():
+                return self._do_ramp_current(step)
+            case HoldStep() | WaitStep():
+                return self._do_hold(step)
+            case PromptStep():
+                return self._do_prompt(step)
+            case SampleScaleStep():
+                return self._do_sample_scale(step)
+            case FollowPathStep():
+                return self._do_follow_path(step)
 
-    def _do_set_geometry(self, step: PlanStep) -> str:
-        from benchrig.runner.programs import Limp
+    # -- geometry -------------------------------------------------------------------------------
 
-        target = step.params["lengths_m"]
+    def _do_set_geometry(self, step: SetGeometryStep) -> str:
+        target = step.params.lengths_m.as_dict()
         self.streamer.set_program(Limp())  # let the linkage follow the moving links
-        moves = step.params["axis_moves_mm"]
-        if moves and self.bench.stage is None:
-            raise FaultError("the plan moves stage axes but the rig has no stage")
-        stage = self.bench.stage
-        timeout = self.bench.rig.stage.timeout if self.bench.rig.stage else 30.0
-        for axis in moves:
-            stage.axis(axis).check_target(moves[axis])  # type: ignore[union-attr]
-        for axis, target_mm in moves.items():
-            stage.axis(axis).move_to(target_mm, wait=False)  # type: ignore[union-attr]
-        deadline = time.monotonic() + timeout
-        for axis in moves:
-            remaining = max(0.1, deadline - time.monotonic())
-            stage.axis(axis).wait_idle(remaining)  # type: ignore[union-attr]
-            self.streamer.check()
-        if step.params.get("prompt"):
+        self._move_stage(step.params.axis_moves_mm)
+        if step.params.prompt:
             self.prompt(
-                step.params["prompt"],
+                step.params.prompt,
                 "set_lengths " + " ".join(f"{k}={v:.6g}" for k, v in target.items()),
             )
-        self.lengths = LinkLengths(**target)
+        self.lengths = step.params.lengths_m
         self.pose = None
         self.sink.write(
             "/protocol/geometry", {"configuration": step.configuration, "lengths_m": target}
         )
         return "geometry " + " ".join(f"{k}={v * 100:g}cm" for k, v in target.items())
 
-    def _approach(self, target_foot: tuple[float, float], mode: str, speed: float) -> JointPath:
+    def _move_stage(self, moves: Mapping[str, float]) -> None:
+        """Move the stage axes to their targets (mm) together, and wait for all of them."""
+        if not moves:
+            return
+        stage = self.bench.stage
+        if stage is None:
+            raise FaultError("the plan moves stage axes but the rig has no stage")
+        timeout = self.bench.rig.stage.timeout if self.bench.rig.stage else 30.0
+        for axis, target_mm in moves.items():
+            stage.axis(axis).check_target(target_mm)
+        for axis, target_mm in moves.items():
+            stage.axis(axis).move_to(target_mm, wait=False)
+        deadline = time.monotonic() + timeout
+        for axis in moves:
+            stage.axis(axis).wait_idle(max(0.1, deadline - time.monotonic()))
+            self.streamer.check()
+
+    # -- poses ----------------------------------------------------------------------------------
+
+    def _approach(self, target_foot: Point, mode: str, speed: float) -> JointPath:
         """A path from the measured pose to ``target_foot``: a straight foot line when the leg is
         already in the target's working mode, else a joint-space move; angles unwrapped to the
         motors' present turn, and every sample checked against the motor windows."""
@@ -210,7 +308,7 @@ class StepExecutor:
                 m: self._goal_turn(m, float(getattr(target, f"q_{m.lower()}")), q_now[m])
                 for m in MOTORS
             }
-            path = _joint_move(self.lengths, q_now, goal, target.foot)
+            path = _joint_move(self.lengths, q_now, goal)
         self._check_windows(path)
         return path
 
@@ -218,7 +316,7 @@ class StepExecutor:
         """The whole turn of a goal link angle that keeps the motor inside its window, nearest
         the present angle (the planner checked that one exists)."""
         low, high = self.motor_spec(motor).limits.position
-        cal = self.bench.calibration[motor]
+        cal = self.motors[motor].calibration
         candidates = [link_rad + 2.0 * np.pi * k for k in range(-2, 3)]
         inside = [q for q in candidates if low <= cal.motor_position(q) <= high]
         return min(inside or candidates, key=lambda q: abs(q - now_rad))
@@ -231,48 +329,45 @@ class StepExecutor:
         return True
 
     def _foot_line(
-        self, q_now: dict[str, float], target_foot: tuple[float, float], mode: str, speed: float
+        self, q_now: dict[str, float], target_foot: Point, mode: str, speed: float
     ) -> JointPath | None:
-        branch = "down"
+        """The straight foot line to the target at a speed no joint finds too fast, unwrapped to
+        the present joint angles; None when the leg is not on it (another working mode)."""
         try:
-            here = forward_kinematics(self.lengths, q_now["A"], q_now["D"], branch)
+            here = forward_kinematics(self.lengths, q_now["A"], q_now["D"], "down")
         except UnreachablePose:
             return None  # e.g. both elbows at one point (N = 0, links hanging): move the joints
         start = (float(here.foot[0]), float(here.foot[1]))
-        line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
-        if not line.feasible:
-            return None
-        # Near a singularity a modest foot speed is a fast joint: slow the whole line down.
-        limit = self.bench.rig.limits.joint_speed_max
-        for _ in range(3):
-            fastest = float(max(np.abs(line.q_a_dot).max(), np.abs(line.q_d_dot).max()))
-            if fastest <= limit:
-                break
-            speed *= 0.95 * limit / fastest
-            line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
-        else:
+        line = self._joint_speed_limited(start, target_foot, mode, speed)
+        if line is None:
             return None
         q_a, q_d = _unwrap_to(line.q_a, q_now["A"]), _unwrap_to(line.q_d, q_now["D"])
         same_mode = abs(q_a[0] - q_now["A"]) < 0.05 and abs(q_d[0] - q_now["D"]) < 0.05
         smooth = bool(np.all(np.abs(np.diff(q_a)) < 0.1) and np.all(np.abs(np.diff(q_d)) < 0.1))
         if not (same_mode and smooth):
             return None
-        return JointPath(
-            line.t_s,
-            line.foot_m,
-            line.foot_velocity_m_s,
-            q_a,
-            q_d,
-            line.q_a_dot,
-            line.q_d_dot,
-            line.state,
-        )
+        return dataclasses.replace(line, q_a=q_a, q_d=q_d)
+
+    def _joint_speed_limited(
+        self, start: Point, target_foot: Point, mode: str, speed: float
+    ) -> JointPath | None:
+        """The foot line, slowed until no joint turns faster than the rig allows (near a
+        singularity a modest foot speed is a fast joint); None if infeasible or still too fast
+        after three tries."""
+        limit = self.bench.rig.limits.joint_speed_max
+        for _ in range(3):
+            line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
+            if not line.feasible:
+                return None
+            fastest = float(max(np.abs(line.q_a_dot).max(), np.abs(line.q_d_dot).max()))
+            if fastest <= limit:
+                return line
+            speed *= 0.95 * limit / fastest
+        return None
 
     def _check_windows(self, path: JointPath) -> None:
         for m, q in (("A", path.q_a), ("D", path.q_d)):
-            positions = (q - self.bench.calibration[m].offset_rad) / self.bench.calibration[
-                m
-            ].direction
+            positions = self.motors[m].calibration.motor_position(q)
             low, high = self.motor_spec(m).limits.position
             if positions.min() < low or positions.max() > high:
                 raise FaultError(
@@ -283,18 +378,15 @@ class StepExecutor:
 
     def _track(self, path: JointPath) -> None:
         kp, kd = self.gains("pose")
-        self.streamer.set_program(TrackPath(path, self.bench.calibration, kp, kd))
+        calibration = {m: model.calibration for m, model in self.motors.items()}
+        self.streamer.set_program(TrackPath(path, calibration, kp, kd))
         self.streamer.wait_program_done(POSE_SETTLE_S)
-        self.held_motor_position = {
-            m: self.bench.calibration[m].motor_position(
-                float((path.q_a if m == "A" else path.q_d)[-1])
-            )
-            for m in MOTORS
-        }
+        last = {"A": float(path.q_a[-1]), "D": float(path.q_d[-1])}
+        self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
 
-    def _check_pose(self, pose: dict[str, Any]) -> str:
+    def _check_pose(self, pose: PlannedPose) -> str:
         q = self.measured_link_angles()
-        error = max(abs(float(wrap_angle(q[m] - pose["q_rad"][m]))) for m in MOTORS)
+        error = max(abs(float(wrap_angle(q[m] - pose.q_rad[m]))) for m in MOTORS)
         tolerance = self.bench.rig.limits.pose_tolerance
         if error > tolerance:
             raise FaultError(
@@ -303,29 +395,38 @@ class StepExecutor:
             )
         return f"joint error {error * 1000:.1f} mrad"
 
-    def _do_pose(self, step: PlanStep) -> str:
-        pose = step.params["pose"]
-        foot = (pose["foot_m"][0], pose["foot_m"][1])
-        self._track(self._approach(foot, pose["mode"], step.params["speed_m_s"]))
+    def _do_pose(self, step: PoseStep) -> str:
+        pose = step.params.pose
+        self._track(self._approach(pose.foot_m, pose.mode, step.params.speed_m_s))
         self.pose = pose
         return self._check_pose(pose)
 
-    def _do_clamp(self, step: PlanStep) -> str:
-        self.prompt(step.params["prompt"], "clamp")
+    # -- clamp, prompts, waits ------------------------------------------------------------------
+
+    def _do_clamp(self, step: ClampStep) -> str:
+        self.prompt(step.params.prompt, "clamp")
         self.clamped = True
         return "clamped"
 
-    def _do_release(self, step: PlanStep) -> str:
-        self.prompt(step.params["prompt"], "release")
+    def _do_release(self, step: ReleaseStep) -> str:
+        self.prompt(step.params.prompt, "release")
         self.clamped = False
         return "released"
 
-    def _do_ramp_current(self, step: PlanStep) -> str:
-        target = step.params["motor_current_a"]
-        kt = {m: self.motor_spec(m).torque_constant for m in MOTORS}
+    def _do_hold(self, step: HoldStep | WaitStep) -> str:
+        self.streamer.wait(step.params.duration_s)
+        return ""
+
+    def _do_prompt(self, step: PromptStep) -> str:
+        return "answer: " + self.prompt(step.params.prompt, None)
+
+    # -- currents -------------------------------------------------------------------------------
+
+    def _do_ramp_current(self, step: RampCurrentStep) -> str:
+        target = dict(step.params.motor_current_a)
         _, kd = self.gains("hold")
         ramp = CurrentRamp(
-            dict(self.motor_current_a), dict(target), step.params["duration_s"], kt, kd
+            dict(self.motor_current_a), target, step.params.duration_s, self.motors, kd
         )
         self.streamer.set_program(ramp)
         self.streamer.wait_program_done()
@@ -336,45 +437,26 @@ class StepExecutor:
         states = self.latest_states()
         return ", ".join(f"{m} {states[m].current_a:+.2f} A" for m in MOTORS)
 
-    def _do_hold(self, step: PlanStep) -> str:
-        self.streamer.wait(step.params["duration_s"])
-        return ""
+    # -- the scale ------------------------------------------------------------------------------
 
-    _do_wait = _do_hold
-
-    def _do_prompt(self, step: PlanStep) -> str:
-        return "answer: " + self.prompt(step.params["prompt"], None)
-
-    def _do_sample_scale(self, step: PlanStep) -> str:
-        scale = self.bench.scale
-        wanted = step.params["samples"]
-        duration = step.params["duration_s"]
-        timeout = step.params["timeout_s"]
-        stable_only = step.params["wait_stable"]
-        flush = getattr(scale, "flush", None)
-        if callable(flush):
-            flush()
+    def _do_sample_scale(self, step: SampleScaleStep) -> str:
+        params = step.params
+        self.bench.scale.flush()
         started = time.monotonic()
         kept: list[ScaleReading] = []
         while True:
             self.streamer.check()
             elapsed = time.monotonic() - started
-            if duration is not None and elapsed >= duration:
+            if _sampling_done(params.samples, params.duration_s, len(kept), elapsed):
                 break
-            if wanted is not None and len(kept) >= wanted:
-                break
-            if elapsed >= timeout:
-                got = f"{len(kept)} of {wanted}" if wanted else f"{len(kept)}"
-                raise DeviceTimeout(
-                    f"the scale gave only {got} {'stable ' if stable_only else ''}"
-                    f"readings in {timeout:g} s"
-                )
-            reading = scale.read(min(1.0, max(0.05, timeout - elapsed)))
-            if stable_only and not reading.stable:
+            if elapsed >= params.timeout_s:
+                raise DeviceTimeout(_too_few_readings(params.samples, len(kept), step))
+            reading = self.bench.scale.read(min(1.0, max(0.05, params.timeout_s - elapsed)))
+            if params.wait_stable and not reading.stable:
                 continue
             self._ceiling(reading)
             kept.append(reading)
-            self._predict(step, reading)
+            self._record_prediction(step, reading)
         forces = [r.force_n for r in kept]
         mean = sum(forces) / len(forces) if forces else math.nan
         return f"{len(kept)} samples, mean {mean:.2f} N"
@@ -388,53 +470,59 @@ class StepExecutor:
                 f"force ceiling {ceiling:g} N"
             )
 
-    def _predict(self, step: PlanStep, reading: ScaleReading) -> None:
+    def _record_prediction(self, step: PlanStep, reading: ScaleReading) -> None:
         """The model's prediction for this sample, from the reported motor states."""
-        branch = self.pose.get("branch", "down") if self.pose else "down"
-        prediction = predict_from_states(self.lengths, self.latest_states(), self.bench, branch)
-        prediction.update(
-            {
-                "configuration": step.configuration,
-                "repeat": step.repeat,
-                "sample_index": self.sample_index,
-                "measured_n": reading.force_n,
-            }
-        )
+        message: dict[str, object] = {
+            **self.predict(self.latest_states()).message(),
+            "configuration": step.configuration,
+            "repeat": step.repeat,
+            "sample_index": self.sample_index,
+            "measured_n": reading.force_n,
+        }
         self.sample_index += 1
-        self.sink.write("/model/prediction", prediction)
+        self.sink.write("/model/prediction", message)
 
-    def _do_follow_path(self, step: PlanStep) -> str:
+    # -- walking --------------------------------------------------------------------------------
+
+    def _do_follow_path(self, step: FollowPathStep) -> str:
         p = step.params
-        start = (p["stance_start_m"][0], p["stance_start_m"][1])
-        self._track(self._approach(start, p["mode"], 0.1))
+        self._track(self._approach(p.stance_start_m, p.mode, WALK_APPROACH_SPEED_M_S))
         cycle = walk_cycle(
             self.lengths,
-            start,
-            p["stance_end_m"],
-            p["stance_duration_s"],
-            p["swing_duration_s"],
-            p["swing_height_m"],
-            p["cycles"],
+            p.stance_start_m,
+            p.stance_end_m,
+            p.stance_duration_s,
+            p.swing_duration_s,
+            p.swing_height_m,
+            p.cycles,
             PATH_RATE_HZ,
-            p["mode"],
+            p.mode,
         )
         if not cycle.feasible:
             raise FaultError("the walking path is not feasible in the present geometry")
         q_now = self.measured_link_angles()
-        cycle = JointPath(
-            cycle.t_s,
-            cycle.foot_m,
-            cycle.foot_velocity_m_s,
-            _unwrap_to(cycle.q_a, q_now["A"]),
-            _unwrap_to(cycle.q_d, q_now["D"]),
-            cycle.q_a_dot,
-            cycle.q_d_dot,
-            cycle.state,
+        cycle = dataclasses.replace(
+            cycle, q_a=_unwrap_to(cycle.q_a, q_now["A"]), q_d=_unwrap_to(cycle.q_d, q_now["D"])
         )
         self._check_windows(cycle)
         self._track(cycle)
-        self.pose = p["start_pose"]
-        return f"{p['cycles']} cycles"
+        self.pose = p.start_pose
+        return f"{p.cycles} cycles"
+
+
+def _sampling_done(
+    wanted: int | None, duration_s: float | None, kept: int, elapsed_s: float
+) -> bool:
+    """A sample_scale step is done after its duration, or once it has its samples."""
+    if duration_s is not None and elapsed_s >= duration_s:
+        return True
+    return wanted is not None and kept >= wanted
+
+
+def _too_few_readings(wanted: int | None, kept: int, step: SampleScaleStep) -> str:
+    got = f"{kept} of {wanted}" if wanted else f"{kept}"
+    stable = "stable " if step.params.wait_stable else ""
+    return f"the scale gave only {got} {stable}readings in {step.params.timeout_s:g} s"
 
 
 def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
@@ -445,9 +533,7 @@ def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
     return shifted
 
 
-def _joint_move(
-    lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, float], goal_foot: Any
-) -> JointPath:
+def _joint_move(lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, float]) -> JointPath:
     """A min-jerk joint-space move to ``goal`` (link angles on the turn to reach; peak joint
     speed 1.5 rad/s), checked to assemble on the way."""
     span = max(abs(goal[m] - q_now[m]) for m in MOTORS)
@@ -472,28 +558,3 @@ def _joint_move(
         ds * (goal["D"] - q_now["D"]),
         states,
     )
-
-
-def predict_from_states(
-    lengths: LinkLengths, states: dict[str, MotorState], bench: Bench, branch: str = "down"
-) -> dict[str, Any]:
-    """F = J^-T(q) tau with q from the motor positions through the calibration and tau from the
-    reported currents and the rig's torque constants (link frame: tau = direction * tau_motor)."""
-    cal = bench.calibration
-    q = {m: cal[m].link_angle(states[m].position_rad) for m in MOTORS}
-    tau = {
-        m: cal[m].direction * states[m].current_a * bench.rig.motors[m].torque_constant
-        for m in MOTORS
-    }
-    force = foot_force_at_joints(lengths, q["A"], q["D"], tau["A"], tau["D"], branch)
-    fx, fy = float(force.fx_n[0]), float(force.fy_n[0])
-    return {
-        "fx_n": fx,
-        "fy_n": fy,
-        "scale_force_n": max(0.0, bench.rig.scale.sign * fx),
-        "q_a_rad": q["A"],
-        "q_d_rad": q["D"],
-        "tau_a_nm": tau["A"],
-        "tau_d_nm": tau["D"],
-        "condition_number": float(force.condition[0]),
-    }

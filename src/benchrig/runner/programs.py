@@ -1,39 +1,21 @@
 """Setpoint programs: what each motor is commanded at time t of a step (motor frame, MIT fields).
 
 A program keeps commanding its final value after its duration, so a ``hold`` is simply the
-previous program continuing. Link angles are turned into motor angles through the rig's
-calibration: q_link = offset + direction * q_motor, tau_motor = direction * tau_link.
+previous program continuing. Link angles become motor angles, and currents torques, through the
+plan's ``benchrig.model.MotorModel`` of each motor (its calibration and torque constant).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from benchrig.devices import MitCommand
+from benchrig.model import Calibration, MotorModel
 from benchrig.model.paths import JointPath
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """Motor angle <-> link angle for one motor, from the rig file."""
-
-    offset_rad: float
-    direction: int
-
-    def motor_position(self, link_rad: float) -> float:
-        """Motor shaft angle for a link angle."""
-        return (link_rad - self.offset_rad) / self.direction
-
-    def link_angle(self, motor_rad: float) -> float:
-        """Link angle for a motor shaft angle."""
-        return self.offset_rad + self.direction * motor_rad
-
-    def motor_velocity(self, link_rad_s: float) -> float:
-        """Motor shaft speed for a link speed."""
-        return link_rad_s / self.direction
 
 
 @dataclass(frozen=True)
@@ -110,7 +92,7 @@ class TrackPath:
             q = float(np.interp(t_s, self._t, self._q[motor]))
             qd = float(np.interp(t_s, self._t, self._qd[motor]))
         cmd = MitCommand(
-            cal.motor_position(q), cal.motor_velocity(qd), self._kp[motor], self._kd[motor], 0.0
+            cal.motor_position(q), cal.to_motor(qd), self._kp[motor], self._kd[motor], 0.0
         )
         return Setpoint(cmd, kind="track")
 
@@ -123,7 +105,7 @@ class CurrentRamp:
     from_current_a: dict[str, float]
     to_current_a: dict[str, float]
     duration_s: float
-    torque_constant_nm_per_a: dict[str, float]
+    motors: Mapping[str, MotorModel]
     kd: dict[str, float]
 
     def current_a(self, motor: str, t_s: float) -> float:
@@ -135,5 +117,5 @@ class CurrentRamp:
     def setpoint(self, motor: str, t_s: float) -> Setpoint:
         """Torque feed-forward for the ramp's current."""
         current = self.current_a(motor, t_s)
-        torque = current * self.torque_constant_nm_per_a[motor]
+        torque = self.motors[motor].motor_torque_nm(current)
         return Setpoint(MitCommand(0.0, 0.0, 0.0, self.kd[motor], torque), "current", current)

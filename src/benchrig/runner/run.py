@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import contextlib
 import getpass
-import json
 import logging
 import signal
 import socket
@@ -24,8 +23,8 @@ from typing import Any
 
 from benchrig import __version__
 from benchrig.errors import BenchrigError, FaultError, RunInterrupted
+from benchrig.plan import MOTORS, Plan, PlanStep
 from benchrig.protocol.loader import Loaded
-from benchrig.protocol.plan import MOTORS, Plan, PlanStep
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.schema import Protocol
 from benchrig.record.recorder import Recorder
@@ -149,15 +148,7 @@ def _metadata(
             "rig_path": str(rig.path),
             "rig_sha256": rig.sha256,
         },
-        "model": {
-            "torque_constant_nm_per_a": json.dumps(plan.torque_constant_nm_per_a),
-            "calibration": json.dumps(plan.calibration),
-            "scale_sign": str(plan.scale_sign),
-            "control_rate_hz": repr(plan.control_rate_hz),
-            "configurations": json.dumps(
-                {c.name: c.lengths.as_dict() for c in plan.configurations}
-            ),
-        },
+        "model": plan.model_record(),
     }
 
 
@@ -197,7 +188,7 @@ def run_plan(
     attachments = [
         ("protocol.yaml", "application/yaml", protocol.source.raw),
         ("rig.yaml", "application/yaml", rig.source.raw),
-        ("plan.json", "application/json", json.dumps(plan.to_json_dict(), indent=1).encode()),
+        ("plan.json", "application/json", plan.to_json()),
     ]
     recorder.start(
         _metadata(protocol, rig, plan, options.operator),
@@ -335,8 +326,8 @@ def _ramp_down(streamer: Streamer, executor: StepExecutor) -> None:
         present = dict(executor.motor_current_a)
     if not streamer.running or all(abs(v) < 1e-12 for v in present.values()):
         return
-    kt = {m: executor.motor_spec(m).torque_constant for m in MOTORS}
     _, kd = executor.gains("hold")
-    streamer.set_program(CurrentRamp(present, {"A": 0.0, "D": 0.0}, GRACEFUL_RAMP_S, kt, kd))
+    zero = {"A": 0.0, "D": 0.0}
+    streamer.set_program(CurrentRamp(present, zero, GRACEFUL_RAMP_S, executor.motors, kd))
     streamer.wait_program_done()
     executor.motor_current_a = {"A": 0.0, "D": 0.0}

@@ -20,7 +20,6 @@ from benchrig.sim.slcan_twin import SlcanTwin
 from benchrig.sim.world import (
     DEFAULT_CALIBRATION,
     JOINTS,
-    Calibration,
     JointReading,
     SimWorld,
     WorldParams,
@@ -33,7 +32,6 @@ __all__ = [
     "JOINTS",
     "Ak60Twin",
     "BenchEndpoints",
-    "Calibration",
     "CanTwinNode",
     "Esp32Twin",
     "Fault",

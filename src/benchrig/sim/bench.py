@@ -11,7 +11,7 @@ import itertools
 import logging
 import os
 import threading
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,13 +21,13 @@ import can
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MitRanges
 from benchrig.devices.esp32_protocol import AxisConfig
 from benchrig.errors import InputError
-from benchrig.model import LinkLengths
+from benchrig.model import Calibration, LinkLengths
 from benchrig.sim.ak60_twin import Ak60Twin, CanTwinNode
 from benchrig.sim.esp32_twin import Esp32Twin
 from benchrig.sim.faults import Fault, parse_faults
 from benchrig.sim.scale_twin import ScaleParams, ScaleTwin
 from benchrig.sim.slcan_twin import SlcanTwin
-from benchrig.sim.world import Calibration, SimWorld, WorldParams
+from benchrig.sim.world import SimWorld, WorldParams
 
 log = logging.getLogger(__name__)
 
@@ -121,6 +121,7 @@ class SimulatedBench:
         faults: Iterable[str | Fault] = (),
         world_params: WorldParams | None = None,
         calibration: dict[str, Calibration] | None = None,
+        torque_constants: dict[str, float] | None = None,
         scale_params: ScaleParams | None = None,
         axes: dict[str, AxisConfig] | None = None,
         reply_latency_s: float = 1e-4,
@@ -139,7 +140,9 @@ class SimulatedBench:
         self._closed = False
         self._started = False
         self._closers: list[Any] = []
-        self.world = SimWorld(lengths, params=world_params, calibration=calibration)
+        self.world = SimWorld(
+            lengths, params=world_params, calibration=calibration, torque_constants=torque_constants
+        )
         if instant and scale_params is None:
             scale_params = ScaleParams(settle_time_constant_s=0.0)
         try:
@@ -284,24 +287,33 @@ class SimulatedBench:
     def _apply(self, fault: Fault, offset_s: float) -> None:
         at_s = offset_s + fault.at_s
         motors = [fault.motor] if fault.motor else list(self.twins)
-        if fault.name == "weak_motor":
-            for m in motors:
-                self.world.set_weak(m, float(fault.value or 0.0))
-        elif fault.name == "friction":
-            for m in motors:
-                self.world.set_friction(m, float(fault.value or 0.0))
-        elif fault.name == "torque_constant_error":
-            self.world.set_torque_constant_error(float(fault.value or 1.0))
-        elif fault.name == "motor_silent":
-            self.twins[motors[0]].silent_from_s = at_s
-        elif fault.name == "scale_disconnect":
-            self.scale.disconnect_at_s = at_s
-        elif fault.name == "bus_errors":
-            self.node.schedule_error_burst(at_s, int(fault.value or 1))
-        elif fault.name == "over_temperature":
-            self._schedule(at_s, lambda m=motors[0]: self.world.force_temperature(m, 105.0))
+        _FAULT_ACTIONS[fault.name](self, fault.value, at_s, motors)
 
-    def _schedule(self, at_world_s: float, action: Any) -> None:
+    def _weak_motor(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        for m in motors:
+            self.world.set_weak(m, float(value or 0.0))
+
+    def _friction(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        for m in motors:
+            self.world.set_friction(m, float(value or 0.0))
+
+    def _torque_constant_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        self.world.set_torque_constant_error(float(value or 1.0))
+
+    def _motor_silent(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        self.twins[motors[0]].silent_from_s = at_s
+
+    def _scale_disconnect(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        self.scale.disconnect_at_s = at_s
+
+    def _bus_errors(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        self.node.schedule_error_burst(at_s, int(value or 1))
+
+    def _over_temperature(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        motor = motors[0]
+        self._schedule(at_s, lambda: self.world.force_temperature(motor, 105.0))
+
+    def _schedule(self, at_world_s: float, action: Callable[[], None]) -> None:
         delay = max(at_world_s - self.world.now_s(), 0.0)
         if delay == 0.0:
             action()
@@ -320,3 +332,15 @@ class _TimerCloser:
     def close(self) -> None:
         self.timer.cancel()
         self.timer.join(timeout=1.0)
+
+
+#: What each fault of ``benchrig.sim.faults.FAULTS`` does to the bench: (value, time, motors).
+_FAULT_ACTIONS: dict[str, Callable[[SimulatedBench, float | None, float, list[str]], None]] = {
+    "weak_motor": SimulatedBench._weak_motor,
+    "friction": SimulatedBench._friction,
+    "torque_constant_error": SimulatedBench._torque_constant_error,
+    "motor_silent": SimulatedBench._motor_silent,
+    "scale_disconnect": SimulatedBench._scale_disconnect,
+    "bus_errors": SimulatedBench._bus_errors,
+    "over_temperature": SimulatedBench._over_temperature,
+}

@@ -12,32 +12,23 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand
-from benchrig.errors import DeviceError
-from benchrig.model import LinkLengths, foot_force, forward_kinematics, jacobian, preset
+from benchrig.errors import DeviceError, RigError
+from benchrig.model import (
+    Calibration,
+    LinkLengths,
+    foot_force,
+    forward_kinematics,
+    jacobian,
+    preset,
+)
 
 JOINTS: tuple[str, ...] = ("A", "D")
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """Motor position (firmware frame) to link angle: ``q = offset_rad + direction * motor``."""
-
-    offset_rad: float
-    direction: int = 1
-
-    def link_angle(self, motor_rad: float) -> float:
-        """Link angle of a motor position."""
-        return self.offset_rad + self.direction * motor_rad
-
-    def motor_position(self, link_rad: float) -> float:
-        """Motor position of a link angle."""
-        return (link_rad - self.offset_rad) * self.direction
 
 
 #: The twin's true calibration: motor zero at the baseline pose with the foot at (0.05, -0.20) m.
@@ -62,7 +53,8 @@ class WorldParams:
     joint_stiffness_nm_per_rad: float = 500.0
     """Compliance of a clamped joint: it yields tau / k from the clamp pose."""
     torque_constant_nm_per_a: float = 0.78
-    """Kt the firmware uses to turn torque commands into current (and reports current with)."""
+    """Kt the firmware uses to turn torque commands into current (and reports current with);
+    ``SimWorld(torque_constants=...)`` sets one per joint instead."""
     torque_constant_error: float = 1.0
     """Actual Kt / firmware Kt (a discrepancy common to both motors)."""
     peak_current_a: float = 11.2
@@ -104,6 +96,7 @@ class JointState:
     error: int = 0
     forced_temperature_c: float | None = None
     clamp_position_rad: float = 0.0
+    torque_constant_nm_per_a: float = 0.78
 
 
 @dataclass(frozen=True)
@@ -132,7 +125,8 @@ class SimWorld:
         lengths: LinkLengths | str = "baseline",
         *,
         params: WorldParams | None = None,
-        calibration: dict[str, Calibration] | None = None,
+        calibration: Mapping[str, Calibration] | None = None,
+        torque_constants: Mapping[str, float] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.params = params or WorldParams()
@@ -140,11 +134,15 @@ class SimWorld:
         self._lock = threading.RLock()
         self._lengths = preset(lengths) if isinstance(lengths, str) else lengths
         self.calibration = dict(calibration or DEFAULT_CALIBRATION)
+        kts = dict(torque_constants or {})
+        for given in (self.calibration, kts):
+            _only_joints(given)
         self.joints = {
             name: JointState(
                 name,
                 friction_nm=self.params.friction_nm,
                 temperature_c=self.params.ambient_c,
+                torque_constant_nm_per_a=kts.get(name, self.params.torque_constant_nm_per_a),
             )
             for name in JOINTS
         }
@@ -191,8 +189,8 @@ class SimWorld:
         follows, so the link angle is unchanged)."""
         with self._lock:
             self.advance()
-            state, cal = self.joints[joint], self.calibration[joint]
-            self.calibration[joint] = Calibration(cal.link_angle(state.position_rad), cal.direction)
+            state = self.joints[joint]
+            self.calibration[joint] = self.calibration[joint].at_zero(state.position_rad)
             state.clamp_position_rad -= state.position_rad
             state.position_rad = 0.0
             state.command = ZERO_COMMAND
@@ -231,7 +229,7 @@ class SimWorld:
                 position_rad=s.position_rad,
                 velocity_rad_s=s.velocity_rad_s,
                 current_a=s.current_a,
-                torque_nm=s.current_a * self.params.torque_constant_nm_per_a,
+                torque_nm=s.current_a * s.torque_constant_nm_per_a,
                 temperature_c=s.temperature_c,
                 error=s.error,
             )
@@ -317,7 +315,7 @@ class SimWorld:
             if self._clamp is None:
                 return 0.0, 0.0
             tau_link = [
-                self.calibration[n].direction * self.joints[n].actual_torque_nm for n in JOINTS
+                self.calibration[n].to_link(self.joints[n].actual_torque_nm) for n in JOINTS
             ]
             force = foot_force(self._clamp.jacobian, tau_link[0], tau_link[1])
             return float(force[0]), float(force[1])
@@ -336,12 +334,10 @@ class SimWorld:
             return 0.0
         c = s.command
         tau = c.kp * (c.position_rad - p) + c.kd * (c.velocity_rad_s - v) + c.torque_nm
-        ceiling = self.params.peak_current_a * self.params.torque_constant_nm_per_a
+        ceiling = self.params.peak_current_a * s.torque_constant_nm_per_a
         return min(max(tau, -ceiling), ceiling)
 
     def _step(self, dt: float) -> None:
-        p = self.params
-        kt = p.torque_constant_nm_per_a
         clamped = self._clamp is not None
         for s in self.joints.values():
             if clamped:
@@ -349,10 +345,10 @@ class SimWorld:
             else:
                 self._free_step(s, dt)
             s.firmware_torque_nm = self._firmware_torque(s, s.position_rad, s.velocity_rad_s)
-            s.current_a = s.firmware_torque_nm / kt
+            s.current_a = s.firmware_torque_nm / s.torque_constant_nm_per_a
         self._supply_limit()
         for s in self.joints.values():
-            delivered = s.current_a * kt * self._gain(s)
+            delivered = s.current_a * s.torque_constant_nm_per_a * self._gain(s)
             if clamped:  # static: friction eats torque before it reaches the foot
                 delivered = math.copysign(max(abs(delivered) - s.friction_nm, 0.0), delivered)
             s.actual_torque_nm = delivered
@@ -416,13 +412,13 @@ class SimWorld:
         available_w = p.supply_voltage_v * p.bus_current_limit_a - p.driver_quiescent_w
         demand_w = 0.0
         for s in self.joints.values():
-            mech = s.current_a * p.torque_constant_nm_per_a * self._gain(s) * s.velocity_rad_s
+            mech = s.current_a * s.torque_constant_nm_per_a * self._gain(s) * s.velocity_rad_s
             demand_w += max(p.winding_resistance_ohm * s.current_a**2 + mech, 0.0)
         if demand_w > available_w:
             scale = math.sqrt(max(available_w, 0.0) / demand_w)
             for s in self.joints.values():
                 s.current_a *= scale
-                s.firmware_torque_nm = s.current_a * p.torque_constant_nm_per_a
+                s.firmware_torque_nm = s.current_a * s.torque_constant_nm_per_a
 
     def _thermal(self, s: JointState, dt: float) -> None:
         p = self.params
@@ -440,10 +436,18 @@ class SimWorld:
             s.current_a = s.firmware_torque_nm = s.actual_torque_nm = 0.0
 
 
+def _only_joints(per_joint: Mapping[str, object]) -> None:
+    """The twin has joints A and D only: anything else is a rig it cannot represent."""
+    unknown = sorted(set(per_joint) - set(JOINTS))
+    if unknown:
+        raise RigError(
+            f"the simulated bench has motors {' and '.join(JOINTS)} only, not {', '.join(unknown)}"
+        )
+
+
 __all__ = [
     "DEFAULT_CALIBRATION",
     "JOINTS",
-    "Calibration",
     "JointReading",
     "JointState",
     "SimWorld",

@@ -1,0 +1,108 @@
+"""The resolved plan: configurations, steps, and the model of the rig the steps were planned on.
+
+Nothing here moves anything. The planner builds a ``Plan``, the runner executes it (its torque
+constants and calibration included), and it is attached to the log as ``plan.json`` so that a
+run can be re-analysed from the log alone; ``benchrig.plan.reader`` reads it back.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, model_validator
+
+from benchrig.model import Calibration, LinkLengths, MotorModel
+from benchrig.plan.steps import Frozen, PlanStep
+
+
+class PlannedConfiguration(Frozen):
+    """A geometry to test, how to get there, and how its measurements are judged."""
+
+    name: str
+    preset: str
+    lengths: LinkLengths
+    axis_moves_mm: dict[str, float]  # axis -> target axis position
+    prompt_changes: dict[str, float]  # link -> length the operator sets by hand
+    setup_text: str | None
+    tolerance_abs_n: float
+    tolerance_rel: float
+    published_force_n: float | None = None
+    published_uncertainty_n: float | None = None
+
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class Plan(Frozen):
+    """Everything the runner will do, resolved and checked before the first frame."""
+
+    protocol: str
+    rig: str
+    simulated: bool
+    configurations: list[PlannedConfiguration]
+    steps: list[PlanStep]
+    marginal_band: Annotated[float, Field(ge=0.0, lt=1.0)]
+    control_rate_hz: PositiveFloat
+    scale_sign: Literal[-1, 1]
+    torque_constant_nm_per_a: dict[str, PositiveFloat]
+    calibration: dict[str, Calibration]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _drop_derived(cls, data: Any) -> Any:
+        """``duration_s`` is written for people reading plan.json; it is derived, not read."""
+        if isinstance(data, dict) and "duration_s" in data:
+            return {k: v for k, v in data.items() if k != "duration_s"}
+        return data
+
+    @model_validator(mode="after")
+    def _one_model_per_motor(self) -> Plan:
+        if set(self.torque_constant_nm_per_a) != set(self.calibration):
+            raise ValueError(
+                "every motor needs a torque constant and a calibration: torque constants "
+                f"for {sorted(self.torque_constant_nm_per_a)}, calibration for "
+                f"{sorted(self.calibration)}"
+            )
+        return self
+
+    @property
+    def duration_s(self) -> float:
+        """Estimated duration of the whole run (operator time not counted)."""
+        return sum(step.duration_s for step in self.steps)
+
+    @property
+    def motors(self) -> dict[str, MotorModel]:
+        """The torque model and calibration of every motor, by name."""
+        return {
+            name: MotorModel(self.calibration[name], kt)
+            for name, kt in self.torque_constant_nm_per_a.items()
+        }
+
+    def configuration(self, name: str) -> PlannedConfiguration:
+        """The planned configuration of that name."""
+        return next(c for c in self.configurations if c.name == name)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The plan as plain JSON data (attached to the log as ``plan.json``)."""
+        data = self.model_dump(mode="json")
+        data["duration_s"] = self.duration_s
+        return data
+
+    def to_json(self) -> bytes:
+        """``plan.json``: the plan as indented JSON."""
+        return json.dumps(self.to_json_dict(), indent=1).encode()
+
+    def model_record(self) -> dict[str, str]:
+        """The log's ``model`` metadata record: the rig model as strings, for people and tools
+        reading the log (benchrig reads the plan)."""
+        data = self.model_dump(mode="json", include={"torque_constant_nm_per_a", "calibration"})
+        return {
+            "torque_constant_nm_per_a": json.dumps(data["torque_constant_nm_per_a"]),
+            "calibration": json.dumps(data["calibration"]),
+            "scale_sign": str(self.scale_sign),
+            "control_rate_hz": repr(self.control_rate_hz),
+            "configurations": json.dumps(
+                {c.name: c.lengths.as_dict() for c in self.configurations}
+            ),
+        }

@@ -1,0 +1,239 @@
+"""The steps of a plan as typed, frozen values: one model per kind, told apart by ``kind``.
+
+A step has the same header whatever its kind (index, label, configuration, repeat, the position
+of its source in the protocol, an estimated duration) and ``params`` typed by its kind. The
+planner builds them, ``plan.json`` holds them, the runner executes them, and the report and the
+views read them back, all as this one shape. The JSON is the shape plan.json has always had.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from benchrig.model import LinkLengths
+from benchrig.model.kinematics import AssemblyBranch, WorkingMode
+
+#: The leg's driven motors, in the order arrays and messages list them.
+MOTORS: tuple[str, str] = ("A", "D")
+
+Point = tuple[float, float]
+Sign = Literal[-1, 1]
+#: A value per motor (link- or motor-frame as the field's name says), keyed by motor name.
+PerMotor = dict[str, float]
+
+
+class Frozen(BaseModel):
+    """Immutable plan data: unknown fields refused, every field required unless defaulted."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class StanceInfo(Frozen):
+    """The flat stance a pose starts (``benchrig.model.best_stance``)."""
+
+    y_m: float
+    x_start_m: float
+    x_end_m: float
+    mean_fx_per_nm: float
+
+
+class PlannedPose(Frozen):
+    """A foot target solved by IK, with the motor positions through the rig's calibration."""
+
+    foot_m: Point
+    mode: WorkingMode
+    q_rad: dict[str, float]  # link angles A, B, C, D
+    motor_position_rad: PerMotor  # motor shaft angles A, D
+    condition_number: float
+    max_fx_per_nm: float
+    fx_torque_signs: tuple[Sign, Sign]  # [sign tau_A, sign tau_D] giving +F_x
+    source: Literal["foot", "stance_start"]
+    stance: StanceInfo | None = None  # the stance it starts, when from stance_start
+    branch: AssemblyBranch = "down"  # forward-kinematics assembly of the pose
+
+
+class StepHeader(Frozen):
+    """What every step has: where it sits in the plan and in the protocol file."""
+
+    index: int
+    label: str
+    configuration: str
+    repeat: int | None
+    position: str  # file:line:column of the step in the protocol
+    duration_s: float  # estimated, operator time not counted
+
+    def pose_after(self) -> PlannedPose | None:
+        """The planned pose the foot holds once this step is done (None: it does not pose)."""
+        return None
+
+
+# -- params per kind -------------------------------------------------------------------------
+
+
+class SetGeometryParams(Frozen):
+    """The configuration's lengths, the stage moves that reach them, the operator's part."""
+
+    lengths_m: LinkLengths
+    axis_moves_mm: dict[str, float]  # axis -> target position
+    prompt: str | None  # what the operator sets by hand, if anything
+
+
+class PoseParams(Frozen):
+    """Where the foot goes and how fast."""
+
+    pose: PlannedPose
+    speed_m_s: float
+
+
+class ClampParams(Frozen):
+    """How the foot is clamped or released, and what the operator is asked."""
+
+    method: Literal["prompt", "actuator"]
+    prompt: str
+
+
+class RampCurrentParams(Frozen):
+    """A current ramp in the link frame and (through the calibration) the motor frame, with the
+    foot force the model predicts at its end."""
+
+    from_current_a: PerMotor
+    current_a: PerMotor  # link frame: the sign gives the link torque's sign
+    torque_nm: PerMotor  # link frame
+    from_motor_current_a: PerMotor
+    motor_current_a: PerMotor  # what the motors are commanded
+    predicted_fx_n: float
+    predicted_fy_n: float
+    predicted_scale_n: float
+    duration_s: float
+
+
+class DurationParams(Frozen):
+    """How long a hold or a wait lasts."""
+
+    duration_s: float
+
+
+class PromptParams(Frozen):
+    """What the operator is asked."""
+
+    prompt: str
+
+
+class SampleScaleParams(Frozen):
+    """How many scale readings (or for how long), which count, and when to give up."""
+
+    samples: int | None
+    duration_s: float | None
+    wait_stable: bool
+    timeout_s: float
+
+
+class FollowPathParams(Frozen):
+    """A stance-and-swing walk from the best stance's start."""
+
+    stance_start_m: Point
+    stance_end_m: Point
+    stance_duration_s: float
+    swing_duration_s: float
+    swing_height_m: float
+    cycles: int
+    mode: WorkingMode
+    start_pose: PlannedPose
+
+
+# -- the steps -------------------------------------------------------------------------------
+
+
+class SetGeometryStep(StepHeader):
+    """Bring the bench to the configuration's link lengths."""
+
+    kind: Literal["set_geometry"] = "set_geometry"
+    params: SetGeometryParams
+
+
+class PoseStep(StepHeader):
+    """Move the foot to a planned pose."""
+
+    kind: Literal["pose"] = "pose"
+    params: PoseParams
+
+    def pose_after(self) -> PlannedPose:
+        """The pose this step reaches."""
+        return self.params.pose
+
+
+class ClampStep(StepHeader):
+    """Clamp the foot to the rail."""
+
+    kind: Literal["clamp"] = "clamp"
+    params: ClampParams
+
+
+class ReleaseStep(StepHeader):
+    """Release the foot from the rail."""
+
+    kind: Literal["release"] = "release"
+    params: ClampParams
+
+
+class RampCurrentStep(StepHeader):
+    """Ramp the motor currents, holding the pose."""
+
+    kind: Literal["ramp_current"] = "ramp_current"
+    params: RampCurrentParams
+
+
+class HoldStep(StepHeader):
+    """Keep the present commands for a while."""
+
+    kind: Literal["hold"] = "hold"
+    params: DurationParams
+
+
+class WaitStep(StepHeader):
+    """Do nothing for a while (commands keep streaming)."""
+
+    kind: Literal["wait"] = "wait"
+    params: DurationParams
+
+
+class PromptStep(StepHeader):
+    """Ask the operator."""
+
+    kind: Literal["prompt"] = "prompt"
+    params: PromptParams
+
+
+class SampleScaleStep(StepHeader):
+    """Read the crane scale."""
+
+    kind: Literal["sample_scale"] = "sample_scale"
+    params: SampleScaleParams
+
+
+class FollowPathStep(StepHeader):
+    """Walk the foot around stance-and-swing cycles."""
+
+    kind: Literal["follow_path"] = "follow_path"
+    params: FollowPathParams
+
+    def pose_after(self) -> PlannedPose:
+        """The walk ends where it started: the stance's start."""
+        return self.params.start_pose
+
+
+PlanStep = Annotated[
+    SetGeometryStep
+    | PoseStep
+    | ClampStep
+    | ReleaseStep
+    | RampCurrentStep
+    | HoldStep
+    | WaitStep
+    | PromptStep
+    | SampleScaleStep
+    | FollowPathStep,
+    Field(discriminator="kind"),
+]
