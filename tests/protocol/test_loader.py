@@ -93,9 +93,7 @@ def test_pull_force_plan_matches_the_paper_experiment():
     plan = _plan(ROOT / "protocols" / "pull_force.yaml")
     assert [c.name for c in plan.configurations] == ["baseline", "retracted-BC", "elongated-N"]
     ramps = [
-        s
-        for s in plan.steps
-        if isinstance(s, RampCurrentStep) and any(s.params.current_a.values())
+        s for s in plan.steps if isinstance(s, RampCurrentStep) and any(s.params.current_a.values())
     ]
     assert len(ramps) == 15  # three configurations x five repeats
     assert {abs(v) for s in ramps for v in s.params.current_a.values()} == {1.0}

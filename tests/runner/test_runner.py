@@ -26,7 +26,11 @@ def test_a_run_executes_every_step_in_plan_order(quick_pull_run):
     # Two configurations, two repeats each.
     samples = starts[starts["kind"] == "sample_scale"]
     assert list(zip(samples["configuration"], samples["repeat"], strict=True)) == [
-        ("baseline", 0), ("baseline", 1), ("elongated-N", 0), ("elongated-N", 1)]
+        ("baseline", 0),
+        ("baseline", 1),
+        ("elongated-N", 0),
+        ("elongated-N", 1),
+    ]
 
 
 def test_prompts_are_answered_by_the_simulated_operator_and_logged(quick_pull_run):
@@ -106,8 +110,13 @@ def test_a_legacy_firmware_rig_runs_and_ends_with_exit_motor_mode(tmp_path):
     rig_path.write_text(text.replace("protocol: mit-v3", "protocol: mit-legacy"))
     protocol, rig = load_protocol(FIXTURES / "one_pull.yaml"), load_rig(rig_path)
     seen = {}
-    result = run_plan(make_plan(protocol, rig), protocol, rig, lambda t, a: "yes", RunOptions(
-        out_dir=tmp_path, on_session=lambda s: seen.setdefault("sim", s.sim)))
+    result = run_plan(
+        make_plan(protocol, rig),
+        protocol,
+        rig,
+        lambda t, a: "yes",
+        RunOptions(out_dir=tmp_path, on_session=lambda s: seen.setdefault("sim", s.sim)),
+    )
     assert result.outcome == "completed", result.reason
     for twin in seen["sim"].twins.values():
         kinds = [f.kind for f in twin.received]

@@ -25,9 +25,10 @@ PerMotor = dict[str, float]
 
 
 class Frozen(BaseModel):
-    """Immutable plan data: unknown fields refused, every field required unless defaulted."""
+    """Immutable plan data: unknown fields refused, every field required unless defaulted,
+    numbers finite."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class StanceInfo(Frozen):

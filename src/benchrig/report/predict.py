@@ -1,20 +1,23 @@
 """The model's prediction recomputed from what the motors reported: F = J^-T(q) tau.
 
-q comes from the reported motor positions through the rig calibration, tau from the reported
-currents times the torque constant, in the link frame (tau_link = direction * tau_motor); the
-crane scale reads the cable tension max(scale_sign * F_x, 0) (docs/architecture.md).
+q and tau come from the reported motor positions and currents through each motor's
+``benchrig.model.MotorModel`` in the run's plan (q_link = offset + direction * q_motor,
+tau_link = direction * k_t * I); the crane scale reads the cable tension
+max(scale_sign * F_x, 0) (docs/architecture.md).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from benchrig.model import LinkLengths, foot_force_at_joints
-from benchrig.report.source import MOTORS, RigModel
+from benchrig.model import LinkLengths, MotorModel, foot_force_at_joints
+from benchrig.model.kinematics import AssemblyBranch
+from benchrig.plan import MOTORS
 
 FloatArray = NDArray[np.float64]
 
@@ -85,19 +88,20 @@ def states_at(frames: dict[str, pd.DataFrame], times_ns: np.ndarray) -> MotorSam
 
 
 def predict(
-    lengths: LinkLengths, rig: RigModel, states: MotorSamples, branch: str = "down"
+    lengths: LinkLengths,
+    motors: Mapping[str, MotorModel],
+    scale_sign: int,
+    states: MotorSamples,
+    branch: AssemblyBranch = "down",
 ) -> Prediction:
     """F = J^-T(q) tau for every paired state, and the scale reading it implies."""
-    q = {m: rig.calibration[m].link_angle(states.position_rad[m]) for m in MOTORS}
-    tau = {
-        m: rig.calibration[m].direction * states.current_a[m] * rig.torque_constant_nm_per_a[m]
-        for m in MOTORS
-    }
+    q = {m: motors[m].link_angle(states.position_rad[m]) for m in MOTORS}
+    tau = {m: motors[m].link_torque_nm(states.current_a[m]) for m in MOTORS}
     if len(states) == 0:
         empty = np.empty(0)
         return Prediction(q, tau, empty, empty, empty, empty)
     force = foot_force_at_joints(lengths, q["A"], q["D"], tau["A"], tau["D"], branch)
     fx, fy = force.fx_n, force.fy_n
     with np.errstate(invalid="ignore"):
-        scale = np.where(np.isfinite(fx), np.maximum(rig.scale_sign * fx, 0.0), np.nan)
+        scale = np.where(np.isfinite(fx), np.maximum(scale_sign * fx, 0.0), np.nan)
     return Prediction(q, tau, fx, fy, scale, force.condition)

@@ -9,6 +9,7 @@ from enum import StrEnum
 import numpy as np
 
 from benchrig.model import LinkLengths
+from benchrig.plan import PlannedPose
 from benchrig.report.stats import Ratio, Summary
 from benchrig.report.verdict import Tolerance, Verdict
 
@@ -81,18 +82,6 @@ class CrossCheck:
 
 
 @dataclass(frozen=True)
-class Pose:
-    """The planned pose of a configuration (what the force map draws)."""
-
-    foot_m: tuple[float, float]
-    mode: str
-    branch: str
-    q_rad: dict[str, float]
-    condition_number: float | None
-    max_fx_per_nm: float | None
-
-
-@dataclass(frozen=True)
 class ConfigurationResult:
     """One configuration over its repeats, with its verdict and the words that explain it."""
 
@@ -117,7 +106,7 @@ class ConfigurationResult:
     repeats: tuple[RepeatResult, ...]
     planned_repeats: int
     cross_check: CrossCheck
-    pose: Pose | None
+    pose: PlannedPose | None  # the planned pose the samples are taken at (the force map's)
     duration_s: float
     start_ns: int | None
 

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, Self
 
+from benchrig.plan import Plan
 from benchrig.viz.blueprint import run_blueprint
 from benchrig.viz.columns import Columns, RowColumns, flatten
-from benchrig.viz.context import PlanLike, RunContext
+from benchrig.viz.context import RunContext
 from benchrig.viz.stream import APPLICATION_ID, ViewerError, ViewerTarget, open_recording
 from benchrig.viz.translate import Translator, ViewOptions
 
@@ -60,7 +61,7 @@ class RerunSink:
         self,
         target: ViewerTarget,
         *,
-        plan: PlanLike | None = None,
+        plan: Plan | Mapping[str, Any] | None = None,
         options: ViewOptions | None = None,
         flush_interval_s: float = 0.1,
         reorder_window_s: float = 0.25,

@@ -259,38 +259,36 @@ class Translator:
     def feed(self, rec: rr.RecordingStream, batch: Mapping[str, Columns]) -> None:
         """Translate one batch (messages of each topic in log-time order) and send it."""
         texts = _Texts()
-        geometry = batch.get(schemas.PROTOCOL_GEOMETRY)
-        if geometry is not None and len(geometry):
+        present = {topic: columns for topic, columns in batch.items() if len(columns)}
+        if (geometry := present.get(schemas.PROTOCOL_GEOMETRY)) is not None:
             self._geometry(rec, geometry, texts)
         joints = _Joints(batch, self._carry.joint)
         self._leg(rec, joints)
-        for topic, columns in batch.items():
-            if not len(columns):
-                continue
-            parts = topic.strip("/").split("/")
-            if len(parts) == 3 and parts[0] == "motor" and parts[2] == "state":
-                self._motor_state(rec, parts[1], columns, texts)
-            elif len(parts) == 3 and parts[0] == "motor" and parts[2] == "command":
-                self._motor_command(rec, parts[1], columns)
-            elif len(parts) == 3 and parts[0] == "stage" and parts[2] == "position":
-                self._stage(rec, parts[1], columns)
-        scale = batch.get(schemas.SCALE_SAMPLE)
-        if scale is not None and len(scale):
+        for topic, columns in present.items():
+            self._device(rec, topic, columns, texts)
+        if (scale := present.get(schemas.SCALE_SAMPLE)) is not None:
             self._scale(rec, scale, joints)
-        prediction = batch.get(schemas.MODEL_PREDICTION)
-        if prediction is not None and len(prediction):
+        if (prediction := present.get(schemas.MODEL_PREDICTION)) is not None:
             self._prediction(rec, prediction)
         self._protocol(
             rec, batch.get(schemas.PROTOCOL_STEP), batch.get(schemas.PROTOCOL_PROMPT), texts
         )
-        events = batch.get(schemas.RUN_EVENT)
-        if events is not None and len(events):
+        if (events := present.get(schemas.RUN_EVENT)) is not None:
             self._events(events, texts)
-        lifecycle = batch.get(schemas.RUN_LIFECYCLE)
-        if lifecycle is not None and len(lifecycle):
+        if (lifecycle := present.get(schemas.RUN_LIFECYCLE)) is not None:
             self._lifecycle(lifecycle, texts)
         texts.send(rec)
         self._carry.joint = joints.last()
+
+    def _device(self, rec: rr.RecordingStream, topic: str, columns: Columns, texts: _Texts) -> None:
+        """A motor's states or commands, or a stage axis's positions."""
+        match topic.strip("/").split("/"):
+            case ["motor", motor, "state"]:
+                self._motor_state(rec, motor, columns, texts)
+            case ["motor", motor, "command"]:
+                self._motor_command(rec, motor, columns)
+            case ["stage", axis, "position"]:
+                self._stage(rec, axis, columns)
 
     def _scalars(
         self, rec: rr.RecordingStream, entity: str, times: IntArray, values: FloatArray
@@ -541,6 +539,8 @@ class Translator:
         prompts: Columns | None,
         texts: _Texts,
     ) -> None:
+        """Step and prompt events in time order: state lanes, log lines, foot targets and
+        stances, and the force arrows cleared where the foot moves or is let go."""
         events: list[tuple[int, int, int]] = []  # (time, 0 step | 1 prompt, row)
         if steps is not None:
             events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
@@ -549,85 +549,69 @@ class Translator:
         if not events:
             return
         events.sort()
-        lanes: dict[str, tuple[list[int], list[str]]] = {
-            paths.STEP_LANE: ([], []),
-            paths.REPEAT_LANE: ([], []),
-            paths.PROMPT_LANE: ([], []),
-        }
-        targets: list[tuple[int, tuple[float, float] | None]] = []
-        stances: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
-        clear_forces: list[int] = []
-
-        def lane(entity: str, time_ns: int, state: str) -> None:
-            lanes[entity][0].append(time_ns)
-            lanes[entity][1].append(state)
-
+        rows = _ProtocolRows()
         step = _StepFields(steps) if steps is not None else None
         prompt = _PromptFields(prompts) if prompts is not None else None
         for time_ns, source, row in events:
             if source == 1 and prompt is not None:
-                # The message is written once answered: the wait ran from the step's start.
-                question, answer = prompt.text[row] or "", prompt.answer[row] or ""
-                lane(paths.PROMPT_LANE, self._carry.wait_from_ns or time_ns, question or "prompt")
-                lane(paths.PROMPT_LANE, time_ns, "")
-                self._carry.wait_from_ns = time_ns
-                by = prompt.answered_by[row] or "operator"
-                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
-                continue
-            if step is None:
-                continue
-            index = step.index[row]
-            kind, label = step.kind[row] or "step", step.label[row] or ""
-            what = f"{kind}: {label}" if label else kind
-            if step.event[row] == "start":
-                self._carry.wait_from_ns = time_ns
-                if kind in CLEAR_FORCES_AT:
-                    clear_forces.append(time_ns)
-                if kind in CLEAR_TARGET_AT:
-                    targets.append((time_ns, None))
-                lane(paths.STEP_LANE, time_ns, what)
-                repeat = step.repeat[row]
-                state = f"repeat {int(repeat) + 1}" if math.isfinite(repeat) else ""
-                if state != self._carry.repeat:
-                    lane(paths.REPEAT_LANE, time_ns, state)
-                    self._carry.repeat = state
-                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
-                target = self.context.targets.get(index) if index is not None else None
-                if target is not None:
-                    targets.append((time_ns, target.foot_m))
-                    if target.stance_end_m is not None:
-                        stances.append((time_ns, target.foot_m, target.stance_end_m))
-            elif step.ok[row] is False:
-                lane(paths.STEP_LANE, time_ns, f"FAILED {what}")
-                detail = step.detail[row] or ""
-                texts.add(paths.LOG_PROTOCOL, time_ns, "ERROR", f"x step {index} failed: {detail}")
-            else:
-                lane(paths.STEP_LANE, time_ns, "")
-                detail = step.detail[row] or ""
-                texts.add(paths.LOG_PROTOCOL, time_ns, "DEBUG", f"  step {index} done: {detail}")
-        for entity, (times, states) in lanes.items():
-            self.rows_sent += send_states(rec, entity, times, states)
-        if targets:  # a target, or an empty row that clears it (and the stance)
-            rec.send_columns(
-                paths.FOOT_TARGET,
-                indexes=[time_column([t for t, _ in targets])],
-                columns=rr.Points2D.columns(
-                    positions=np.array([p for _, p in targets if p is not None]).reshape(-1, 2)
-                ).partition([0 if p is None else 1 for _, p in targets]),
-            )
-            for time_ns, point in targets:
-                if point is None:
-                    send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([]))
-        for time_ns, start, end in stances:
-            send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([[start, end]]))
-        if clear_forces:
-            empty = np.empty((0, 2))
-            for entity in (paths.FORCE_PREDICTED, paths.FORCE_MEASURED):
-                rec.send_columns(
-                    entity,
-                    indexes=[time_column(clear_forces)],
-                    columns=rr.Arrows2D.columns(vectors=empty).partition([0] * len(clear_forces)),
-                )
+                self._prompt_event(prompt, row, time_ns, rows, texts)
+            elif source == 0 and step is not None:
+                self._step_event(step, row, time_ns, rows, texts)
+        self.rows_sent += rows.send(rec)
+
+    def _prompt_event(
+        self, prompt: _PromptFields, row: int, time_ns: int, rows: _ProtocolRows, texts: _Texts
+    ) -> None:
+        # The message is written once answered: the wait ran from the step's start.
+        question, answer = prompt.text[row] or "", prompt.answer[row] or ""
+        rows.lane(paths.PROMPT_LANE, self._carry.wait_from_ns or time_ns, question or "prompt")
+        rows.lane(paths.PROMPT_LANE, time_ns, "")
+        self._carry.wait_from_ns = time_ns
+        by = prompt.answered_by[row] or "operator"
+        texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
+
+    def _step_event(
+        self, step: _StepFields, row: int, time_ns: int, rows: _ProtocolRows, texts: _Texts
+    ) -> None:
+        index = step.index[row]
+        kind, label = step.kind[row] or "step", step.label[row] or ""
+        what = f"{kind}: {label}" if label else kind
+        detail = step.detail[row] or ""
+        if step.event[row] == "start":
+            self._step_start(index, kind, what, step.repeat[row], time_ns, rows, texts)
+        elif step.ok[row] is False:
+            rows.lane(paths.STEP_LANE, time_ns, f"FAILED {what}")
+            texts.add(paths.LOG_PROTOCOL, time_ns, "ERROR", f"x step {index} failed: {detail}")
+        else:
+            rows.lane(paths.STEP_LANE, time_ns, "")
+            texts.add(paths.LOG_PROTOCOL, time_ns, "DEBUG", f"  step {index} done: {detail}")
+
+    def _step_start(
+        self,
+        index: int | None,
+        kind: str,
+        what: str,
+        repeat: float,
+        time_ns: int,
+        rows: _ProtocolRows,
+        texts: _Texts,
+    ) -> None:
+        self._carry.wait_from_ns = time_ns
+        if kind in CLEAR_FORCES_AT:
+            rows.clear_forces.append(time_ns)
+        if kind in CLEAR_TARGET_AT:
+            rows.targets.append((time_ns, None))
+        rows.lane(paths.STEP_LANE, time_ns, what)
+        state = f"repeat {int(repeat) + 1}" if math.isfinite(repeat) else ""
+        if state != self._carry.repeat:
+            rows.lane(paths.REPEAT_LANE, time_ns, state)
+            self._carry.repeat = state
+        texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
+        target = self.context.targets.get(index) if index is not None else None
+        if target is not None:
+            rows.targets.append((time_ns, target.foot_m))
+            if target.stance_end_m is not None:
+                rows.stances.append((time_ns, target.foot_m, target.stance_end_m))
 
     def _events(self, columns: Columns, texts: _Texts) -> None:
         levels, sources, messages = (
@@ -648,15 +632,81 @@ class Translator:
         )
         for row, time_ns in enumerate(columns.times_ns.tolist()):
             if event[row] == "started":
-                where = "simulated rig" if simulated[row] else "rig"
-                text = f"run started: {protocol[row] or '?'} on {where} {rig[row] or '?'}"
+                text = _started_text(protocol[row], rig[row], simulated[row])
                 texts.add(paths.LOG_RUN, time_ns, "INFO", text)
             else:
-                level = {"completed": "INFO", "interrupted": "WARN"}.get(
-                    outcome[row] or "", "ERROR"
-                )
-                text = f"run {outcome[row] or 'ended'}: {reason[row] or ''}".rstrip(": ")
+                level, text = _ended_text(outcome[row], reason[row])
                 texts.add(paths.LOG_RUN, time_ns, level, text)
+
+
+def _started_text(protocol: str | None, rig: str | None, simulated: bool | None) -> str:
+    where = "simulated rig" if simulated else "rig"
+    return f"run started: {protocol or '?'} on {where} {rig or '?'}"
+
+
+def _ended_text(outcome: str | None, reason: str | None) -> tuple[str, str]:
+    """The log level and line of a run's end."""
+    level = {"completed": "INFO", "interrupted": "WARN"}.get(outcome or "", "ERROR")
+    return level, f"run {outcome or 'ended'}: {reason or ''}".rstrip(": ")
+
+
+@dataclass
+class _ProtocolRows:
+    """What the protocol events of one batch send: state lanes, foot targets (None: cleared,
+    with the stance), stances, and the times the force arrows are cleared."""
+
+    lanes: dict[str, tuple[list[int], list[str]]] = field(
+        default_factory=lambda: {
+            paths.STEP_LANE: ([], []),
+            paths.REPEAT_LANE: ([], []),
+            paths.PROMPT_LANE: ([], []),
+        }
+    )
+    targets: list[tuple[int, tuple[float, float] | None]] = field(default_factory=list)
+    stances: list[tuple[int, tuple[float, float], tuple[float, float]]] = field(
+        default_factory=list
+    )
+    clear_forces: list[int] = field(default_factory=list)
+
+    def lane(self, entity: str, time_ns: int, state: str) -> None:
+        """A state of a lane from ``time_ns`` on ("" ends it)."""
+        self.lanes[entity][0].append(time_ns)
+        self.lanes[entity][1].append(state)
+
+    def send(self, rec: rr.RecordingStream) -> int:
+        """Send everything; returns the lane rows sent."""
+        sent = sum(send_states(rec, entity, t, v) for entity, (t, v) in self.lanes.items())
+        self._send_targets(rec)
+        for time_ns, start, end in self.stances:
+            send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([[start, end]]))
+        self._send_clears(rec)
+        return sent
+
+    def _send_targets(self, rec: rr.RecordingStream) -> None:
+        """A target, or an empty row that clears it (and the stance)."""
+        if not self.targets:
+            return
+        rec.send_columns(
+            paths.FOOT_TARGET,
+            indexes=[time_column([t for t, _ in self.targets])],
+            columns=rr.Points2D.columns(
+                positions=np.array([p for _, p in self.targets if p is not None]).reshape(-1, 2)
+            ).partition([0 if p is None else 1 for _, p in self.targets]),
+        )
+        for time_ns, point in self.targets:
+            if point is None:
+                send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([]))
+
+    def _send_clears(self, rec: rr.RecordingStream) -> None:
+        if not self.clear_forces:
+            return
+        empty = np.empty((0, 2))
+        for entity in (paths.FORCE_PREDICTED, paths.FORCE_MEASURED):
+            rec.send_columns(
+                entity,
+                indexes=[time_column(self.clear_forces)],
+                columns=rr.Arrows2D.columns(vectors=empty).partition([0] * len(self.clear_forces)),
+            )
 
 
 class _StepFields:

@@ -1,0 +1,170 @@
+"""Judge: a configuration's verdict and the words that explain it, ratios to the baseline, the
+cross-check of the recomputed prediction against the live one, and the run's warnings."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from benchrig.plan import PlanStep, SampleScaleStep
+from benchrig.report.results import ConfigurationResult, CrossCheck, RatioRow
+from benchrig.report.source import Lifecycle
+from benchrig.report.stats import Ratio, Summary, ratio
+from benchrig.report.verdict import Tolerance, Verdict
+
+#: The recomputed and the live prediction agree within max(this, CROSS_CHECK_REL x |live|).
+CROSS_CHECK_ABS_N = 0.05
+CROSS_CHECK_REL = 0.005
+#: What a log without the end of its run is said to be.
+CUT_SHORT = "the log ends without the end of the run (cut short?)"
+
+
+def verdict(
+    tolerance: Tolerance,
+    run_outcome: str | None,
+    *,
+    started: bool,
+    finished: bool,
+    measured: Summary,
+    predicted: Summary,
+    repeats: tuple[int, int],
+) -> tuple[Verdict, str]:
+    """The verdict of one configuration and why (``repeats``: complete of planned)."""
+    if not finished:
+        return _unfinished(run_outcome, started, repeats)
+    if measured.n == 0 or measured.mean is None:
+        return Verdict.SKIPPED, "no scale samples: the protocol samples nothing here"
+    if predicted.mean is None:
+        return Verdict.FAIL, "no prediction: no motor states were reported in the windows"
+    return tolerance.judge(measured.mean, predicted.mean), ""
+
+
+def _unfinished(
+    run_outcome: str | None, started: bool, repeats: tuple[int, int]
+) -> tuple[Verdict, str]:
+    done = f"({repeats[0]} of {repeats[1]} repeats complete)"
+    if started and run_outcome == "completed":
+        return Verdict.ABORTED, f"the log does not show this configuration finishing {done}"
+    ended = f"the run {run_outcome}" if run_outcome else CUT_SHORT
+    if started:
+        return Verdict.ABORTED, f"{ended} before this configuration finished {done}"
+    return Verdict.SKIPPED, f"not reached: {ended} before it started"
+
+
+def finding(
+    judgement: Verdict,
+    reason: str,
+    measured: Summary,
+    difference: float | None,
+    relative: float | None,
+) -> str:
+    """What was measured, in words, against the prediction."""
+    if measured.mean is None:
+        return reason or "no samples"
+    text = _measured_text(measured)
+    if difference is not None:
+        text += f", {difference:+.1f} N"
+        if relative is not None:
+            text += f" ({relative * 100:+.1f} %)"
+        text += " from the prediction"
+    if judgement in (Verdict.ABORTED, Verdict.SKIPPED) or reason:
+        text += f"; {judgement.value}: {reason}"
+    return text
+
+
+def _measured_text(measured: Summary) -> str:
+    if measured.half_width is not None:
+        return (
+            f"measured {measured.mean:.1f} ± {measured.half_width:.1f} N "
+            f"(95 % CI, n = {measured.n})"
+        )
+    return f"measured {measured.mean:.1f} N (n = {measured.n}, no interval from one repeat)"
+
+
+def cross_check(live: np.ndarray, recomputed: np.ndarray) -> CrossCheck:
+    """The recomputed prediction against the log's live one at the same samples."""
+    if len(live) == 0 or len(recomputed) != len(live):
+        return CrossCheck(0, None, CROSS_CHECK_ABS_N)
+    diff = np.abs(recomputed - live)
+    finite = diff[np.isfinite(diff)]
+    limit = max(CROSS_CHECK_ABS_N, CROSS_CHECK_REL * float(np.nanmax(np.abs(live))))
+    worst = float(finite.max()) if len(finite) == len(diff) else math.inf
+    return CrossCheck(len(live), worst, limit)
+
+
+def _baseline_row(config: ConfigurationResult) -> RatioRow:
+    """The baseline against itself: 1 wherever it has a value."""
+
+    def one(value: float | None) -> Ratio:
+        return Ratio(1.0, 0.0) if value else Ratio(None, None)
+
+    return RatioRow(
+        config.name,
+        one(config.measured.mean),
+        one(config.predicted.mean),
+        one(config.model_only_n),
+        one(config.published_force_n),
+        config.published_force_n,
+        config.published_uncertainty_n,
+    )
+
+
+def _ratio_row(config: ConfigurationResult, base: ConfigurationResult) -> RatioRow:
+    return RatioRow(
+        configuration=config.name,
+        measured=ratio(
+            config.measured.mean, base.measured.mean, config.measured.sem, base.measured.sem
+        ),
+        predicted=ratio(
+            config.predicted.mean, base.predicted.mean, config.predicted.sem, base.predicted.sem
+        ),
+        model_only=ratio(config.model_only_n, base.model_only_n),
+        published=ratio(
+            config.published_force_n,
+            base.published_force_n,
+            config.published_uncertainty_n,
+            base.published_uncertainty_n,
+        ),
+        published_force_n=config.published_force_n,
+        published_uncertainty_n=config.published_uncertainty_n,
+    )
+
+
+def ratios(configs: Sequence[ConfigurationResult], baseline: ConfigurationResult) -> list[RatioRow]:
+    """Every configuration against the baseline: measured, predicted and published ratios."""
+    return [_baseline_row(c) if c is baseline else _ratio_row(c, baseline) for c in configs]
+
+
+def run_outcome(life: Lifecycle) -> tuple[str, str]:
+    """How the run ended and why (``unknown`` for a log without its end)."""
+    if life.outcome:
+        return life.outcome, life.reason or ""
+    return "unknown", CUT_SHORT
+
+
+def config_warnings(steps: Sequence[PlanStep], result: ConfigurationResult) -> list[str]:
+    """Warnings of one configuration: the cross-check failed, windows short of samples."""
+    out = []
+    if result.cross_check.agrees is False:
+        out.append(
+            f"{result.name}: the prediction recomputed from the motor states differs from the "
+            f"log's /model/prediction by up to {result.cross_check.max_abs_difference_n:.3f} N "
+            f"(limit {result.cross_check.limit_n:.3f} N): check the calibration and torque "
+            "constants in the log"
+        )
+    wanted = {s.index: s.params.samples for s in steps if isinstance(s, SampleScaleStep)}
+    for repeat in result.repeats:
+        for window in repeat.windows:
+            planned = wanted.get(window.step_index)
+            if planned is not None and len(window.samples_n) < planned:
+                out.append(
+                    f"{result.name} repeat {_repeat_text(repeat.repeat)}: the sampled window holds "
+                    f"{len(window.samples_n)} of {planned} planned samples"
+                )
+    return out
+
+
+def _repeat_text(repeat: int | None) -> str:
+    return "-" if repeat is None else str(repeat + 1)
