@@ -6,6 +6,7 @@ import difflib
 import hashlib
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -124,45 +125,71 @@ def _dotted(loc: PathKey) -> str:
     return out
 
 
+def _lower_first(text: str) -> str:
+    return f"{text[0].lower()}{text[1:]}" if text else text
+
+
+def _extra_forbidden(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+    allowed = _allowed_keys(root, loc[:-1])
+    key = str(loc[-1]) if loc else "?"
+    return f"unknown key {key!r}{_did_you_mean(key, allowed)}; allowed: {', '.join(allowed)}"
+
+
+def _union_tag_invalid(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+    ctx = item.get("ctx") or {}
+    tag = str(ctx.get("tag"))
+    expected = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",")]
+    what = "step" if ctx.get("discriminator") == "'kind'" else "method"
+    return f"unknown {what} {tag!r}{_did_you_mean(tag, expected)}; allowed: {', '.join(expected)}"
+
+
+def _union_tag_not_found(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+    ctx = item.get("ctx") or {}
+    if ctx.get("discriminator") == "'kind'":
+        return (
+            "a step is a mapping with one key, the step kind, with its parameters as a "
+            "mapping, e.g. '- hold: {duration: 1 s}'"
+        )
+    return f"needs the key {ctx.get('discriminator')}"
+
+
+def _with_input(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+    return f"{_lower_first(item['msg'])}, got {item.get('input')!r}"
+
+
+def _custom(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+    return str(item["msg"]).removeprefix("Value error, ").removeprefix("Assertion failed, ")
+
+
+def _did_you_mean(word: str, choices: list[str]) -> str:
+    hint = difflib.get_close_matches(word, choices, n=1)
+    return f" (did you mean {hint[0]!r}?)" if hint else ""
+
+
+_Wording = Callable[[Any, tuple[Any, ...], type[BaseModel]], str]
+
+#: pydantic error type -> how it is said (the rest: pydantic's message, lower-cased).
+_WORDINGS: dict[str, _Wording] = {
+    "extra_forbidden": _extra_forbidden,
+    "missing": lambda item, loc, root: "required field is missing",
+    "literal_error": _with_input,
+    "union_tag_invalid": _union_tag_invalid,
+    "union_tag_not_found": _union_tag_not_found,
+    "greater_than": _with_input,
+    "greater_than_equal": _with_input,
+    "less_than": _with_input,
+    "less_than_equal": _with_input,
+    "too_short": _with_input,
+    "too_long": _with_input,
+    "value_error": _custom,
+    "assertion_error": _custom,
+}
+
+
 def _message(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
     """The problem in words; ``loc`` is pydantic's own (with union tags) to find allowed keys."""
-    kind, msg, ctx = item["type"], item["msg"], item.get("ctx") or {}
-    if kind == "extra_forbidden":
-        allowed = _allowed_keys(root, loc[:-1])
-        key = str(loc[-1]) if loc else "?"
-        hint = difflib.get_close_matches(key, allowed, n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-        return f"unknown key {key!r}{tip}; allowed: {', '.join(allowed)}"
-    if kind == "missing":
-        return "required field is missing"
-    if kind == "literal_error":
-        return f"{msg[0].lower()}{msg[1:]}, got {item.get('input')!r}"
-    if kind == "union_tag_invalid":
-        tag = str(ctx.get("tag"))
-        expected = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",")]
-        what = "step" if ctx.get("discriminator") == "'kind'" else "method"
-        hint = difflib.get_close_matches(tag, expected, n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-        return f"unknown {what} {tag!r}{tip}; allowed: {', '.join(expected)}"
-    if kind == "union_tag_not_found":
-        if ctx.get("discriminator") == "'kind'":
-            return (
-                "a step is a mapping with one key, the step kind, with its parameters as a "
-                "mapping, e.g. '- hold: {duration: 1 s}'"
-            )
-        return f"needs the key {ctx.get('discriminator')}"
-    if kind in {
-        "greater_than",
-        "greater_than_equal",
-        "less_than",
-        "less_than_equal",
-        "too_short",
-        "too_long",
-    }:
-        return f"{msg[0].lower()}{msg[1:]}, got {item.get('input')!r}"
-    if kind in {"value_error", "assertion_error"}:
-        return str(msg).removeprefix("Value error, ").removeprefix("Assertion failed, ")
-    return f"{msg[0].lower()}{msg[1:]}"
+    wording = _WORDINGS.get(item["type"])
+    return wording(item, loc, root) if wording else _lower_first(item["msg"])
 
 
 def _allowed_keys(root: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
@@ -185,28 +212,46 @@ def _members(annotation: Any) -> list[Any]:
     return [annotation]
 
 
+def _models(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models among the members of ``annotation``."""
+    return [m for m in _members(annotation) if isinstance(m, type) and issubclass(m, BaseModel)]
+
+
+def _tag_of(model: type[BaseModel]) -> Any:
+    """The default of the model's discriminator field (``kind`` or ``method``), if it has one."""
+    for discriminator in ("kind", "method"):
+        field = model.model_fields.get(discriminator)
+        if field is not None:
+            return field.default
+    return None
+
+
 def _as_model(annotation: Any, tag: Any) -> type[BaseModel] | None:
+    """The model of ``annotation`` (of a tagged union: the member with ``tag``)."""
+    models = _models(annotation)
+    if tag is None:
+        return models[0] if models else None
+    return next((m for m in models if _tag_of(m) == tag), None)
+
+
+def _container_item(annotation: Any, part: str | int) -> Any:
+    """The item type of a list or tuple (``part`` an index) or a dict (``part`` a key)."""
     for member in _members(annotation):
-        if isinstance(member, type) and issubclass(member, BaseModel):
-            if tag is None:
-                return member
-            for discriminator in ("kind", "method"):
-                field = member.model_fields.get(discriminator)
-                if field is not None and field.default == tag:
-                    return member
+        origin = typing.get_origin(member)
+        if (origin in (list, tuple) and isinstance(part, int)) or (
+            origin is dict and isinstance(part, str)
+        ):
+            return typing.get_args(member)[-1 if origin is dict else 0]
     return None
 
 
 def _step_into(annotation: Any, part: str | int) -> Any:
     if isinstance(part, str) and _is_marker(part):
         return annotation  # pydantic's marker of a union member or a validator: same place
-    for member in _members(annotation):
-        origin = typing.get_origin(member)
-        if origin in (list, tuple) and isinstance(part, int):
-            return typing.get_args(member)[0]
-        if origin is dict and isinstance(part, str):
-            return typing.get_args(member)[1]
-    models = [m for m in _members(annotation) if isinstance(m, type) and issubclass(m, BaseModel)]
+    item = _container_item(annotation, part)
+    if item is not None:
+        return item
+    models = _models(annotation)
     if len(models) > 1:
         return _as_model(annotation, part)  # a tagged union: pydantic puts the tag in the loc
     if models and isinstance(part, str) and part in models[0].model_fields:

@@ -472,8 +472,20 @@ class Planner:
 
     def _clamp_like(self, step: spec.ClampStep | spec.ReleaseStep, at: _At, state: _State) -> None:
         clamp = isinstance(step, spec.ClampStep)
+        self._check_clamp(step.method, clamp, at, state)
+        text = step.text or ("Clamp the foot to the rail" if clamp else "Release the foot")
+        header = self._header(at, text, PROMPT_DURATION_S)
+        params = ClampParams(method=step.method, prompt=text)
+        self.steps.append(
+            ClampStep(**header, params=params) if clamp else ReleaseStep(**header, params=params)
+        )
+        state.clamped = clamp
+
+    def _check_clamp(self, method: str, clamp: bool, at: _At, state: _State) -> None:
+        """The rig can clamp that way, a clamp knows where the foot is, a release carries no
+        current."""
         kind = "clamp" if clamp else "release"
-        if step.method == "actuator" and self.rig.clamp != "actuator":
+        if method == "actuator" and self.rig.clamp != "actuator":
             self.problem(
                 at.path,
                 f"{kind}.method",
@@ -483,13 +495,6 @@ class Planner:
             self.problem(at.path, kind, "clamp needs a pose step before it (where is the foot?)")
         if not clamp and any(abs(v) > 1e-9 for v in state.current_a.values()):
             self.problem(at.path, kind, "currents are not zero: ramp them to 0 A before releasing")
-        text = step.text or ("Clamp the foot to the rail" if clamp else "Release the foot")
-        header = self._header(at, text, PROMPT_DURATION_S)
-        params = ClampParams(method=step.method, prompt=text)
-        self.steps.append(
-            ClampStep(**header, params=params) if clamp else ReleaseStep(**header, params=params)
-        )
-        state.clamped = clamp
 
     def _timed(self, step: spec.HoldStep | spec.WaitStep, at: _At) -> None:
         params = DurationParams(duration_s=step.duration)

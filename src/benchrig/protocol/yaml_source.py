@@ -80,24 +80,30 @@ class _Builder:
         if self.count > MAX_NODES:
             raise self.error(node, f"document too large (over {MAX_NODES} nodes after aliases)")
         self.positions[path] = self.pos(node)
-        if not isinstance(node, yaml.ScalarNode) and node.tag not in _PLAIN_TAGS:
+        if isinstance(node, yaml.ScalarNode):
+            return self.scalar(node)
+        if node.tag not in _PLAIN_TAGS:
             raise self.error(node, f"unsupported YAML tag {node.tag!r}: only plain data is allowed")
         if isinstance(node, yaml.MappingNode):
-            self.constructor.flatten_mapping(node)
-            result: dict[str, Any] = {}
-            for key_node, value_node in node.value:
-                key = self.scalar(key_node)
-                if not isinstance(key, str | int | float | bool) or isinstance(key, bool):
-                    raise self.error(key_node, f"mapping key {key!r} must be a plain name")
-                key = str(key)
-                if key in result:
-                    raise self.error(key_node, f"duplicate key {key!r}")
-                self.key_positions[(*path, key)] = self.pos(key_node)
-                result[key] = self.build(value_node, (*path, key))
-            return result
-        if isinstance(node, yaml.SequenceNode):
-            return [self.build(item, (*path, i)) for i, item in enumerate(node.value)]
-        return self.scalar(node)
+            return self.mapping(node, path)
+        return [self.build(item, (*path, i)) for i, item in enumerate(node.value)]
+
+    def mapping(self, node: yaml.MappingNode, path: PathKey) -> dict[str, Any]:
+        self.constructor.flatten_mapping(node)
+        result: dict[str, Any] = {}
+        for key_node, value_node in node.value:
+            key = self.key(key_node)
+            if key in result:
+                raise self.error(key_node, f"duplicate key {key!r}")
+            self.key_positions[(*path, key)] = self.pos(key_node)
+            result[key] = self.build(value_node, (*path, key))
+        return result
+
+    def key(self, node: yaml.Node) -> str:
+        key = self.scalar(node)
+        if not isinstance(key, str | int | float) or isinstance(key, bool):
+            raise self.error(node, f"mapping key {key!r} must be a plain name")
+        return str(key)
 
     def scalar(self, node: yaml.Node) -> Any:
         if not isinstance(node, yaml.ScalarNode):
@@ -111,22 +117,19 @@ class _Builder:
         return ProtocolError(f"{self.pos(node)}: {message}")
 
 
-def load_yaml(path: Path, raw: bytes | None = None) -> YamlSource:
-    """Read and parse ``path`` (or ``raw``) into plain data with positions.
+def _read(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ProtocolError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ProtocolError(f"{path}: is a directory, expected a YAML file") from None
+    except OSError as err:
+        raise ProtocolError(f"{path}: cannot read: {err.strerror}") from err
 
-    Raises ``ProtocolError`` (exit 2) for a missing file, bad encoding or YAML syntax, with the
-    file, line and column.
-    """
-    name = str(path)
-    if raw is None:
-        try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise ProtocolError(f"{name}: file not found") from None
-        except IsADirectoryError:
-            raise ProtocolError(f"{name}: is a directory, expected a YAML file") from None
-        except OSError as err:
-            raise ProtocolError(f"{name}: cannot read: {err.strerror}") from err
+
+def _compose(raw: bytes, name: str) -> yaml.Node:
+    """The one YAML document of ``raw`` as nodes (positions kept)."""
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -144,6 +147,19 @@ def load_yaml(path: Path, raw: bytes | None = None) -> YamlSource:
         raise ProtocolError(f"{name}: holds {len(nodes)} YAML documents, expected one")
     if not nodes or nodes[0] is None:
         raise ProtocolError(f"{name}:1:1: the file is empty")
+    node: yaml.Node = nodes[0]
+    return node
+
+
+def load_yaml(path: Path, raw: bytes | None = None) -> YamlSource:
+    """Read and parse ``path`` (or ``raw``) into plain data with positions.
+
+    Raises ``ProtocolError`` (exit 2) for a missing file, bad encoding or YAML syntax, with the
+    file, line and column.
+    """
+    name = str(path)
+    if raw is None:
+        raw = _read(path)
     builder = _Builder(name)
-    data = builder.build(nodes[0], ())
+    data = builder.build(_compose(raw, name), ())
     return YamlSource(path, raw, data, builder.positions, builder.key_positions)

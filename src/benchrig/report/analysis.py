@@ -49,6 +49,7 @@ from benchrig.report.judge import (
 from benchrig.report.predict import MotorSamples, Prediction, pair_states, predict, states_at
 from benchrig.report.results import (
     ConfigurationResult,
+    CrossCheck,
     Outcome,
     RepeatResult,
     RepeatTrace,
@@ -150,42 +151,15 @@ class _RunAnalyser:
         self, config: PlannedConfiguration, repeat: int | None, steps: list[PlanStep]
     ) -> Repeat:
         """One repeat's windows gathered and summarised."""
-        evidence = [
-            found
-            for step in steps
-            if isinstance(step, SampleScaleStep)
-            and (found := self._window(config, step)) is not None
-        ]
-        predictions = [e.prediction for e in evidence if e.prediction is not None]
-        joined = {
-            key: _concatenate([getattr(p, key) for p in predictions])
-            for key in ("scale_n", "fx_n", "fy_n")
-        }
-        live_times = _concatenate([e.live_t_ns for e in evidence], np.int64)
-        live_values = _concatenate([e.live_n for e in evidence])
-        branch = evidence[-1].branch if evidence else "down"
+        found = [self._window(config, s) for s in steps if isinstance(s, SampleScaleStep)]
+        evidence = _RepeatEvidence.join([e for e in found if e is not None])
         recomputed = np.empty(0)
-        if len(live_times) and self.tables.has_motors:
-            at = states_at(self.tables.motors, live_times)
-            recomputed = self._predict(config, at, branch).scale_n
-        model_only = [e.model_only for e in evidence if e.model_only is not None]
-        windows = tuple(e.window for e in evidence)
-        result = RepeatResult(
-            configuration=config.name,
-            repeat=repeat,
-            complete=span(steps, self.source.events).ok,
-            windows=windows,
-            measured_n=_mean(np.array([v for w in windows for v in w.samples_n])),
-            predicted_scale_n=_mean(joined["scale_n"]),
-            predicted_fx_n=_mean(joined["fx_n"]),
-            predicted_fy_n=_mean(joined["fy_n"]),
-            model_only_scale_n=_mean(np.array([m[0] for m in model_only])),
-            model_only_fx_n=_mean(np.array([m[1] for m in model_only])),
-            live_scale_n=_mean(live_values),
-            motor_states=len(joined["scale_n"]),
-            q_rad=_mean_angles(predictions),
-        )
-        return Repeat(result, steps, live_times, live_values, recomputed)
+        if len(evidence.live_t_ns) and self.tables.has_motors:
+            at = states_at(self.tables.motors, evidence.live_t_ns)
+            recomputed = self._predict(config, at, evidence.branch).scale_n
+        complete = span(steps, self.source.events).ok
+        result = evidence.result(config.name, repeat, complete)
+        return Repeat(result, steps, evidence.live_t_ns, evidence.live_n, recomputed)
 
     # -- summarise and judge: one configuration ----------------------------------------------
 
@@ -196,24 +170,19 @@ class _RunAnalyser:
         source = self.source
         steps = self.by_config.get(config.name, [])
         repeats = [self.repeat(config, r, group) for r, group in repeat_groups(steps).items()]
-        judged = [r.result for r in repeats if r.result.measured_n is not None]
-        measured = summarise([r.measured_n for r in judged if r.measured_n is not None])
-        predicted = summarise(
-            [r.predicted_scale_n for r in judged if r.predicted_scale_n is not None]
-        )
+        summary = _Summaries.of(repeats)
         ran = span(steps, source.events)
         tolerance = Tolerance(config.tolerance_abs_n, config.tolerance_rel, source.marginal_band)
-        done = sum(1 for r in repeats if r.result.complete)
         judgement, reason = verdict(
             tolerance,
             source.lifecycle.outcome,
             started=ran.started,
             finished=bool(steps) and ran.ok,
-            measured=measured,
-            predicted=predicted,
-            repeats=(done, len(repeats)),
+            measured=summary.measured,
+            predicted=summary.predicted,
+            repeats=(sum(1 for r in repeats if r.result.complete), len(repeats)),
         )
-        difference, relative = _difference(measured, predicted)
+        difference, relative = _difference(summary.measured, summary.predicted)
         result = ConfigurationResult(
             name=config.name,
             preset=config.preset,
@@ -221,29 +190,106 @@ class _RunAnalyser:
             tolerance=tolerance,
             verdict=judgement,
             reason=reason,
-            expectation=_expectation(tolerance, predicted),
-            finding=finding(judgement, reason, measured, difference, relative),
-            measured=measured,
-            predicted=predicted,
-            predicted_fx_n=_mean_of([r.predicted_fx_n for r in judged]),
-            model_only_n=_mean_of([r.model_only_scale_n for r in judged]),
-            live_n=_mean_of([r.live_scale_n for r in judged]),
+            expectation=_expectation(tolerance, summary.predicted),
+            finding=finding(judgement, reason, summary.measured, difference, relative),
+            measured=summary.measured,
+            predicted=summary.predicted,
+            predicted_fx_n=summary.mean_of("predicted_fx_n"),
+            model_only_n=summary.mean_of("model_only_scale_n"),
+            live_n=summary.mean_of("live_scale_n"),
             difference_n=difference,
             relative_error=relative,
-            limit_n=tolerance.limit_n(predicted.mean) if predicted.mean is not None else None,
+            limit_n=_limit(tolerance, summary.predicted),
             published_force_n=config.published_force_n,
             published_uncertainty_n=config.published_uncertainty_n,
             repeats=tuple(r.result for r in repeats),
             planned_repeats=len(repeats),
-            cross_check=cross_check(
-                _concatenate([r.live_n for r in repeats]),
-                _concatenate([r.recomputed_n for r in repeats]),
-            ),
+            cross_check=_cross_check(repeats),
             pose=_planned_pose(steps),
             duration_s=ran.duration_s,
             start_ns=ran.first_start_ns,
         )
         return result, repeats
+
+
+@dataclass(frozen=True)
+class _Summaries:
+    """The repeats of a configuration that measured something, and their statistics."""
+
+    judged: tuple[RepeatResult, ...]
+    measured: Summary  # of the repeat means of the scale
+    predicted: Summary  # of the repeat means of the recomputed prediction
+
+    @classmethod
+    def of(cls, repeats: Sequence[Repeat]) -> _Summaries:
+        """Summaries over the repeats with a measured mean."""
+        judged = tuple(r.result for r in repeats if r.result.measured_n is not None)
+        return cls(
+            judged,
+            summarise([r.measured_n for r in judged if r.measured_n is not None]),
+            summarise([r.predicted_scale_n for r in judged if r.predicted_scale_n is not None]),
+        )
+
+    def mean_of(self, name: str) -> float | None:
+        """The mean over the judged repeats of one of their fields (finite values only)."""
+        return _mean_of([getattr(r, name) for r in self.judged])
+
+
+def _limit(tolerance: Tolerance, predicted: Summary) -> float | None:
+    return tolerance.limit_n(predicted.mean) if predicted.mean is not None else None
+
+
+def _cross_check(repeats: Sequence[Repeat]) -> CrossCheck:
+    return cross_check(
+        _concatenate([r.live_n for r in repeats]), _concatenate([r.recomputed_n for r in repeats])
+    )
+
+
+@dataclass(frozen=True)
+class _RepeatEvidence:
+    """The good windows of one repeat, joined."""
+
+    windows: tuple[Window, ...]
+    predictions: tuple[Prediction, ...]
+    model_only: tuple[tuple[float, float], ...]
+    live_t_ns: np.ndarray
+    live_n: np.ndarray
+    branch: AssemblyBranch  # of the last window (the pose its live predictions are at)
+
+    @classmethod
+    def join(cls, evidence: Sequence[_WindowEvidence]) -> _RepeatEvidence:
+        """The windows' evidence together, in order."""
+        return cls(
+            windows=tuple(e.window for e in evidence),
+            predictions=tuple(e.prediction for e in evidence if e.prediction is not None),
+            model_only=tuple(e.model_only for e in evidence if e.model_only is not None),
+            live_t_ns=_concatenate([e.live_t_ns for e in evidence], np.int64),
+            live_n=_concatenate([e.live_n for e in evidence]),
+            branch=evidence[-1].branch if evidence else "down",
+        )
+
+    def predicted(self, key: str) -> np.ndarray:
+        """One field of the predictions (``scale_n``, ``fx_n``, ``fy_n``) over every window."""
+        return _concatenate([getattr(p, key) for p in self.predictions])
+
+    def result(self, configuration: str, repeat: int | None, complete: bool) -> RepeatResult:
+        """The repeat's means (None where nothing was there to average)."""
+        scale_n = self.predicted("scale_n")
+        return RepeatResult(
+            configuration=configuration,
+            repeat=repeat,
+            complete=complete,
+            windows=self.windows,
+            measured_n=_mean(np.array([v for w in self.windows for v in w.samples_n])),
+            predicted_scale_n=_mean(scale_n),
+            predicted_fx_n=_mean(self.predicted("fx_n")),
+            predicted_fy_n=_mean(self.predicted("fy_n")),
+            model_only_scale_n=_mean(np.array([m[0] for m in self.model_only])),
+            model_only_fx_n=_mean(np.array([m[1] for m in self.model_only])),
+            live_scale_n=_mean(self.live_n),
+            motor_states=len(scale_n),
+            q_rad=_mean_angles(self.predictions),
+        )
 
 
 def _mean_angles(predictions: Sequence[Prediction]) -> dict[str, float] | None:
@@ -281,6 +327,27 @@ def _outcome(configs: Sequence[ConfigurationResult], run: str) -> Outcome:
     return Outcome.PASS if run == "completed" else Outcome.ABORTED
 
 
+def _baseline(configs: Sequence[ConfigurationResult]) -> ConfigurationResult | None:
+    """The configuration named ``baseline``, else the first."""
+    return next((c for c in configs if c.name == "baseline"), configs[0] if configs else None)
+
+
+def _nothing_judged(configs: Sequence[ConfigurationResult], outcome: str) -> bool:
+    return (
+        outcome == "completed"
+        and bool(configs)
+        and all(c.verdict is Verdict.SKIPPED for c in configs)
+    )
+
+
+def _traces(
+    source: RunSource, tables: Tables, configuration: str, repeats: Sequence[Repeat]
+) -> list[RepeatTrace]:
+    """The plot series of every repeat of a configuration that started."""
+    traces = [repeat_trace(source, tables, configuration, r.steps, r.result) for r in repeats]
+    return [t for t in traces if t is not None]
+
+
 def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
     """The report of one run log: every configuration judged, ratios, warnings, plot series."""
     analyser = _RunAnalyser(source)
@@ -290,20 +357,11 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
     for config in source.configurations:
         result, repeats = analyser.configuration(config)
         configs.append(result)
-        traces.extend(
-            trace
-            for repeat in repeats
-            if (
-                trace := repeat_trace(
-                    source, analyser.tables, config.name, repeat.steps, repeat.result
-                )
-            )
-            is not None
-        )
+        traces.extend(_traces(source, analyser.tables, config.name, repeats))
         warnings.extend(config_warnings(source.steps, result))
-    baseline = next((c for c in configs if c.name == "baseline"), configs[0] if configs else None)
+    baseline = _baseline(configs)
     outcome, reason = run_outcome(source.lifecycle)
-    if outcome == "completed" and configs and all(c.verdict is Verdict.SKIPPED for c in configs):
+    if _nothing_judged(configs, outcome):
         warnings.append("no expectation was judged: no configuration has scale samples")
     return RunReport(
         label=label or source.path.name,

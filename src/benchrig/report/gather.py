@@ -8,7 +8,7 @@ Nothing here summarises or judges (``benchrig.report.analysis`` does).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,6 +160,10 @@ def span(steps: Sequence[PlanStep], events: Mapping[int, StepEvents]) -> Span:
         started=bool(starts),
         ok=all(e is not None and e.ok for e in found),
         all_ended=len(ends) == len(found),
-        first_start_ns=min(starts) if starts else None,
-        last_end_ns=max(ends) if ends else None,
+        first_start_ns=_extreme(min, starts),
+        last_end_ns=_extreme(max, ends),
     )
+
+
+def _extreme(pick: Callable[[list[int]], int], values: list[int]) -> int | None:
+    return pick(values) if values else None

@@ -11,7 +11,7 @@ import re
 from collections.abc import Sequence
 
 from benchrig.report import text
-from benchrig.report.results import Report, RunReport, Trend
+from benchrig.report.results import ConfigurationResult, RatioRow, Report, RunReport, Trend
 
 _CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
 _MD_INLINE = re.compile(r"([\\`*_\[\]|~$])")
@@ -36,85 +36,94 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     return lines
 
 
-def _run(run: RunReport) -> list[str]:
-    lines = [
+_CONFIG_HEADER = (
+    "configuration",
+    "verdict",
+    "n",
+    "measured (95 % CI)",
+    "sd",
+    "predicted",
+    "model only",
+    "difference",
+    "rel. error",
+    "tolerance",
+)
+_RATIO_HEADER = (
+    "configuration",
+    "measured",
+    "predicted",
+    "model only",
+    "published",
+    "published force",
+)
+
+
+def _heading(run: RunReport) -> list[str]:
+    where = " (simulated)" if run.simulated else " (hardware)"
+    return [
         f"## {md(run.label)}: {run.outcome.value.upper()}",
         "",
-        f"- protocol {md(run.protocol)} on rig {md(run.rig)}"
-        + (" (simulated)" if run.simulated else " (hardware)"),
+        f"- protocol {md(run.protocol)} on rig {md(run.rig)}" + where,
         f"- log {md(run.log_name)}, sha256 `{run.sha256}`",
         f"- started {text.iso_utc(run.start_ns)}, {run.duration_s:.1f} s; run "
         f"{md(run.run_outcome)}: {md(run.run_reason)}",
         "",
     ]
-    rows = []
-    for c in run.configurations:
-        rows.append(
-            [
-                md(c.name),
-                f"**{c.verdict.value}**",
-                str(c.measured.n),
-                text.interval(c.measured),
-                text.force(c.measured.sd),
-                text.force(c.predicted.mean),
-                text.force(c.model_only_n),
-                text.signed_force(c.difference_n),
-                text.percent(c.relative_error),
-                text.force(c.limit_n),
-            ]
-        )
-    lines += _table(
-        [
-            "configuration",
-            "verdict",
-            "n",
-            "measured (95 % CI)",
-            "sd",
-            "predicted",
-            "model only",
-            "difference",
-            "rel. error",
-            "tolerance",
-        ],
-        rows,
-    )
+
+
+def _config_row(c: ConfigurationResult) -> list[str]:
+    return [
+        md(c.name),
+        f"**{c.verdict.value}**",
+        str(c.measured.n),
+        text.interval(c.measured),
+        text.force(c.measured.sd),
+        text.force(c.predicted.mean),
+        text.force(c.model_only_n),
+        text.signed_force(c.difference_n),
+        text.percent(c.relative_error),
+        text.force(c.limit_n),
+    ]
+
+
+def _published(r: RatioRow) -> str:
+    force = text.force(r.published_force_n, 0)
+    if r.published_uncertainty_n is None:
+        return md(force)
+    return md(f"{force} ± {r.published_uncertainty_n:g} N")
+
+
+def _ratio_row(r: RatioRow) -> list[str]:
+    return [
+        md(r.configuration),
+        text.ratio_text(r.measured),
+        text.ratio_text(r.predicted),
+        text.ratio_text(r.model_only),
+        text.ratio_text(r.published),
+        _published(r),
+    ]
+
+
+def _ratios(run: RunReport) -> list[str]:
+    if not run.ratios:
+        return []
+    return [
+        "",
+        f"Ratios to the baseline configuration “{md(run.baseline or '')}” (informational):",
+        "",
+        *_table(_RATIO_HEADER, [_ratio_row(r) for r in run.ratios]),
+    ]
+
+
+def _run(run: RunReport) -> list[str]:
+    lines = _heading(run)
+    lines += _table(_CONFIG_HEADER, [_config_row(c) for c in run.configurations])
     lines += ["", "Expectations:", ""]
-    for c in run.configurations:
-        lines.append(f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}")
-    if run.ratios:
-        lines += [
-            "",
-            f"Ratios to the baseline configuration “{md(run.baseline or '')}” (informational):",
-            "",
-        ]
-        lines += _table(
-            [
-                "configuration",
-                "measured",
-                "predicted",
-                "model only",
-                "published",
-                "published force",
-            ],
-            [
-                [
-                    md(r.configuration),
-                    text.ratio_text(r.measured),
-                    text.ratio_text(r.predicted),
-                    text.ratio_text(r.model_only),
-                    text.ratio_text(r.published),
-                    md(
-                        text.force(r.published_force_n, 0)
-                        + (
-                            f" ± {r.published_uncertainty_n:g} N"
-                            if r.published_uncertainty_n is not None
-                            else ""
-                        )
-                    ),
-                ]
-                for r in run.ratios
-            ],
-        )
+    lines += [
+        f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}"
+        for c in run.configurations
+    ]
+    lines += _ratios(run)
     notes = [*run.integrity, *run.warnings]
     if notes:
         lines += ["", "Warnings:", ""]

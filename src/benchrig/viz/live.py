@@ -151,14 +151,26 @@ class RerunSink:
             log.exception("live Rerun view stopped; the run and its log go on")
 
     def _translate(self, *, final: bool) -> None:
-        queue, pending = self._queue, self._pending
-        while True:
-            try:
-                pending.append(queue.popleft())
-            except IndexError:
-                break
-        if not pending:
+        ready = self._ready(final)
+        if not ready:
             return
+        if self._last_fed_ns is not None and ready[0][1] < self._last_fed_ns:
+            late = bisect.bisect_left(ready, self._last_fed_ns, key=_log_time)
+            self._late += late
+            log.debug("%d messages arrived after the reorder window", late)
+        self._last_fed_ns = ready[-1][1]
+        self._translator.feed(self._recording.rec, _batch(ready))
+        self._translated += len(ready)
+        self._batches += 1
+
+    def _ready(self, final: bool) -> list[_Item]:
+        """The queued messages in log-time order that are older than the reorder window (all
+        of them when ``final``); the younger wait in ``_pending``."""
+        queue, pending = self._queue, self._pending
+        while queue:
+            pending.append(queue.popleft())
+        if not pending:
+            return []
         pending.sort(key=_log_time)
         if final:
             ready, self._pending = pending, []
@@ -167,24 +179,7 @@ class RerunSink:
                 pending, self._clock() - self.reorder_window_ns, key=_log_time
             )
             ready, self._pending = pending[:cut], pending[cut:]
-        if not ready:
-            return
-        if self._last_fed_ns is not None and ready[0][1] < self._last_fed_ns:
-            late = bisect.bisect_left(ready, self._last_fed_ns, key=_log_time)
-            self._late += late
-            log.debug("%d messages arrived after the reorder window", late)
-        self._last_fed_ns = ready[-1][1]
-        grouped: dict[str, tuple[list[int], list[dict[str, Any]]]] = {}
-        for topic, stamp, message in ready:
-            times, rows = grouped.setdefault(topic, ([], []))
-            times.append(stamp)
-            rows.append(message)
-        batch: dict[str, Columns] = {
-            topic: RowColumns(times, rows) for topic, (times, rows) in grouped.items()
-        }
-        self._translator.feed(self._recording.rec, batch)
-        self._translated += len(ready)
-        self._batches += 1
+        return ready
 
     # ------------------------------------------------------------------ closing
 
@@ -234,6 +229,16 @@ class RerunSink:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _batch(items: list[_Item]) -> dict[str, Columns]:
+    """Messages as columns per topic (each topic's rows in the items' order)."""
+    grouped: dict[str, tuple[list[int], list[dict[str, Any]]]] = {}
+    for topic, stamp, message in items:
+        times, rows = grouped.setdefault(topic, ([], []))
+        times.append(stamp)
+        rows.append(message)
+    return {topic: RowColumns(times, rows) for topic, (times, rows) in grouped.items()}
 
 
 def _log_time(item: _Item) -> int:

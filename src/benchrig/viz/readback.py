@@ -54,6 +54,25 @@ def _time_values(column: pa.ChunkedArray | pa.Array) -> list[int]:
     return [int(v) for v in column.cast(pa.int64()).to_pylist()]
 
 
+def _component_names(names: Iterable[str]) -> list[str]:
+    return [n for n in names if not n.startswith(_CONTROL_PREFIX) and ":" in n]
+
+
+def _add_static(contents: RrdContents, entity: str, batch: pa.RecordBatch) -> None:
+    target = contents.static_rows.setdefault(entity, {})
+    for name in _component_names(batch.schema.names):
+        target.setdefault(name, []).extend(batch.column(name).to_pylist())
+
+
+def _add_temporal(contents: RrdContents, entity: str, batch: pa.RecordBatch, timeline: str) -> None:
+    times = _time_values(batch.column(timeline))
+    per_entity = contents.temporal.setdefault(entity, {})
+    for name in _component_names(batch.schema.names):
+        values = batch.column(name).to_pylist()
+        rows = per_entity.setdefault(name, [])
+        rows.extend((t, v) for t, v in zip(times, values, strict=True) if v is not None)
+
+
 def read_rrd(path: str | os.PathLike[str], timeline: str = TIMELINE) -> RrdContents:
     """Every chunk of the first recording in ``path``; rows without ``timeline`` count as
     static only when the chunk is static (temporal chunks on other timelines are skipped)."""
@@ -61,20 +80,8 @@ def read_rrd(path: str | os.PathLike[str], timeline: str = TIMELINE) -> RrdConte
     contents = RrdContents(blueprints=len(reader.blueprints()))
     for chunk in reader.stream().to_chunks():
         batch = chunk.to_record_batch()
-        names: Iterable[str] = batch.schema.names
-        components = [n for n in names if not n.startswith(_CONTROL_PREFIX) and ":" in n]
-        entity = chunk.entity_path
         if chunk.is_static:
-            target = contents.static_rows.setdefault(entity, {})
-            for name in components:
-                target.setdefault(name, []).extend(batch.column(name).to_pylist())
-            continue
-        if timeline not in batch.schema.names:
-            continue
-        times = _time_values(batch.column(timeline))
-        per_entity = contents.temporal.setdefault(entity, {})
-        for name in components:
-            values = batch.column(name).to_pylist()
-            rows = per_entity.setdefault(name, [])
-            rows.extend((t, v) for t, v in zip(times, values, strict=True) if v is not None)
+            _add_static(contents, chunk.entity_path, batch)
+        elif timeline in batch.schema.names:
+            _add_temporal(contents, chunk.entity_path, batch, timeline)
     return contents

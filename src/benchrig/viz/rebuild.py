@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from benchrig.record import BenchLog, open_log, schemas
 from benchrig.viz.blueprint import run_blueprint
@@ -43,15 +44,32 @@ class RebuildResult:
     seconds: float
 
 
-def log_batches(bench_log: BenchLog, window_s: float = WINDOW_S) -> Iterator[dict[str, Columns]]:
-    """The log's drawable topics as batches of columns, one per window of log time."""
-    if not window_s > 0:
-        raise ValueError(f"window_s must be > 0 s, got {window_s!r}")
-    tables = {
+def _drawable_tables(bench_log: BenchLog) -> dict[str, pd.DataFrame]:
+    """The table of every topic the views draw that has messages."""
+    return {
         topic: bench_log.table(topic)
         for topic, info in bench_log.channels.items()
         if topic not in SKIPPED_TOPICS and info.message_count
     }
+
+
+def _window(
+    tables: dict[str, pd.DataFrame], times: dict[str, np.ndarray], low: int, high: int
+) -> dict[str, Columns]:
+    """The rows of every table with a log time in [low, high)."""
+    batch: dict[str, Columns] = {}
+    for topic, frame in tables.items():
+        first, last = np.searchsorted(times[topic], [low, high], side="left")
+        if last > first:
+            batch[topic] = FrameColumns(frame.iloc[int(first) : int(last)])
+    return batch
+
+
+def log_batches(bench_log: BenchLog, window_s: float = WINDOW_S) -> Iterator[dict[str, Columns]]:
+    """The log's drawable topics as batches of columns, one per window of log time."""
+    if not window_s > 0:
+        raise ValueError(f"window_s must be > 0 s, got {window_s!r}")
+    tables = _drawable_tables(bench_log)
     if not tables:
         return
     times = {
@@ -61,11 +79,7 @@ def log_batches(bench_log: BenchLog, window_s: float = WINDOW_S) -> Iterator[dic
     end = max(int(t[-1]) for t in times.values())
     step = max(1, round(window_s * 1e9))
     for low in range(start, end + 1, step):
-        batch: dict[str, Columns] = {}
-        for topic, frame in tables.items():
-            first, last = np.searchsorted(times[topic], [low, low + step], side="left")
-            if last > first:
-                batch[topic] = FrameColumns(frame.iloc[int(first) : int(last)])
+        batch = _window(tables, times, low, low + step)
         if batch:
             yield batch
 

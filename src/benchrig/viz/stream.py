@@ -23,7 +23,7 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Self
+from typing import IO, Self
 
 import rerun as rr
 import rerun.blueprint as rrb
@@ -172,19 +172,10 @@ def open_recording(
             "no Rerun output asked for: give a file to save, a viewer to spawn or a URL"
         )
     rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4(), make_default=False)
-    sinks: list[rr.FileSink | rr.GrpcSink | rr.GrpcServerSink] = []
     temporary: Path | None = None
     try:
-        if target.save is not None:
-            temporary = _temporary_beside(target.save)
-            sinks.append(rr.FileSink(temporary))
-        if target.spawn:
-            sinks.append(rr.GrpcSink(spawn_viewer(target)))
-        if target.connect is not None:
-            sinks.append(rr.GrpcSink(_checked_url(target.connect)))
-        if target.serve_port is not None:
-            sinks.append(rr.GrpcServerSink(bind_ip=target.bind, port=target.serve_port))
-        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        temporary = _temporary_beside(target.save) if target.save is not None else None
+        rec.set_sinks(*_sinks(target, temporary), default_blueprint=blueprint)
     except BaseException:
         rec.disconnect()
         if temporary is not None:
@@ -194,6 +185,22 @@ def open_recording(
     if name:
         rec.send_recording_name(name)
     return Recording(rec, target.save, temporary)
+
+
+def _sinks(
+    target: ViewerTarget, temporary: Path | None
+) -> list[rr.FileSink | rr.GrpcSink | rr.GrpcServerSink]:
+    """One sink per output of ``target`` (a file is written under ``temporary`` first)."""
+    sinks: list[rr.FileSink | rr.GrpcSink | rr.GrpcServerSink] = []
+    if temporary is not None:
+        sinks.append(rr.FileSink(temporary))
+    if target.spawn:
+        sinks.append(rr.GrpcSink(spawn_viewer(target)))
+    if target.connect is not None:
+        sinks.append(rr.GrpcSink(_checked_url(target.connect)))
+    if target.serve_port is not None:
+        sinks.append(rr.GrpcServerSink(bind_ip=target.bind, port=target.serve_port))
+    return sinks
 
 
 def _temporary_beside(path: Path) -> Path:
@@ -210,6 +217,13 @@ def _temporary_beside(path: Path) -> Path:
     return folder / f".{path.name}.{uuid.uuid4().hex[:8]}.partial"
 
 
+def _url_port(url: str, parsed: urllib.parse.SplitResult) -> int:
+    try:
+        return parsed.port or (443 if parsed.scheme == "rerun+https" else DEFAULT_VIEWER_PORT)
+    except ValueError as err:
+        raise ViewerError(f"viewer URL {url!r}: bad port ({err})") from err
+
+
 def _checked_url(url: str) -> str:
     """A Rerun gRPC URL with something listening behind it (else the SDK would wait seconds
     to connect, then drop the data)."""
@@ -219,12 +233,8 @@ def _checked_url(url: str) -> str:
             f"viewer URL {url!r} is not a Rerun gRPC address: use rerun+http://HOST:PORT/proxy "
             f"(e.g. rerun+http://{LOOPBACK}:{DEFAULT_VIEWER_PORT}/proxy)"
         )
-    try:
-        port = parsed.port or (443 if parsed.scheme == "rerun+https" else DEFAULT_VIEWER_PORT)
-    except ValueError as err:
-        raise ViewerError(f"viewer URL {url!r}: bad port ({err})") from err
-    host = parsed.hostname or LOOPBACK
-    if not _listening(host, port, timeout_s=1.0):
+    port = _url_port(url, parsed)
+    if not _listening(parsed.hostname or LOOPBACK, port, timeout_s=1.0):
         raise ViewerError(
             f"no Rerun viewer listens at {url}: start one (`rerun --bind {LOOPBACK}`) or save "
             "a recording instead (--rerun-save FILE.rrd)"
@@ -287,24 +297,30 @@ def spawn_viewer(target: ViewerTarget) -> str:
             raise ViewerError(
                 f"cannot start the Rerun viewer {command[0]}: {err.strerror}"
             ) from err
-        deadline = time.monotonic() + SPAWN_TIMEOUT_S
-        while not _listening(host, target.viewer_port):
-            code = process.poll()
-            if code is not None:
-                errors.seek(0)
-                lines = errors.read().decode(errors="replace").strip().splitlines()
-                raise ViewerError(
-                    f"the Rerun viewer exited at once (code {code}: "
-                    f"{lines[-1] if lines else 'no message'}); is there a display? "
-                    "save a recording instead (--rerun-save FILE.rrd)"
-                )
-            if time.monotonic() > deadline:
-                process.terminate()
-                process.wait(5.0)
-                raise ViewerError(
-                    f"the Rerun viewer did not listen on {host}:{target.viewer_port} within "
-                    f"{SPAWN_TIMEOUT_S:g} s"
-                )
-            time.sleep(0.05)
+        _wait_listening(process, host, target.viewer_port, errors)
     _SPAWNED.append(process)
     return url
+
+
+def _wait_listening(
+    process: subprocess.Popen[bytes], host: str, port: int, errors: IO[bytes]
+) -> None:
+    """Wait for a spawned viewer to listen; ``ViewerError`` if it exits or takes too long."""
+    deadline = time.monotonic() + SPAWN_TIMEOUT_S
+    while not _listening(host, port):
+        code = process.poll()
+        if code is not None:
+            errors.seek(0)
+            lines = errors.read().decode(errors="replace").strip().splitlines()
+            raise ViewerError(
+                f"the Rerun viewer exited at once (code {code}: "
+                f"{lines[-1] if lines else 'no message'}); is there a display? "
+                "save a recording instead (--rerun-save FILE.rrd)"
+            )
+        if time.monotonic() > deadline:
+            process.terminate()
+            process.wait(5.0)
+            raise ViewerError(
+                f"the Rerun viewer did not listen on {host}:{port} within {SPAWN_TIMEOUT_S:g} s"
+            )
+        time.sleep(0.05)
