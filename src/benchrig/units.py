@@ -66,7 +66,6 @@ def parse_quantity(text: str | float | int, dimension: str) -> float:
         if not math.isfinite(value):
             raise UnitError(f"expected a finite {dimension}, got {text!r}")
         return value
-    units = UNITS[dimension]
     match = _QUANTITY.match(text)
     if not match:
         raise UnitError(
@@ -75,21 +74,25 @@ def parse_quantity(text: str | float | int, dimension: str) -> float:
     number, unit = float(match.group(1)), match.group(2)
     if unit == "":
         return number
+    units = UNITS[dimension]
     if unit not in units:
-        allowed = ", ".join(sorted(set(units)))
-        for other, other_units in UNITS.items():
-            if unit in other_units and other != dimension:
-                raise UnitError(
-                    f"{text!r} is a {other.replace('_', ' ')}, expected a "
-                    f"{dimension.replace('_', ' ')} (units: {allowed})"
-                )
-        hint = difflib.get_close_matches(unit, list(units), n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise UnitError(
-            f"unknown unit {unit!r} in {text!r}{tip}; {dimension.replace('_', ' ')} "
-            f"units are {allowed}"
-        )
+        raise _unknown_unit(text, unit, dimension)
     return number * units[unit]
+
+
+def _unknown_unit(text: str, unit: str, dimension: str) -> UnitError:
+    """Why ``unit`` is no unit of ``dimension``: it measures something else, or is unknown."""
+    units = UNITS[dimension]
+    allowed = ", ".join(sorted(set(units)))
+    wanted = dimension.replace("_", " ")
+    other = next((d for d, u in UNITS.items() if unit in u and d != dimension), None)
+    if other is not None:
+        return UnitError(
+            f"{text!r} is a {other.replace('_', ' ')}, expected a {wanted} (units: {allowed})"
+        )
+    hint = difflib.get_close_matches(unit, list(units), n=1)
+    tip = f" (did you mean {hint[0]!r}?)" if hint else ""
+    return UnitError(f"unknown unit {unit!r} in {text!r}{tip}; {wanted} units are {allowed}")
 
 
 def _example(dimension: str) -> str:

@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.markup import escape
+from rich.table import Table
 
 from benchrig.cli.output import console, print_json
 
@@ -28,11 +30,7 @@ def _fmt(value: Any, digits: int = 3) -> str:
     return str(value)
 
 
-def _print_story(story: dict[str, Any]) -> None:
-    """The replay story as rich tables, for humans."""
-    from rich.markup import escape
-    from rich.table import Table
-
+def _summary_table(story: dict[str, Any]) -> Table:
     run = story["run"]
     summary = Table.grid(padding=(0, 2))
     summary.add_column(style="bold")
@@ -51,8 +49,10 @@ def _print_story(story: dict[str, Any]) -> None:
     ]
     for key, value in rows:
         summary.add_row(key, escape(_fmt(value)))
-    console.print(summary)
+    return summary
 
+
+def _channels_table(story: dict[str, Any]) -> Table:
     channels = Table(title="channels", title_justify="left")
     for name, justify in (
         ("topic", "left"),
@@ -70,35 +70,37 @@ def _print_story(story: dict[str, Any]) -> None:
             _fmt(channel["first_s"]),
             _fmt(channel["last_s"]),
         )
-    console.print(channels)
+    return channels
 
+
+def _ok_text(ok: bool | None) -> str:
+    return "[green]yes[/]" if ok else ("[red]no[/]" if ok is False else "-")
+
+
+def _steps_table(story: dict[str, Any]) -> Table:
+    steps = Table(title="steps", title_justify="left")
+    for name in ("#", "kind", "label", "configuration", "repeat", "start s", "duration s", "ok"):
+        steps.add_column(name)
+    for step in story["steps"]:
+        steps.add_row(
+            _fmt(step["index"]),
+            escape(_fmt(step["kind"])),
+            escape(_fmt(step["label"])),
+            escape(_fmt(step["configuration"])),
+            _fmt(step["repeat"]),
+            _fmt(step["start_s"]),
+            _fmt(step["duration_s"]),
+            _ok_text(step["ok"]),
+        )
+    return steps
+
+
+def _print_story(story: dict[str, Any]) -> None:
+    """The replay story as rich tables, for humans."""
+    console.print(_summary_table(story))
+    console.print(_channels_table(story))
     if story["steps"]:
-        steps = Table(title="steps", title_justify="left")
-        for name in (
-            "#",
-            "kind",
-            "label",
-            "configuration",
-            "repeat",
-            "start s",
-            "duration s",
-            "ok",
-        ):
-            steps.add_column(name)
-        for step in story["steps"]:
-            ok = step["ok"]
-            steps.add_row(
-                _fmt(step["index"]),
-                escape(_fmt(step["kind"])),
-                escape(_fmt(step["label"])),
-                escape(_fmt(step["configuration"])),
-                _fmt(step["repeat"]),
-                _fmt(step["start_s"]),
-                _fmt(step["duration_s"]),
-                "[green]yes[/]" if ok else ("[red]no[/]" if ok is False else "-"),
-            )
-        console.print(steps)
-
+        console.print(_steps_table(story))
     if story["problems"]:
         console.print("[bold]problems[/]")
         for problem in story["problems"]:
@@ -217,14 +219,18 @@ def export_cmd(
     if as_json:
         print_json(manifest)
         return
+    _print_manifest(manifest, out_dir, opened.integrity.describe())
+
+
+def _print_manifest(manifest: dict[str, Any], out_dir: Path, warnings: list[str]) -> None:
+    """What an export wrote: rows and files of each table, the attachments, notes, warnings."""
     for table in manifest["tables"]:
         console.print(f"{table['rows']:>9} rows  {out_dir / table['file']}")
     for attachment in manifest["attachments"]:
         console.print(f"{'':>9}       {out_dir / attachment['file']}")
     for line in manifest["notes"]:
         console.print(f"note: {line}")
-    integrity = opened.integrity
-    for line in integrity.describe():
+    for line in warnings:
         console.print(f"[yellow]warning:[/] {line}")
 
 

@@ -11,11 +11,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import typer
+from rich.markup import escape
+from rich.table import Table
 
 from benchrig.cli.output import console
 
 if TYPE_CHECKING:
-    from benchrig.report import ReportResult
+    from benchrig.report import ReportResult, RunReport
 
 _LOGS_ARG = typer.Argument(..., help="Run logs (.mcap); several give a trend.", show_default=False)
 _OUT_OPT = typer.Option(
@@ -39,13 +41,8 @@ def register(app: typer.Typer) -> None:
     app.command("report")(report_cmd)
 
 
-def print_summary(result: ReportResult) -> None:
-    """The console summary of a written report: one row per configuration, the outcome, the
-    files (also used by ``benchrig run`` after its report)."""
-    from rich.markup import escape
-    from rich.table import Table
-
-    several = len(result.report.runs) > 1
+def _summary_table(result: ReportResult, several: bool) -> Table:
+    """One row per run and configuration (the run column only for several runs)."""
     table = Table(title="report", title_justify="left")
     if several:
         table.add_column("run")
@@ -68,15 +65,27 @@ def print_summary(result: ReportResult) -> None:
             row.tolerance,
         ]
         table.add_row(*([escape(row.run)] if several else []), *cells)
-    console.print(table)
+    return table
+
+
+def _print_run_notes(run: RunReport, several: bool) -> None:
+    """How a run ended when it did not complete, and its warnings."""
+    if run.run_outcome != "completed":
+        prefix = f"{escape(run.label)}: " if several else ""
+        console.print(
+            f"[magenta]{prefix}run {escape(run.run_outcome)}[/]: {escape(run.run_reason)}"
+        )
+    for warning in (*run.integrity, *run.warnings):
+        console.print(f"[yellow]warning:[/] {escape(warning)}")
+
+
+def print_summary(result: ReportResult) -> None:
+    """The console summary of a written report: one row per configuration, the outcome, the
+    files (also used by ``benchrig run`` after its report)."""
+    several = len(result.report.runs) > 1
+    console.print(_summary_table(result, several))
     for run in result.report.runs:
-        if run.run_outcome != "completed":
-            prefix = f"{escape(run.label)}: " if several else ""
-            console.print(
-                f"[magenta]{prefix}run {escape(run.run_outcome)}[/]: {escape(run.run_reason)}"
-            )
-        for warning in (*run.integrity, *run.warnings):
-            console.print(f"[yellow]warning:[/] {escape(warning)}")
+        _print_run_notes(run, several)
     outcome = result.outcome.value
     line = f"[bold {_COLOURS[outcome]}]{outcome.upper()}[/]"
     failed = result.failed_configurations

@@ -116,19 +116,9 @@ class Esp32Twin:
         if command == "HELLO":
             return [format_ok(f"{BANNER} {PROTOCOL_VERSION} {','.join(self.axes)}")]
         if command == "STATUS":
-            names = [args[0].upper()] if args else list(self.axes)
-            if any(n not in self.axes for n in names):
-                return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
-            return [*(self.axes[n].line().format() for n in names), format_ok()]
+            return self._status(args)
         if command == "STOP":
-            targets = [self._axis(args[0])] if args else list(self.axes.values())
-            if None in targets:
-                return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
-            for a in targets:
-                assert a is not None
-                a.target_steps = round(a.position_steps)
-                a.position_steps = float(a.target_steps)
-            return [format_ok()]
+            return self._stop_axes(args)
         if command not in ("MOVE", "HOME", "SPEED"):
             return [format_err(Esp32ErrorCode.UNKNOWN_COMMAND, f"unknown command {command}")]
         if not args:
@@ -137,26 +127,42 @@ class Esp32Twin:
         if axis is None:
             return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
         if command == "SPEED":
-            speed = int(args[1])
-            if speed <= 0:
-                return [format_err(Esp32ErrorCode.BAD_ARGUMENT, "speed must be > 0 steps/s")]
-            axis.speed_steps_s = float(speed)
-            return [format_ok()]
+            return self._speed(axis, int(args[1]))
         if self.world.clamped:
             return [format_err(Esp32ErrorCode.BLOCKED, "blocked: the foot is clamped")]
         if command == "HOME":
             axis.target_steps, axis.homed, axis.fault = 0, True, 0
             return [format_ok()]
-        target = int(args[1])
+        return self._move_to(axis, int(args[1]))
+
+    def _status(self, args: list[str]) -> list[str]:
+        names = [args[0].upper()] if args else list(self.axes)
+        if any(n not in self.axes for n in names):
+            return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
+        return [*(self.axes[n].line().format() for n in names), format_ok()]
+
+    def _stop_axes(self, args: list[str]) -> list[str]:
+        if args and self._axis(args[0]) is None:
+            return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
+        for a in [self.axes[args[0].upper()]] if args else list(self.axes.values()):
+            a.target_steps = round(a.position_steps)
+            a.position_steps = float(a.target_steps)
+        return [format_ok()]
+
+    def _speed(self, axis: _Axis, speed: int) -> list[str]:
+        if speed <= 0:
+            return [format_err(Esp32ErrorCode.BAD_ARGUMENT, "speed must be > 0 steps/s")]
+        axis.speed_steps_s = float(speed)
+        return [format_ok()]
+
+    def _move_to(self, axis: _Axis, target: int) -> list[str]:
         if not axis.homed:
             return [format_err(Esp32ErrorCode.NOT_HOMED, f"axis {axis.config.name} not homed")]
         c = axis.config
-        if not c.to_steps(c.min_mm) <= target <= c.to_steps(c.max_mm):
+        low, high = c.to_steps(c.min_mm), c.to_steps(c.max_mm)
+        if not low <= target <= high:
             return [
-                format_err(
-                    Esp32ErrorCode.OUT_OF_TRAVEL,
-                    f"target {target} outside {c.to_steps(c.min_mm)}..{c.to_steps(c.max_mm)}",
-                )
+                format_err(Esp32ErrorCode.OUT_OF_TRAVEL, f"target {target} outside {low}..{high}")
             ]
         axis.target_steps, axis.fault = target, 0
         return [format_ok()]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from benchrig.errors import InputError
@@ -69,6 +69,63 @@ def _at(text: str, spec: str) -> tuple[str, float]:
     return head, at_s
 
 
+def _check_range(ok: bool, spec: str, problem: str) -> None:
+    if not ok:
+        raise FaultSpecError(f"fault {spec!r}: {problem}")
+
+
+def _per_motor_value(name: str, value: str, spec: str) -> Fault:
+    """``[A:|D:]NUMBER`` (weak_motor, friction): one motor or both."""
+    head, colon, tail = value.rpartition(":")
+    motor = _motor(head, spec) if colon else None
+    number = _number(tail, "value", spec)
+    if name == "weak_motor":
+        _check_range(0.0 <= number <= 2.0, spec, f"factor {number:g} outside [0, 2]")
+    else:
+        _check_range(number >= 0, spec, f"friction {number:g} N·m must be >= 0")
+    return Fault(name, motor, number, 0.0, spec)
+
+
+def _motor_at(name: str, value: str, spec: str) -> Fault:
+    """``A|D[@SECONDS]`` (motor_silent, over_temperature)."""
+    head, at_s = _at(value, spec)
+    return Fault(name, _motor(head, spec), None, at_s, spec)
+
+
+def _count_at(name: str, value: str, spec: str) -> Fault:
+    """``COUNT[@SECONDS]`` (bus_errors)."""
+    head, at_s = _at(value, spec)
+    number = _number(head, "count", spec)
+    _check_range(number >= 1 and number == int(number), spec, "count must be a whole number >= 1")
+    return Fault(name, None, number, at_s, spec)
+
+
+def _seconds(name: str, value: str, spec: str) -> Fault:
+    """``SECONDS`` (scale_disconnect)."""
+    at_s = _number(value, "time", spec)
+    _check_range(at_s >= 0, spec, f"time {at_s:g} s must be >= 0")
+    return Fault(name, None, None, at_s, spec)
+
+
+def _factor(name: str, value: str, spec: str) -> Fault:
+    """``FACTOR`` (torque_constant_error)."""
+    number = _number(value, "factor", spec)
+    _check_range(0.0 < number <= 2.0, spec, f"factor {number:g} outside (0, 2]")
+    return Fault(name, None, number, 0.0, spec)
+
+
+#: How the value of each fault is read.
+_PARSERS: dict[str, Callable[[str, str, str], Fault]] = {
+    "weak_motor": _per_motor_value,
+    "friction": _per_motor_value,
+    "motor_silent": _motor_at,
+    "over_temperature": _motor_at,
+    "bus_errors": _count_at,
+    "scale_disconnect": _seconds,
+    "torque_constant_error": _factor,
+}
+
+
 def parse_fault(spec: str) -> Fault:
     """One ``NAME=VALUE``; ``FaultSpecError`` with "did you mean" for unknown names."""
     name, sep, value = (part.strip() for part in spec.partition("="))
@@ -80,35 +137,7 @@ def parse_fault(spec: str) -> Fault:
         raise FaultSpecError(f"unknown fault {name!r}{tip}; faults are {', '.join(FAULTS)}")
     if not sep or not value:
         raise FaultSpecError(f"fault {name!r} needs a value: {name}={FAULTS[name][0]}")
-    motor: str | None = None
-    number: float | None = None
-    at_s = 0.0
-    if name in ("weak_motor", "friction"):
-        head, colon, tail = value.rpartition(":")
-        if colon:
-            motor = _motor(head, spec)
-        number = _number(tail, "value", spec)
-        if name == "weak_motor" and not 0.0 <= number <= 2.0:
-            raise FaultSpecError(f"fault {spec!r}: factor {number:g} outside [0, 2]")
-        if name == "friction" and number < 0:
-            raise FaultSpecError(f"fault {spec!r}: friction {number:g} N·m must be >= 0")
-    elif name in ("motor_silent", "over_temperature"):
-        head, at_s = _at(value, spec)
-        motor = _motor(head, spec)
-    elif name == "bus_errors":
-        head, at_s = _at(value, spec)
-        number = _number(head, "count", spec)
-        if number < 1 or number != int(number):
-            raise FaultSpecError(f"fault {spec!r}: count must be a whole number >= 1")
-    elif name == "scale_disconnect":
-        at_s = _number(value, "time", spec)
-        if at_s < 0:
-            raise FaultSpecError(f"fault {spec!r}: time {at_s:g} s must be >= 0")
-    elif name == "torque_constant_error":
-        number = _number(value, "factor", spec)
-        if not 0.0 < number <= 2.0:
-            raise FaultSpecError(f"fault {spec!r}: factor {number:g} outside (0, 2]")
-    return Fault(name=name, motor=motor, value=number, at_s=at_s, text=spec)
+    return _PARSERS[name](name, value, spec)
 
 
 def parse_faults(specs: Iterable[str | Fault]) -> list[Fault]:
