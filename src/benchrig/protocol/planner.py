@@ -493,7 +493,7 @@ class Planner:
             )
         if clamp and state.pose is None:
             self.problem(at.path, kind, "clamp needs a pose step before it (where is the foot?)")
-        if not clamp and any(abs(v) > 1e-9 for v in state.current_a.values()):
+        if not clamp and _carries_current(state):
             self.problem(at.path, kind, "currents are not zero: ramp them to 0 A before releasing")
 
     def _timed(self, step: spec.HoldStep | spec.WaitStep, at: _At) -> None:
@@ -676,6 +676,10 @@ class Planner:
         header = self._header(at, label, approach + step.cycles * period)
         self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
+
+
+def _carries_current(state: _State) -> bool:
+    return any(abs(v) > 1e-9 for v in state.current_a.values())
 
 
 def _motor_turn(link_rad: float, calibration: Calibration, window: tuple[float, float]) -> float:

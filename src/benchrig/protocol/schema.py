@@ -291,19 +291,20 @@ def tag_steps(value: Any) -> Any:
     """
     if not isinstance(value, list):
         return value
-    tagged: list[Any] = []
-    for item in value:
-        if isinstance(item, dict) and len(item) == 1:
-            ((kind, params),) = item.items()
-            params = {} if params is None else params
-            if isinstance(params, dict) and "kind" not in params:
-                params = dict(params)
-                if kind == "repeat" and "steps" in params:
-                    params["steps"] = tag_steps(params["steps"])
-                tagged.append({"kind": kind, **params})
-                continue
-        tagged.append(item)
-    return tagged
+    return [_tag_step(item) for item in value]
+
+
+def _tag_step(item: Any) -> Any:
+    if not (isinstance(item, dict) and len(item) == 1):
+        return item
+    ((kind, params),) = item.items()
+    params = {} if params is None else params
+    if not isinstance(params, dict) or "kind" in params:
+        return item
+    params = dict(params)
+    if kind == "repeat" and "steps" in params:
+        params["steps"] = tag_steps(params["steps"])
+    return {"kind": kind, **params}
 
 
 # --- the protocol -----------------------------------------------------------------------------

@@ -124,19 +124,15 @@ class _RunAnalyser:
         start, end = event.start_ns, event.end_ns
         times, samples = window_samples(self.tables, start, end, step.params.wait_stable)
         config_steps = self.by_config.get(config.name, [])
-        pose_step = latest_before(config_steps, step.index, POSING)
-        pose = pose_step.pose_after() if pose_step is not None else None
+        pose = _pose_before(config_steps, step.index)
         branch: AssemblyBranch = pose.branch if pose else "down"
         prediction = None
         if self.tables.has_motors:
             states = pair_states(self.tables.motors, start, end)
             prediction = self._predict(config, states, branch)
-        ramp = latest_before(config_steps, step.index, (RampCurrentStep,))
-        model_only = None
-        if isinstance(ramp, RampCurrentStep):
-            model_only = (ramp.params.predicted_scale_n, ramp.params.predicted_fx_n)
         live_t, live_v = live_predictions(self.tables, config.name, start, end)
         window = Window(step.index, start, end, times, samples)
+        model_only = _model_only(config_steps, step.index)
         return _WindowEvidence(window, branch, prediction, model_only, live_t, live_v)
 
     def _predict(
@@ -313,11 +309,24 @@ def _expectation(tolerance: Tolerance, predicted: Summary) -> str:
     return tolerance.expectation_text(predicted.mean)
 
 
+def _pose_before(steps: Sequence[PlanStep], index: int) -> PlannedPose | None:
+    """The planned pose in effect at plan step ``index`` (None: no pose yet)."""
+    posing = latest_before(steps, index, POSING)
+    return posing.pose_after() if posing is not None else None
+
+
+def _model_only(steps: Sequence[PlanStep], index: int) -> tuple[float, float] | None:
+    """(scale, F_x) the planner predicted for the ramp before plan step ``index``."""
+    ramp = latest_before(steps, index, (RampCurrentStep,))
+    if not isinstance(ramp, RampCurrentStep):
+        return None
+    return ramp.params.predicted_scale_n, ramp.params.predicted_fx_n
+
+
 def _planned_pose(steps: Sequence[PlanStep]) -> PlannedPose | None:
     """The pose the configuration's first sample is taken at (else its last pose)."""
     first = next((s.index for s in steps if isinstance(s, SampleScaleStep)), 1 << 62)
-    posing = latest_before(steps, first, POSING)
-    return posing.pose_after() if posing is not None else None
+    return _pose_before(steps, first)
 
 
 def _outcome(configs: Sequence[ConfigurationResult], run: str) -> Outcome:

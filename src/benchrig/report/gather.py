@@ -153,13 +153,13 @@ class Span:
 
 def span(steps: Sequence[PlanStep], events: Mapping[int, StepEvents]) -> Span:
     """The span of ``steps`` in the log."""
-    found = [events.get(s.index) for s in steps]
-    starts = [e.start_ns for e in found if e is not None and e.start_ns is not None]
-    ends = [e.end_ns for e in found if e is not None and e.end_ns is not None]
+    found = [e for s in steps if (e := events.get(s.index)) is not None]
+    starts = [e.start_ns for e in found if e.start_ns is not None]
+    ends = [e.end_ns for e in found if e.end_ns is not None]
     return Span(
         started=bool(starts),
-        ok=all(e is not None and e.ok for e in found),
-        all_ended=len(ends) == len(found),
+        ok=len(found) == len(steps) and all(e.ok for e in found),
+        all_ended=len(ends) == len(steps),
         first_start_ns=_extreme(min, starts),
         last_end_ns=_extreme(max, ends),
     )

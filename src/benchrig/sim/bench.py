@@ -140,6 +140,8 @@ class SimulatedBench:
         self._closed = False
         self._started = False
         self._closers: list[Any] = []
+        self._recorder_bus: can.BusABC | None = None
+        self._recorder: can.Notifier | None = None
         self.world = SimWorld(
             lengths, params=world_params, calibration=calibration, torque_constants=torque_constants
         )
@@ -157,14 +159,8 @@ class SimulatedBench:
                 )
                 for joint, motor_id in self.motor_ids.items()
             }
-            self._recorder_bus: can.BusABC | None = None
-            self._recorder: can.Notifier | None = None
-            self._candump: can.Listener | None = None
             if candump_path is not None:
-                # A listener bus opened first sees every frame of the channel, both directions.
-                self._recorder_bus = can.Bus(interface="virtual", channel=self.can_channel)
-                self._candump = can.Logger(Path(candump_path))
-                self._recorder = can.Notifier(self._recorder_bus, [self._candump], timeout=0.02)
+                self._record_candump(Path(candump_path))
             self.node = CanTwinNode(
                 can.Bus(interface="virtual", channel=self.can_channel),
                 list(self.twins.values()),
@@ -182,6 +178,12 @@ class SimulatedBench:
         except BaseException:
             self.close()
             raise
+
+    def _record_candump(self, path: Path) -> None:
+        """Log every frame of the channel, both directions, to ``path`` (a listener bus opened
+        before the twins' sees them all)."""
+        self._recorder_bus = can.Bus(interface="virtual", channel=self.can_channel)
+        self._recorder = can.Notifier(self._recorder_bus, [can.Logger(path)], timeout=0.02)
 
     # ---- lifetime -----------------------------------------------------------------------
     def start(self) -> SimulatedBench:
@@ -216,11 +218,9 @@ class SimulatedBench:
             except Exception as err:  # close the rest, then report
                 log.exception("closing %r failed", closer)
                 errors.append(err)
-        if getattr(self, "_recorder", None) is not None:
-            assert self._recorder is not None
+        if self._recorder is not None:
             self._recorder.stop(timeout=2.0)  # also stops (flushes) the candump writer
-        if getattr(self, "_recorder_bus", None) is not None:
-            assert self._recorder_bus is not None
+        if self._recorder_bus is not None:
             self._recorder_bus.shutdown()
         if errors:
             raise errors[0]

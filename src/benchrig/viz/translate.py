@@ -22,7 +22,7 @@ from benchrig.model import LINK_NAMES, LinkLengths
 from benchrig.record import schemas
 from benchrig.viz import paths, style
 from benchrig.viz.columns import Columns, FloatArray, IntArray
-from benchrig.viz.context import LEG_MOTORS, RunContext
+from benchrig.viz.context import LEG_MOTORS, RunContext, StepTarget
 from benchrig.viz.leg import LegDrawing, draw_leg, link_strips_style, workspace_layer
 from benchrig.viz.send import send_row, send_scalars, send_states, send_texts, time_column
 
@@ -431,14 +431,9 @@ class Translator:
     ) -> None:
         """Step and prompt events in time order: state lanes, log lines, foot targets and
         stances, and the force arrows cleared where the foot moves or is let go."""
-        events: list[tuple[int, int, int]] = []  # (time, 0 step | 1 prompt, row)
-        if steps is not None:
-            events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
-        if prompts is not None:
-            events += [(t, 1, row) for row, t in enumerate(prompts.times_ns.tolist())]
+        events = _merged_events(steps, prompts)
         if not events:
             return
-        events.sort()
         rows = _ProtocolRows()
         step = _StepFields(steps) if steps is not None else None
         prompt = _PromptFields(prompts) if prompts is not None else None
@@ -497,11 +492,8 @@ class Translator:
             rows.lane(paths.REPEAT_LANE, time_ns, state)
             self._carry.repeat = state
         texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
-        target = self.context.targets.get(index) if index is not None else None
-        if target is not None:
-            rows.targets.append((time_ns, target.foot_m))
-            if target.stance_end_m is not None:
-                rows.stances.append((time_ns, target.foot_m, target.stance_end_m))
+        if index is not None and (target := self.context.targets.get(index)) is not None:
+            rows.target(time_ns, target)
 
     def _events(self, columns: Columns, texts: _Texts) -> None:
         levels, sources, messages = (
@@ -527,6 +519,16 @@ class Translator:
             else:
                 level, text = _ended_text(outcome[row], reason[row])
                 texts.add(paths.LOG_RUN, time_ns, level, text)
+
+
+def _merged_events(steps: Columns | None, prompts: Columns | None) -> list[tuple[int, int, int]]:
+    """(time, 0 step | 1 prompt, row) of both topics, in time order (steps first at a tie)."""
+    events: list[tuple[int, int, int]] = []
+    if steps is not None:
+        events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
+    if prompts is not None:
+        events += [(t, 1, row) for row, t in enumerate(prompts.times_ns.tolist())]
+    return sorted(events)
 
 
 def _error_text(motor: str, code: int, name: str | None) -> tuple[str, str]:
@@ -564,6 +566,12 @@ class _ProtocolRows:
         default_factory=list
     )
     clear_forces: list[int] = field(default_factory=list)
+
+    def target(self, time_ns: int, target: StepTarget) -> None:
+        """A step's foot target (and its stance, for a walk) from ``time_ns`` on."""
+        self.targets.append((time_ns, target.foot_m))
+        if target.stance_end_m is not None:
+            self.stances.append((time_ns, target.foot_m, target.stance_end_m))
 
     def lane(self, entity: str, time_ns: int, state: str) -> None:
         """A state of a lane from ``time_ns`` on ("" ends it)."""
