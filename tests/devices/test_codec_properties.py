@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchrig.devices import MitCommand, MotorReply, codec_for
-from benchrig.devices.ak60.codec import KD_BITS, KP_BITS, P_BITS, T_BITS, V_BITS
+from benchrig.devices.ak60.codec import KD_BITS, KP_BITS, P_BITS, T_BITS, V_BITS, V3MitCodec
 
 PROTOCOLS = ("mit-v3", "mit-legacy")
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -101,6 +101,7 @@ def test_reply_round_trip(protocol, position, velocity, amps, temperature, error
     else:
         # V3: 0.1° position, 10 ERPM speed, 0.01 A current, each truncated towards zero.
         assert back.position_rad == pytest.approx(position, abs=math.radians(0.1))
+        assert isinstance(codec, V3MitCodec)
         assert back.velocity_rad_s == pytest.approx(velocity, abs=codec.erpm_to_rad_s(10.0))
         assert back.current_a == pytest.approx(amps, abs=0.01 + 1e-9)
     assert (back.temperature_c, back.error) == (float(temperature), error)

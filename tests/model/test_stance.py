@@ -15,7 +15,7 @@ from benchrig.model import (
 
 
 def _brute_force(grid, span, kappa_max):
-    best = (-np.inf, None, None)
+    best: tuple[float, int | None, int | None] = (-np.inf, None, None)
     for row in range(grid.usable.shape[0]):
         for col in range(grid.usable.shape[1] - span):
             cells = slice(col, col + span + 1)

@@ -144,6 +144,7 @@ def test_a_recorded_run_conforms_to_its_schemas(run_log) -> None:
     problems = []
     for topic in log.topics:
         schema = log.schema(topic)
+        assert schema is not None
         assert schema == schemas.schema_for(topic).schema
         for _, _, _, payload in log.iter_raw(topic):
             assert payload.endswith(b"\n")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Literal
 
 import pandas as pd
 import pytest
@@ -28,7 +29,7 @@ def test_topic_file_names() -> None:
 
 
 @pytest.mark.parametrize("to", ["parquet", "csv"])
-def test_every_channel_is_a_table(run_log: Truth, tmp_path, to: str) -> None:
+def test_every_channel_is_a_table(run_log: Truth, tmp_path, to: Literal["parquet", "csv"]) -> None:
     log = open_log(run_log.path)
     manifest = export(log, to, tmp_path)
     assert {t["topic"] for t in manifest["tables"]} == set(log.topics)

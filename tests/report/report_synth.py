@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchrig.protocol import load_protocol, load_rig
 from benchrig.plan import MOTORS, Plan, PoseStep, RampCurrentStep, SampleScaleStep
+from benchrig.protocol import load_protocol, load_rig
 from benchrig.protocol.planner import make_plan
 from benchrig.record import Recorder
 

@@ -96,7 +96,7 @@ def test_junit_has_one_case_per_expectation(fixture_logs, tmp_path):
         "elongated-N: F_x at the scale within max(2 N, 10 %) of the prediction",
     ]
     assert all(c.find("failure") is not None for c in cases)
-    assert "measured 15.9" in cases[0].find("failure").get("message")
+    assert "measured 15.9" in (cases[0].find("failure").get("message") or "")
     kinds = [[child.tag for child in case] for case in silent.findall("testcase")]
     assert kinds == [["error", "system-out"], ["skipped", "system-out"]]
 

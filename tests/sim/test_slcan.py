@@ -12,14 +12,16 @@ from benchrig.sim import SimulatedBench
 @pytest.mark.parametrize("protocol", ["mit-v3", "mit-legacy"])
 def test_driver_over_slcan(protocol):
     with SimulatedBench(protocol=protocol, instant=True, slcan=True) as bench:
+        assert bench.slcan_port is not None
         bus = open_bus("slcan", bench.slcan_port, 1_000_000, sleep_after_open=0)
         try:
             assert isinstance(bus, can.BusABC)
             motor = Ak60Motor(bus, 1, name="A", protocol=protocol, reply_timeout_s=0.5)
             state = motor.enable()
             assert state.motor_id == 1
-            state = motor.torque(0.5)
-            assert state.current_a == pytest.approx(0.5 / 0.78, abs=0.02)
+            loaded = motor.torque(0.5)
+            assert loaded is not None
+            assert loaded.current_a == pytest.approx(0.5 / 0.78, abs=0.02)
             motor.close()
         finally:
             bus.shutdown()

@@ -9,6 +9,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -205,7 +206,7 @@ def test_a_failing_translation_never_reaches_the_run_but_close_reports_it(tmp_pa
 
 def test_write_copies_the_message(tmp_path):
     sink = RerunSink(ViewerTarget(save=tmp_path / "c.rrd"))
-    message = {
+    message: dict[str, Any] = {
         "configuration": "baseline",
         "lengths_m": {"A": 0.1, "B": 0.2, "C": 0.2, "D": 0.1, "E": 0.05, "N": 0.1},
     }
