@@ -17,7 +17,6 @@ update every second, one geometry. Figures (``python benchmarks/run.py --only vi
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import tempfile
@@ -29,7 +28,8 @@ import can
 import numpy as np
 import rerun as rr
 
-from benchrig.model import inverse_kinematics, preset
+from benchrig.model import Calibration, LinkLengths, inverse_kinematics, preset
+from benchrig.plan import Plan, PlannedConfiguration, PlannedPose, PlanStep, PoseParams, PoseStep
 from benchrig.record import Recorder, open_log, schemas
 from benchrig.viz import RerunSink, ViewerTarget, ViewOptions, rebuild_from_log
 from benchrig.viz.paths import TIMELINE
@@ -39,18 +39,56 @@ OFFSET_RAD = -math.pi / 2
 CALIBRATION = {"A": (OFFSET_RAD, 1.0), "D": (OFFSET_RAD, -1.0)}
 
 
-def _plan(lengths: dict[str, float]) -> dict[str, Any]:
-    return {
-        "protocol": "synthetic",
-        "scale_sign": -1,
-        "configurations": [{"name": "baseline", "lengths": lengths}],
-        "calibration": {m: {"offset_rad": o, "direction": d} for m, (o, d) in CALIBRATION.items()},
-        "torque_constant_nm_per_a": {"A": 0.78, "D": 0.78},
-        "steps": [
-            {"index": i, "kind": "pose", "params": {"pose": {"foot_m": [0.01, -0.15]}}}
-            for i in range(0, 1000, 4)
-        ],
-    }
+def _plan(lengths: LinkLengths) -> bytes:
+    """plan.json of the synthetic run: one configuration, a pose step at every fourth index."""
+    calibration = {m: Calibration(o, 1 if d > 0 else -1) for m, (o, d) in CALIBRATION.items()}
+    ik = inverse_kinematics(lengths, 0.01, -0.15)
+    q = {k: float(getattr(ik, f"q_{k.lower()}")) for k in "ABCD"}
+    pose = PlannedPose(
+        foot_m=(0.01, -0.15),
+        mode="-+",
+        q_rad=q,
+        motor_position_rad={m: calibration[m].motor_position(q[m]) for m in ("A", "D")},
+        condition_number=5.0,
+        max_fx_per_nm=20.0,
+        fx_torque_signs=(1, -1),
+        source="foot",
+    )
+    steps: list[PlanStep] = [
+        PoseStep(
+            index=i,
+            label=f"step {i}",
+            configuration="baseline",
+            repeat=None,
+            position="synthetic:1:1",
+            duration_s=1.0,
+            params=PoseParams(pose=pose, speed_m_s=0.1),
+        )
+        for i in range(0, 1000, 4)
+    ]
+    config = PlannedConfiguration(
+        name="baseline",
+        preset="baseline",
+        lengths=lengths,
+        axis_moves_mm={},
+        prompt_changes={},
+        setup_text=None,
+        tolerance_abs_n=2.0,
+        tolerance_rel=0.1,
+    )
+    plan = Plan(
+        protocol="synthetic",
+        rig="synthetic",
+        simulated=True,
+        configurations=[config],
+        steps=steps,
+        marginal_band=0.2,
+        control_rate_hz=1000.0,
+        scale_sign=-1,
+        torque_constant_nm_per_a={"A": 0.78, "D": 0.78},
+        calibration=calibration,
+    )
+    return plan.to_json()
 
 
 def write_synthetic_log(path: Path, duration_s: float, rate_hz: float = 1000.0) -> int:
@@ -60,7 +98,7 @@ def write_synthetic_log(path: Path, duration_s: float, rate_hz: float = 1000.0) 
     recorder = Recorder(path, queue_size=12 * cycles + 10_000, overwrite=True)
     recorder.start(
         {"benchrig": {"rig_name": "synthetic", "simulated": "true"}},
-        [("plan.json", "application/json", json.dumps(_plan(lengths.as_dict())).encode())],
+        [("plan.json", "application/json", _plan(lengths))],
     )
     t0 = time.time_ns()
     dt = round(1e9 / rate_hz)

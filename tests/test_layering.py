@@ -64,3 +64,23 @@ def test_room_imports_only_what_it_may(path: Path):
 def test_every_room_is_covered():
     rooms = {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
     assert rooms - {"cli", "data"} <= set(ALLOWED)
+
+
+def _documented_rooms() -> dict[str, set[str]]:
+    """The rooms table of docs/architecture.md: room -> the rooms it may import."""
+    doc = (SRC.parents[1] / "docs" / "architecture.md").read_text(encoding="utf-8")
+    rows: dict[str, set[str]] = {}
+    for line in doc.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 3 or not cells[0].startswith("`benchrig."):
+            continue
+        room = cells[0].strip("`").removeprefix("benchrig.")
+        allowed = {part.strip().split(" ")[0] for part in cells[2].split(",")}
+        rows[room] = allowed - {"nothing"}
+    return rows
+
+
+def test_the_architecture_doc_allows_what_this_test_allows():
+    documented = _documented_rooms()
+    assert documented.pop("cli") == {"everything"}
+    assert documented == ALLOWED

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from benchrig.devices import MitCommand
-from benchrig.errors import DeviceError
+from benchrig.errors import DeviceError, RigError
 from benchrig.model import Calibration, foot_force, forward_kinematics, jacobian, preset
 from benchrig.sim import SimWorld, WorldParams
 
@@ -188,3 +188,22 @@ def test_lengths_cannot_change_while_clamped():
         w.set_lengths(N=0.2)
     w.release()
     assert w.set_lengths(N=0.2).N == 0.2
+
+
+def test_each_joint_has_its_own_firmware_torque_constant():
+    clock = FakeClock()
+    w = SimWorld("baseline", torque_constants={"A": 0.78, "D": 0.9}, clock=clock)
+    w.command("A", MitCommand(torque_nm=0.9))
+    w.command("D", MitCommand(torque_nm=0.9))
+    clock.tick(0.001)
+    assert w.reading("A").current_a == pytest.approx(0.9 / 0.78)
+    assert w.reading("D").current_a == pytest.approx(1.0)
+    assert w.reading("D").torque_nm == pytest.approx(0.9)
+
+
+def test_a_motor_the_twin_does_not_have_is_refused():
+    calibration = {"A": Calibration(0.0), "D": Calibration(0.0), "left.A": Calibration(0.0)}
+    with pytest.raises(RigError, match=r"motors A and D only, not left\.A"):
+        SimWorld("baseline", calibration=calibration)
+    with pytest.raises(RigError, match=r"motors A and D only, not left\.A"):
+        SimWorld("baseline", torque_constants={"A": 0.78, "left.A": 0.78})
