@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from benchrig.errors import ProtocolError, RigError
 from benchrig.protocol.rig_schema import Rig
@@ -20,6 +21,8 @@ from benchrig.protocol.schema import Protocol
 from benchrig.protocol.yaml_source import PathKey, YamlSource, load_yaml
 
 ModelT = TypeVar("ModelT", bound=BaseModel)
+#: Where pydantic found a problem: keys, indices and its own union tags and type markers.
+Loc = tuple[int | str, ...]
 
 #: The rig used when none is named: the built-in simulated bench.
 SIM_RIG_RESOURCE = "sim-rig.yaml"
@@ -101,7 +104,7 @@ def format_validation_errors(
     return [text for _, _, text in sorted(lines)]
 
 
-def _clean_loc(loc: tuple[Any, ...], source: YamlSource) -> PathKey:
+def _clean_loc(loc: Loc, source: YamlSource) -> PathKey:
     """The path as written in the YAML: pydantic's union tags and type markers dropped."""
     cleaned: list[str | int] = []
     for i, part in enumerate(loc):
@@ -113,7 +116,7 @@ def _clean_loc(loc: tuple[Any, ...], source: YamlSource) -> PathKey:
     return tuple(cleaned)
 
 
-def _is_marker(part: Any) -> bool:
+def _is_marker(part: str | int) -> bool:
     text = str(part)
     return any(ch in text for ch in "[](),") or text in {"float", "int", "str", "dict", "list"}
 
@@ -129,13 +132,13 @@ def _lower_first(text: str) -> str:
     return f"{text[0].lower()}{text[1:]}" if text else text
 
 
-def _extra_forbidden(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _extra_forbidden(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     allowed = _allowed_keys(root, loc[:-1])
     key = str(loc[-1]) if loc else "?"
     return f"unknown key {key!r}{_did_you_mean(key, allowed)}; allowed: {', '.join(allowed)}"
 
 
-def _union_tag_invalid(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _union_tag_invalid(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     ctx = item.get("ctx") or {}
     tag = str(ctx.get("tag"))
     expected = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",")]
@@ -143,7 +146,7 @@ def _union_tag_invalid(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -
     return f"unknown {what} {tag!r}{_did_you_mean(tag, expected)}; allowed: {', '.join(expected)}"
 
 
-def _union_tag_not_found(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _union_tag_not_found(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     ctx = item.get("ctx") or {}
     if ctx.get("discriminator") == "'kind'":
         return (
@@ -153,11 +156,11 @@ def _union_tag_not_found(item: Any, loc: tuple[Any, ...], root: type[BaseModel])
     return f"needs the key {ctx.get('discriminator')}"
 
 
-def _with_input(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _with_input(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     return f"{_lower_first(item['msg'])}, got {item.get('input')!r}"
 
 
-def _custom(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _custom(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     return str(item["msg"]).removeprefix("Value error, ").removeprefix("Assertion failed, ")
 
 
@@ -166,7 +169,7 @@ def _did_you_mean(word: str, choices: list[str]) -> str:
     return f" (did you mean {hint[0]!r}?)" if hint else ""
 
 
-_Wording = Callable[[Any, tuple[Any, ...], type[BaseModel]], str]
+_Wording = Callable[[ErrorDetails, Loc, type[BaseModel]], str]
 
 #: pydantic error type -> how it is said (the rest: pydantic's message, lower-cased).
 _WORDINGS: dict[str, _Wording] = {
@@ -186,13 +189,13 @@ _WORDINGS: dict[str, _Wording] = {
 }
 
 
-def _message(item: Any, loc: tuple[Any, ...], root: type[BaseModel]) -> str:
+def _message(item: ErrorDetails, loc: Loc, root: type[BaseModel]) -> str:
     """The problem in words; ``loc`` is pydantic's own (with union tags) to find allowed keys."""
     wording = _WORDINGS.get(item["type"])
     return wording(item, loc, root) if wording else _lower_first(item["msg"])
 
 
-def _allowed_keys(root: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
+def _allowed_keys(root: type[BaseModel], loc: Loc) -> list[str]:
     """Field names of the model found at ``loc`` (following lists, dicts and tagged unions)."""
     annotation: Any = root
     for part in loc:

@@ -128,14 +128,28 @@ def _read(path: Path) -> bytes:
         raise ProtocolError(f"{path}: cannot read: {err.strerror}") from err
 
 
-def _compose(raw: bytes, name: str) -> yaml.Node:
-    """The one YAML document of ``raw`` as nodes (positions kept)."""
+def _decode(raw: bytes, name: str) -> str:
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as err:
         raise ProtocolError(f"{name}: not UTF-8 text (byte {err.start})") from err
+
+
+def _compose(raw: bytes, name: str) -> yaml.Node:
+    """The one YAML document of ``raw`` as nodes (positions kept)."""
+    nodes = _documents(_decode(raw, name), name)
+    if len(nodes) > 1:
+        raise ProtocolError(f"{name}: holds {len(nodes)} YAML documents, expected one")
+    if not nodes or nodes[0] is None:
+        raise ProtocolError(f"{name}:1:1: the file is empty")
+    node: yaml.Node = nodes[0]
+    return node
+
+
+def _documents(text: str, name: str) -> list[yaml.Node | None]:
+    """Every YAML document of ``text`` as nodes; a syntax error with file, line and column."""
     try:
-        nodes = list(yaml.compose_all(text, Loader=yaml.SafeLoader))
+        return list(yaml.compose_all(text, Loader=yaml.SafeLoader))
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         where = f"{name}:{mark.line + 1}:{mark.column + 1}" if mark else name
@@ -143,12 +157,6 @@ def _compose(raw: bytes, name: str) -> yaml.Node:
         raise ProtocolError(f"{where}: YAML syntax error: {problem}") from err
     except yaml.YAMLError as err:
         raise ProtocolError(f"{name}: YAML error: {err}") from err
-    if len(nodes) > 1:
-        raise ProtocolError(f"{name}: holds {len(nodes)} YAML documents, expected one")
-    if not nodes or nodes[0] is None:
-        raise ProtocolError(f"{name}:1:1: the file is empty")
-    node: yaml.Node = nodes[0]
-    return node
 
 
 def load_yaml(path: Path, raw: bytes | None = None) -> YamlSource:

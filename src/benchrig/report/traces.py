@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from benchrig.plan import PlanStep
-from benchrig.report.gather import Tables, series, span
+from benchrig.report.gather import Span, Tables, series, span
 from benchrig.report.results import RepeatResult, RepeatTrace
 from benchrig.report.source import RunSource
 
@@ -42,6 +42,21 @@ def _commanded(frames: Mapping[str, pd.DataFrame | None], t0: int, t1: int) -> S
     return times, values
 
 
+def _trace_end(ran: Span, t0: int, log_end_ns: int | None) -> int:
+    """The repeat's last end event; for a repeat cut short, the end of the log."""
+    t1 = max(t0, ran.last_end_ns or t0)
+    if not ran.all_ended:
+        t1 = max(t1, log_end_ns or t1)
+    return t1
+
+
+def _scale(frame: pd.DataFrame | None, t0: int, t1: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every scale sample inside [t0, t1] (not thinned: each reading is a point)."""
+    if frame is None:
+        return np.empty(0, dtype=np.int64), np.empty(0)
+    return series(frame, "force_n", t0, t1, decimate=False)
+
+
 def repeat_trace(
     source: RunSource,
     tables: Tables,
@@ -55,16 +70,10 @@ def repeat_trace(
     t0 = ran.first_start_ns
     if t0 is None:
         return None
-    t1 = max(t0, ran.last_end_ns or t0)
-    if not ran.all_ended:
-        t1 = max(t1, source.end_ns or t1)
+    t1 = _trace_end(ran, t0, source.end_ns)
     motor_t, current = _currents(tables.motors, t0, t1)
     command_t, command = _commanded(tables.commands, t0, t1)
-    scale_t, scale_v = (
-        series(tables.scale, "force_n", t0, t1, decimate=False)
-        if tables.scale is not None
-        else (np.empty(0, dtype=np.int64), np.empty(0))
-    )
+    scale_t, scale_v = _scale(tables.scale, t0, t1)
     windows = result.windows
     kept_t = np.array([t for w in windows for t in w.sample_times_ns], dtype=np.int64)
     return RepeatTrace(

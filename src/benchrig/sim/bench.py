@@ -14,7 +14,7 @@ import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import can
 
@@ -91,18 +91,24 @@ class SimOperator:
             return self._said(prompt, self.scale.display_text())
         return self._said(prompt, "ok")
 
-    def perform(self, action: str, **params: Any) -> str:
+    def perform(self, action: str, **params: float | str) -> str:
         """Do a named action (``clamp``, ``release``, ``set_lengths``, ``read_scale``)."""
-        if action not in self.ACTIONS:
-            import difflib
+        match action:
+            case "clamp":
+                return self.clamp()
+            case "release":
+                return self.release()
+            case "set_lengths":
+                return self.set_lengths(**params)
+            case "read_scale":
+                return self.read_scale()
+        import difflib
 
-            hint = difflib.get_close_matches(action, self.ACTIONS, n=1)
-            tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-            raise InputError(
-                f"the simulated operator cannot {action!r}{tip}; actions: {', '.join(self.ACTIONS)}"
-            )
-        result: str = getattr(self, action)(**params)
-        return result
+        hint = difflib.get_close_matches(action, self.ACTIONS, n=1)
+        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise InputError(
+            f"the simulated operator cannot {action!r}{tip}; actions: {', '.join(self.ACTIONS)}"
+        )
 
 
 class SimulatedBench:
@@ -139,7 +145,7 @@ class SimulatedBench:
         self.can_channel = channel or f"benchrig-sim-{os.getpid()}-{next(_CHANNELS)}"
         self._closed = False
         self._started = False
-        self._closers: list[Any] = []
+        self._closers: list[_Closeable] = []
         self._recorder_bus: can.BusABC | None = None
         self._recorder: can.Notifier | None = None
         self.world = SimWorld(
@@ -148,6 +154,7 @@ class SimulatedBench:
         if instant and scale_params is None:
             scale_params = ScaleParams(settle_time_constant_s=0.0)
         try:
+            zero_pause_s = 0.0 if instant else legacy_zero_pause_s
             self.twins = {
                 joint: Ak60Twin(
                     self.world,
@@ -155,7 +162,7 @@ class SimulatedBench:
                     motor_id,
                     protocol=protocol,
                     ranges=ranges,
-                    zero_pause_s=0.0 if instant else legacy_zero_pause_s,
+                    zero_pause_s=zero_pause_s,
                 )
                 for joint, motor_id in self.motor_ids.items()
             }
@@ -323,6 +330,13 @@ class SimulatedBench:
         timer.name = "sim-fault-timer"
         timer.start()
         self._closers.append(_TimerCloser(timer))
+
+
+class _Closeable(Protocol):
+    """What the bench closes when it closes: twins, the node, fault timers."""
+
+    def close(self) -> None:
+        """Stop and release (safe to call twice)."""
 
 
 class _TimerCloser:
