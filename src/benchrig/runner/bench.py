@@ -163,10 +163,7 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
         bus = TappedBus(raw)
         closers.append(bus.shutdown)
         bus.add_tx_listener(lambda msg: sink.write_can(msg, "tx", bus_name))
-        calibration = {
-            name: Calibration(m.calibration.offset, m.calibration.direction)
-            for name, m in rig.motors.items()
-        }
+        calibration = {name: m.calibration for name, m in rig.motor_models().items()}
         motors: dict[str, Ak60Motor] = {}
         for name, spec in rig.motors.items():
             cal = calibration[name]
