@@ -22,9 +22,19 @@ from benchrig.model import LINK_NAMES, LinkLengths
 from benchrig.record import schemas
 from benchrig.viz import paths, style
 from benchrig.viz.columns import Columns, FloatArray, IntArray
-from benchrig.viz.context import LEG_MOTORS, RunContext, StepTarget
-from benchrig.viz.leg import LegDrawing, draw_leg, link_strips_style, workspace_layer
+from benchrig.viz.context import LEG_MOTORS, RunContext
+from benchrig.viz.events import (
+    PromptFields,
+    ProtocolRows,
+    StepFields,
+    ended_text,
+    error_text,
+    merged_events,
+    started_text,
+)
+from benchrig.viz.leg import LegDrawing, draw_leg, workspace_layer
 from benchrig.viz.send import send_row, send_scalars, send_states, send_texts, time_column
+from benchrig.viz.static import log_static_styles
 
 #: Command kinds that are mode frames, not MIT torque commands (no torque series point).
 MODE_FRAMES = frozenset({"enable", "disable", "zero"})
@@ -144,11 +154,7 @@ class Translator:
 
     def log_static(self, rec: rr.RecordingStream) -> None:
         """Colours, names, sizes and the leg's y-flip: logged once, before any batch."""
-        _static_leg(rec)
-        _static_overlays(rec)
-        for motor in self.context.motors:
-            _static_motor(rec, motor)
-        _static_scale_and_stage(rec)
+        log_static_styles(rec, self.context.motors, STAGE_AXES)
 
     # ------------------------------------------------------------------ batches
 
@@ -334,7 +340,7 @@ class Translator:
         changed = np.flatnonzero(codes != previous).tolist()
         names = columns.text("error_name") if changed else []
         for row in changed:
-            level, text = _error_text(motor, int(codes[row]), names[row])
+            level, text = error_text(motor, int(codes[row]), names[row])
             texts.add(paths.LOG_EVENTS, int(times[row]), level, text)
         self._carry.motor_error[motor] = int(codes[-1])
 
@@ -431,12 +437,12 @@ class Translator:
     ) -> None:
         """Step and prompt events in time order: state lanes, log lines, foot targets and
         stances, and the force arrows cleared where the foot moves or is let go."""
-        events = _merged_events(steps, prompts)
+        events = merged_events(steps, prompts)
         if not events:
             return
-        rows = _ProtocolRows()
-        step = _StepFields(steps) if steps is not None else None
-        prompt = _PromptFields(prompts) if prompts is not None else None
+        rows = ProtocolRows()
+        step = StepFields(steps) if steps is not None else None
+        prompt = PromptFields(prompts) if prompts is not None else None
         for time_ns, source, row in events:
             if source == 1 and prompt is not None:
                 self._prompt_event(prompt, row, time_ns, rows, texts)
@@ -445,7 +451,7 @@ class Translator:
         self.rows_sent += rows.send(rec)
 
     def _prompt_event(
-        self, prompt: _PromptFields, row: int, time_ns: int, rows: _ProtocolRows, texts: _Texts
+        self, prompt: PromptFields, row: int, time_ns: int, rows: ProtocolRows, texts: _Texts
     ) -> None:
         # The message is written once answered: the wait ran from the step's start.
         question, answer = prompt.text[row] or "", prompt.answer[row] or ""
@@ -456,7 +462,7 @@ class Translator:
         texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
 
     def _step_event(
-        self, step: _StepFields, row: int, time_ns: int, rows: _ProtocolRows, texts: _Texts
+        self, step: StepFields, row: int, time_ns: int, rows: ProtocolRows, texts: _Texts
     ) -> None:
         index = step.index[row]
         kind, label = step.kind[row] or "step", step.label[row] or ""
@@ -478,7 +484,7 @@ class Translator:
         what: str,
         repeat: float,
         time_ns: int,
-        rows: _ProtocolRows,
+        rows: ProtocolRows,
         texts: _Texts,
     ) -> None:
         self._carry.wait_from_ns = time_ns
@@ -514,244 +520,8 @@ class Translator:
         )
         for row, time_ns in enumerate(columns.times_ns.tolist()):
             if event[row] == "started":
-                text = _started_text(protocol[row], rig[row], simulated[row])
+                text = started_text(protocol[row], rig[row], simulated[row])
                 texts.add(paths.LOG_RUN, time_ns, "INFO", text)
             else:
-                level, text = _ended_text(outcome[row], reason[row])
+                level, text = ended_text(outcome[row], reason[row])
                 texts.add(paths.LOG_RUN, time_ns, level, text)
-
-
-def _merged_events(steps: Columns | None, prompts: Columns | None) -> list[tuple[int, int, int]]:
-    """(time, 0 step | 1 prompt, row) of both topics, in time order (steps first at a tie)."""
-    events: list[tuple[int, int, int]] = []
-    if steps is not None:
-        events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
-    if prompts is not None:
-        events += [(t, 1, row) for row, t in enumerate(prompts.times_ns.tolist())]
-    return sorted(events)
-
-
-def _error_text(motor: str, code: int, name: str | None) -> tuple[str, str]:
-    """The log level and line of a motor's error code changing to ``code`` (0: cleared)."""
-    if code:
-        return "WARN", f"motor {motor}: error {name or '?'} (code {code})"
-    return "INFO", f"motor {motor}: error cleared"
-
-
-def _started_text(protocol: str | None, rig: str | None, simulated: bool | None) -> str:
-    where = "simulated rig" if simulated else "rig"
-    return f"run started: {protocol or '?'} on {where} {rig or '?'}"
-
-
-def _ended_text(outcome: str | None, reason: str | None) -> tuple[str, str]:
-    """The log level and line of a run's end."""
-    level = {"completed": "INFO", "interrupted": "WARN"}.get(outcome or "", "ERROR")
-    return level, f"run {outcome or 'ended'}: {reason or ''}".rstrip(": ")
-
-
-@dataclass
-class _ProtocolRows:
-    """What the protocol events of one batch send: state lanes, foot targets (None: cleared,
-    with the stance), stances, and the times the force arrows are cleared."""
-
-    lanes: dict[str, tuple[list[int], list[str]]] = field(
-        default_factory=lambda: {
-            paths.STEP_LANE: ([], []),
-            paths.REPEAT_LANE: ([], []),
-            paths.PROMPT_LANE: ([], []),
-        }
-    )
-    targets: list[tuple[int, tuple[float, float] | None]] = field(default_factory=list)
-    stances: list[tuple[int, tuple[float, float], tuple[float, float]]] = field(
-        default_factory=list
-    )
-    clear_forces: list[int] = field(default_factory=list)
-
-    def target(self, time_ns: int, target: StepTarget) -> None:
-        """A step's foot target (and its stance, for a walk) from ``time_ns`` on."""
-        self.targets.append((time_ns, target.foot_m))
-        if target.stance_end_m is not None:
-            self.stances.append((time_ns, target.foot_m, target.stance_end_m))
-
-    def lane(self, entity: str, time_ns: int, state: str) -> None:
-        """A state of a lane from ``time_ns`` on ("" ends it)."""
-        self.lanes[entity][0].append(time_ns)
-        self.lanes[entity][1].append(state)
-
-    def send(self, rec: rr.RecordingStream) -> int:
-        """Send everything; returns the lane rows sent."""
-        sent = sum(send_states(rec, entity, t, v) for entity, (t, v) in self.lanes.items())
-        self._send_targets(rec)
-        for time_ns, start, end in self.stances:
-            send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([[start, end]]))
-        self._send_clears(rec)
-        return sent
-
-    def _send_targets(self, rec: rr.RecordingStream) -> None:
-        """A target, or an empty row that clears it (and the stance)."""
-        if not self.targets:
-            return
-        rec.send_columns(
-            paths.FOOT_TARGET,
-            indexes=[time_column([t for t, _ in self.targets])],
-            columns=rr.Points2D.columns(
-                positions=np.array([p for _, p in self.targets if p is not None]).reshape(-1, 2)
-            ).partition([0 if p is None else 1 for _, p in self.targets]),
-        )
-        for time_ns, point in self.targets:
-            if point is None:
-                send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([]))
-
-    def _send_clears(self, rec: rr.RecordingStream) -> None:
-        if not self.clear_forces:
-            return
-        empty = np.empty((0, 2))
-        for entity in (paths.FORCE_PREDICTED, paths.FORCE_MEASURED):
-            rec.send_columns(
-                entity,
-                indexes=[time_column(self.clear_forces)],
-                columns=rr.Arrows2D.columns(vectors=empty).partition([0] * len(self.clear_forces)),
-            )
-
-
-def _static_leg(rec: rr.RecordingStream) -> None:
-    """The leg's links, joints and feet."""
-    ui = rr.components.Radius.ui_points
-    rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-    rec.log(paths.LEG_LINKS, link_strips_style(), static=True)
-    rec.log(
-        paths.LEG_JOINTS,
-        rr.Points2D.from_fields(
-            colors=[style.JOINT_RGB],
-            labels=list(style.JOINT_ORDER),
-            show_labels=False,
-            radii=ui(style.JOINT_RADIUS_UI),
-            draw_order=style.DRAW_JOINTS,
-        ),
-        static=True,
-    )
-    for entity, colour, label in (
-        (paths.FOOT_MEASURED, style.FOOT_MEASURED_RGB, "foot (measured)"),
-        (paths.FOOT_TARGET, style.FOOT_TARGET_RGB, "foot target"),
-    ):
-        rec.log(
-            entity,
-            rr.Points2D.from_fields(
-                colors=[colour],
-                labels=[label],
-                show_labels=False,
-                radii=ui(style.FOOT_RADIUS_UI),
-                draw_order=style.DRAW_FOOT,
-            ),
-            static=True,
-        )
-
-
-def _static_overlays(rec: rr.RecordingStream) -> None:
-    """The force arrows, the workspace outline and the stance."""
-    ui = rr.components.Radius.ui_points
-    for entity, colour in (
-        (paths.FORCE_PREDICTED, style.FORCE_PREDICTED_RGB),
-        (paths.FORCE_MEASURED, style.FORCE_MEASURED_RGB),
-    ):
-        rec.log(
-            entity,
-            rr.Arrows2D.from_fields(
-                colors=[colour], radii=ui(style.ARROW_RADIUS_UI), draw_order=style.DRAW_FORCES
-            ),
-            static=True,
-        )
-    rec.log(
-        paths.WORKSPACE_OUTLINE,
-        rr.LineStrips2D.from_fields(
-            colors=[style.OUTLINE_RGB],
-            radii=ui(style.OUTLINE_WIDTH_UI / 2),
-            draw_order=style.DRAW_OUTLINE,
-        ),
-        static=True,
-    )
-    rec.log(
-        paths.STANCE,
-        rr.LineStrips2D.from_fields(
-            colors=[style.STANCE_RGB],
-            radii=ui(style.OUTLINE_WIDTH_UI),
-            draw_order=style.DRAW_STANCE,
-        ),
-        static=True,
-    )
-
-
-def _static_motor(rec: rr.RecordingStream, motor: str) -> None:
-    """A motor's current, torque and joint-angle series, commanded and reported, and its
-    temperature."""
-    commanded, reported = style.MOTOR_RGB.get(motor, style.DEFAULT_MOTOR_RGB)
-    for quantity, unit in (("current", "A"), ("torque", "N·m"), ("joint_angle", "rad")):
-        for which, colour, width in (("commanded", commanded, 1.5), ("reported", reported, 2.0)):
-            rec.log(
-                paths.motor(motor, f"{quantity}/{which}"),
-                rr.SeriesLines(
-                    colors=[colour], widths=[width], names=[f"{motor} {which} ({unit})"]
-                ),
-                static=True,
-            )
-    rec.log(
-        paths.motor(motor, "temperature"),
-        rr.SeriesLines(colors=[reported], widths=[2.0], names=[f"{motor} (°C)"]),
-        static=True,
-    )
-
-
-def _static_scale_and_stage(rec: rr.RecordingStream) -> None:
-    """The scale's measured and predicted points (readings of a display: not a line across
-    the pauses) and the stage axes' series."""
-    rec.log(
-        paths.SCALE_MEASURED,
-        rr.SeriesPoints(
-            colors=[style.SCALE_MEASURED_RGB],
-            markers=["circle"],
-            marker_sizes=[3.0],
-            names=["scale, measured (N)"],
-        ),
-        static=True,
-    )
-    rec.log(
-        paths.SCALE_PREDICTED,
-        rr.SeriesPoints(
-            colors=[style.SCALE_PREDICTED_RGB],
-            markers=["diamond"],
-            marker_sizes=[5.0],
-            names=["scale, predicted (N)"],
-        ),
-        static=True,
-    )
-    for axis in STAGE_AXES:
-        colour = style.STAGE_RGB.get(axis, style.OUTLINE_RGB)
-        for which, width in (("position", 2.0), ("target", 1.0)):
-            rec.log(
-                paths.stage(axis, which),
-                rr.SeriesLines(colors=[colour], widths=[width], names=[f"{axis} {which} (mm)"]),
-                static=True,
-            )
-
-
-class _StepFields:
-    """The fields of ``/protocol/step`` used above, read once per batch."""
-
-    def __init__(self, columns: Columns) -> None:
-        self.event = columns.text("event")
-        index = columns.num("index")
-        self.index: list[int | None] = [int(v) if math.isfinite(v) else None for v in index]
-        self.kind = columns.text("kind")
-        self.label = columns.text("label")
-        self.repeat = columns.num("repeat").tolist()
-        self.ok = columns.flag("ok")
-        self.detail = columns.text("detail")
-
-
-class _PromptFields:
-    """The fields of ``/protocol/prompt`` used above."""
-
-    def __init__(self, columns: Columns) -> None:
-        self.text = columns.text("text")
-        self.answer = columns.text("answer")
-        self.answered_by = columns.text("answered_by")
