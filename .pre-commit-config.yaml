@@ -1,6 +1,7 @@
 # The checks .ci/run makes before the tests, run on every commit from the dev environment of
 # the README (`python3 -m venv .venv && .venv/bin/pip install -e '.[dev]'`), so the versions
 # are the project's own: `.venv/bin/pre-commit install` once, then commit as usual.
+minimum_pre_commit_version: "4.4.0"  # `language: unsupported` (formerly `system`)
 repos:
   - repo: local
     hooks:
