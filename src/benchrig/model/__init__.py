@@ -6,6 +6,7 @@ nothing of benchrig but ``benchrig.errors``.
 """
 
 from benchrig.errors import GeometryError, UnreachablePose
+from benchrig.model.calibration import Calibration, MotorModel
 from benchrig.model.jacobian import (
     condition_number,
     determinant,
@@ -75,6 +76,7 @@ __all__ = [
     "PRESETS",
     "PRESET_ORDER",
     "WORKING_MODES",
+    "Calibration",
     "ConfigurationState",
     "GeometryError",
     "JointForce",
@@ -82,6 +84,7 @@ __all__ = [
     "LinkLengths",
     "MaxForce",
     "Measured",
+    "MotorModel",
     "MotorReading",
     "PredictionUncertainties",
     "Propagated",

@@ -23,8 +23,18 @@ from benchrig.record import schemas
 from benchrig.viz import paths, style
 from benchrig.viz.columns import Columns, FloatArray, IntArray
 from benchrig.viz.context import LEG_MOTORS, RunContext
-from benchrig.viz.leg import LegDrawing, draw_leg, link_strips_style, workspace_layer
+from benchrig.viz.events import (
+    PromptFields,
+    ProtocolRows,
+    StepFields,
+    ended_text,
+    error_text,
+    merged_events,
+    started_text,
+)
+from benchrig.viz.leg import LegDrawing, draw_leg, workspace_layer
 from benchrig.viz.send import send_row, send_scalars, send_states, send_texts, time_column
+from benchrig.viz.static import log_static_styles
 
 #: Command kinds that are mode frames, not MIT torque commands (no torque series point).
 MODE_FRAMES = frozenset({"enable", "disable", "zero"})
@@ -144,153 +154,43 @@ class Translator:
 
     def log_static(self, rec: rr.RecordingStream) -> None:
         """Colours, names, sizes and the leg's y-flip: logged once, before any batch."""
-        ui = rr.components.Radius.ui_points
-        rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-        rec.log(
-            paths.LEG_LINKS,
-            link_strips_style(),
-            static=True,
-        )
-        rec.log(
-            paths.LEG_JOINTS,
-            rr.Points2D.from_fields(
-                colors=[style.JOINT_RGB],
-                labels=list(style.JOINT_ORDER),
-                show_labels=False,
-                radii=ui(style.JOINT_RADIUS_UI),
-                draw_order=style.DRAW_JOINTS,
-            ),
-            static=True,
-        )
-        for entity, colour, label in (
-            (paths.FOOT_MEASURED, style.FOOT_MEASURED_RGB, "foot (measured)"),
-            (paths.FOOT_TARGET, style.FOOT_TARGET_RGB, "foot target"),
-        ):
-            rec.log(
-                entity,
-                rr.Points2D.from_fields(
-                    colors=[colour],
-                    labels=[label],
-                    show_labels=False,
-                    radii=ui(style.FOOT_RADIUS_UI),
-                    draw_order=style.DRAW_FOOT,
-                ),
-                static=True,
-            )
-        for entity, colour in (
-            (paths.FORCE_PREDICTED, style.FORCE_PREDICTED_RGB),
-            (paths.FORCE_MEASURED, style.FORCE_MEASURED_RGB),
-        ):
-            rec.log(
-                entity,
-                rr.Arrows2D.from_fields(
-                    colors=[colour], radii=ui(style.ARROW_RADIUS_UI), draw_order=style.DRAW_FORCES
-                ),
-                static=True,
-            )
-        rec.log(
-            paths.WORKSPACE_OUTLINE,
-            rr.LineStrips2D.from_fields(
-                colors=[style.OUTLINE_RGB],
-                radii=ui(style.OUTLINE_WIDTH_UI / 2),
-                draw_order=style.DRAW_OUTLINE,
-            ),
-            static=True,
-        )
-        rec.log(
-            paths.STANCE,
-            rr.LineStrips2D.from_fields(
-                colors=[style.STANCE_RGB],
-                radii=ui(style.OUTLINE_WIDTH_UI),
-                draw_order=style.DRAW_STANCE,
-            ),
-            static=True,
-        )
-        for motor in self.context.motors:
-            commanded, reported = style.MOTOR_RGB.get(motor, style.DEFAULT_MOTOR_RGB)
-            for quantity, unit in (("current", "A"), ("torque", "N·m"), ("joint_angle", "rad")):
-                for which, colour, width in (
-                    ("commanded", commanded, 1.5),
-                    ("reported", reported, 2.0),
-                ):
-                    rec.log(
-                        paths.motor(motor, f"{quantity}/{which}"),
-                        rr.SeriesLines(
-                            colors=[colour], widths=[width], names=[f"{motor} {which} ({unit})"]
-                        ),
-                        static=True,
-                    )
-            rec.log(
-                paths.motor(motor, "temperature"),
-                rr.SeriesLines(colors=[reported], widths=[2.0], names=[f"{motor} (°C)"]),
-                static=True,
-            )
-        rec.log(  # readings of a display: points, not a line across the pauses
-            paths.SCALE_MEASURED,
-            rr.SeriesPoints(
-                colors=[style.SCALE_MEASURED_RGB],
-                markers=["circle"],
-                marker_sizes=[3.0],
-                names=["scale, measured (N)"],
-            ),
-            static=True,
-        )
-        rec.log(
-            paths.SCALE_PREDICTED,
-            rr.SeriesPoints(
-                colors=[style.SCALE_PREDICTED_RGB],
-                markers=["diamond"],
-                marker_sizes=[5.0],
-                names=["scale, predicted (N)"],
-            ),
-            static=True,
-        )
-        for axis in STAGE_AXES:
-            colour = style.STAGE_RGB.get(axis, style.OUTLINE_RGB)
-            for which, width in (("position", 2.0), ("target", 1.0)):
-                rec.log(
-                    paths.stage(axis, which),
-                    rr.SeriesLines(colors=[colour], widths=[width], names=[f"{axis} {which} (mm)"]),
-                    static=True,
-                )
+        log_static_styles(rec, self.context.motors, STAGE_AXES)
 
     # ------------------------------------------------------------------ batches
 
     def feed(self, rec: rr.RecordingStream, batch: Mapping[str, Columns]) -> None:
         """Translate one batch (messages of each topic in log-time order) and send it."""
         texts = _Texts()
-        geometry = batch.get(schemas.PROTOCOL_GEOMETRY)
-        if geometry is not None and len(geometry):
+        present = {topic: columns for topic, columns in batch.items() if len(columns)}
+        if (geometry := present.get(schemas.PROTOCOL_GEOMETRY)) is not None:
             self._geometry(rec, geometry, texts)
         joints = _Joints(batch, self._carry.joint)
         self._leg(rec, joints)
-        for topic, columns in batch.items():
-            if not len(columns):
-                continue
-            parts = topic.strip("/").split("/")
-            if len(parts) == 3 and parts[0] == "motor" and parts[2] == "state":
-                self._motor_state(rec, parts[1], columns, texts)
-            elif len(parts) == 3 and parts[0] == "motor" and parts[2] == "command":
-                self._motor_command(rec, parts[1], columns)
-            elif len(parts) == 3 and parts[0] == "stage" and parts[2] == "position":
-                self._stage(rec, parts[1], columns)
-        scale = batch.get(schemas.SCALE_SAMPLE)
-        if scale is not None and len(scale):
+        for topic, columns in present.items():
+            self._device(rec, topic, columns, texts)
+        if (scale := present.get(schemas.SCALE_SAMPLE)) is not None:
             self._scale(rec, scale, joints)
-        prediction = batch.get(schemas.MODEL_PREDICTION)
-        if prediction is not None and len(prediction):
+        if (prediction := present.get(schemas.MODEL_PREDICTION)) is not None:
             self._prediction(rec, prediction)
         self._protocol(
             rec, batch.get(schemas.PROTOCOL_STEP), batch.get(schemas.PROTOCOL_PROMPT), texts
         )
-        events = batch.get(schemas.RUN_EVENT)
-        if events is not None and len(events):
+        if (events := present.get(schemas.RUN_EVENT)) is not None:
             self._events(events, texts)
-        lifecycle = batch.get(schemas.RUN_LIFECYCLE)
-        if lifecycle is not None and len(lifecycle):
+        if (lifecycle := present.get(schemas.RUN_LIFECYCLE)) is not None:
             self._lifecycle(lifecycle, texts)
         texts.send(rec)
         self._carry.joint = joints.last()
+
+    def _device(self, rec: rr.RecordingStream, topic: str, columns: Columns, texts: _Texts) -> None:
+        """A motor's states or commands, or a stage axis's positions."""
+        match topic.strip("/").split("/"):
+            case ["motor", motor, "state"]:
+                self._motor_state(rec, motor, columns, texts)
+            case ["motor", motor, "command"]:
+                self._motor_command(rec, motor, columns)
+            case ["stage", axis, "position"]:
+                self._stage(rec, axis, columns)
 
     def _scalars(
         self, rec: rr.RecordingStream, entity: str, times: IntArray, values: FloatArray
@@ -437,17 +337,11 @@ class Translator:
         previous = np.empty_like(codes)
         previous[0] = self._carry.motor_error.get(motor, 0)
         previous[1:] = codes[:-1]
-        changed = np.flatnonzero(codes != previous)
-        if len(changed):
-            names = columns.text("error_name")
-            for row in changed.tolist():
-                code = int(codes[row])
-                text = (
-                    f"motor {motor}: error {names[row] or '?'} (code {code})"
-                    if code
-                    else f"motor {motor}: error cleared"
-                )
-                texts.add(paths.LOG_EVENTS, int(times[row]), "WARN" if code else "INFO", text)
+        changed = np.flatnonzero(codes != previous).tolist()
+        names = columns.text("error_name") if changed else []
+        for row in changed:
+            level, text = error_text(motor, int(codes[row]), names[row])
+            texts.add(paths.LOG_EVENTS, int(times[row]), level, text)
         self._carry.motor_error[motor] = int(codes[-1])
 
     def _motor_command(self, rec: rr.RecordingStream, motor: str, columns: Columns) -> None:
@@ -541,93 +435,71 @@ class Translator:
         prompts: Columns | None,
         texts: _Texts,
     ) -> None:
-        events: list[tuple[int, int, int]] = []  # (time, 0 step | 1 prompt, row)
-        if steps is not None:
-            events += [(t, 0, row) for row, t in enumerate(steps.times_ns.tolist())]
-        if prompts is not None:
-            events += [(t, 1, row) for row, t in enumerate(prompts.times_ns.tolist())]
+        """Step and prompt events in time order: state lanes, log lines, foot targets and
+        stances, and the force arrows cleared where the foot moves or is let go."""
+        events = merged_events(steps, prompts)
         if not events:
             return
-        events.sort()
-        lanes: dict[str, tuple[list[int], list[str]]] = {
-            paths.STEP_LANE: ([], []),
-            paths.REPEAT_LANE: ([], []),
-            paths.PROMPT_LANE: ([], []),
-        }
-        targets: list[tuple[int, tuple[float, float] | None]] = []
-        stances: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
-        clear_forces: list[int] = []
-
-        def lane(entity: str, time_ns: int, state: str) -> None:
-            lanes[entity][0].append(time_ns)
-            lanes[entity][1].append(state)
-
-        step = _StepFields(steps) if steps is not None else None
-        prompt = _PromptFields(prompts) if prompts is not None else None
+        rows = ProtocolRows()
+        step = StepFields(steps) if steps is not None else None
+        prompt = PromptFields(prompts) if prompts is not None else None
         for time_ns, source, row in events:
             if source == 1 and prompt is not None:
-                # The message is written once answered: the wait ran from the step's start.
-                question, answer = prompt.text[row] or "", prompt.answer[row] or ""
-                lane(paths.PROMPT_LANE, self._carry.wait_from_ns or time_ns, question or "prompt")
-                lane(paths.PROMPT_LANE, time_ns, "")
-                self._carry.wait_from_ns = time_ns
-                by = prompt.answered_by[row] or "operator"
-                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
-                continue
-            if step is None:
-                continue
-            index = step.index[row]
-            kind, label = step.kind[row] or "step", step.label[row] or ""
-            what = f"{kind}: {label}" if label else kind
-            if step.event[row] == "start":
-                self._carry.wait_from_ns = time_ns
-                if kind in CLEAR_FORCES_AT:
-                    clear_forces.append(time_ns)
-                if kind in CLEAR_TARGET_AT:
-                    targets.append((time_ns, None))
-                lane(paths.STEP_LANE, time_ns, what)
-                repeat = step.repeat[row]
-                state = f"repeat {int(repeat) + 1}" if math.isfinite(repeat) else ""
-                if state != self._carry.repeat:
-                    lane(paths.REPEAT_LANE, time_ns, state)
-                    self._carry.repeat = state
-                texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
-                target = self.context.targets.get(index) if index is not None else None
-                if target is not None:
-                    targets.append((time_ns, target.foot_m))
-                    if target.stance_end_m is not None:
-                        stances.append((time_ns, target.foot_m, target.stance_end_m))
-            elif step.ok[row] is False:
-                lane(paths.STEP_LANE, time_ns, f"FAILED {what}")
-                detail = step.detail[row] or ""
-                texts.add(paths.LOG_PROTOCOL, time_ns, "ERROR", f"x step {index} failed: {detail}")
-            else:
-                lane(paths.STEP_LANE, time_ns, "")
-                detail = step.detail[row] or ""
-                texts.add(paths.LOG_PROTOCOL, time_ns, "DEBUG", f"  step {index} done: {detail}")
-        for entity, (times, states) in lanes.items():
-            self.rows_sent += send_states(rec, entity, times, states)
-        if targets:  # a target, or an empty row that clears it (and the stance)
-            rec.send_columns(
-                paths.FOOT_TARGET,
-                indexes=[time_column([t for t, _ in targets])],
-                columns=rr.Points2D.columns(
-                    positions=np.array([p for _, p in targets if p is not None]).reshape(-1, 2)
-                ).partition([0 if p is None else 1 for _, p in targets]),
-            )
-            for time_ns, point in targets:
-                if point is None:
-                    send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([]))
-        for time_ns, start, end in stances:
-            send_row(rec, paths.STANCE, time_ns, rr.LineStrips2D([[start, end]]))
-        if clear_forces:
-            empty = np.empty((0, 2))
-            for entity in (paths.FORCE_PREDICTED, paths.FORCE_MEASURED):
-                rec.send_columns(
-                    entity,
-                    indexes=[time_column(clear_forces)],
-                    columns=rr.Arrows2D.columns(vectors=empty).partition([0] * len(clear_forces)),
-                )
+                self._prompt_event(prompt, row, time_ns, rows, texts)
+            elif source == 0 and step is not None:
+                self._step_event(step, row, time_ns, rows, texts)
+        self.rows_sent += rows.send(rec)
+
+    def _prompt_event(
+        self, prompt: PromptFields, row: int, time_ns: int, rows: ProtocolRows, texts: _Texts
+    ) -> None:
+        # The message is written once answered: the wait ran from the step's start.
+        question, answer = prompt.text[row] or "", prompt.answer[row] or ""
+        rows.lane(paths.PROMPT_LANE, self._carry.wait_from_ns or time_ns, question or "prompt")
+        rows.lane(paths.PROMPT_LANE, time_ns, "")
+        self._carry.wait_from_ns = time_ns
+        by = prompt.answered_by[row] or "operator"
+        texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"? {question} -> {answer} ({by})")
+
+    def _step_event(
+        self, step: StepFields, row: int, time_ns: int, rows: ProtocolRows, texts: _Texts
+    ) -> None:
+        index = step.index[row]
+        kind, label = step.kind[row] or "step", step.label[row] or ""
+        what = f"{kind}: {label}" if label else kind
+        detail = step.detail[row] or ""
+        if step.event[row] == "start":
+            self._step_start(index, kind, what, step.repeat[row], time_ns, rows, texts)
+        elif step.ok[row] is False:
+            rows.lane(paths.STEP_LANE, time_ns, f"FAILED {what}")
+            texts.add(paths.LOG_PROTOCOL, time_ns, "ERROR", f"x step {index} failed: {detail}")
+        else:
+            rows.lane(paths.STEP_LANE, time_ns, "")
+            texts.add(paths.LOG_PROTOCOL, time_ns, "DEBUG", f"  step {index} done: {detail}")
+
+    def _step_start(
+        self,
+        index: int | None,
+        kind: str,
+        what: str,
+        repeat: float,
+        time_ns: int,
+        rows: ProtocolRows,
+        texts: _Texts,
+    ) -> None:
+        self._carry.wait_from_ns = time_ns
+        if kind in CLEAR_FORCES_AT:
+            rows.clear_forces.append(time_ns)
+        if kind in CLEAR_TARGET_AT:
+            rows.targets.append((time_ns, None))
+        rows.lane(paths.STEP_LANE, time_ns, what)
+        state = f"repeat {int(repeat) + 1}" if math.isfinite(repeat) else ""
+        if state != self._carry.repeat:
+            rows.lane(paths.REPEAT_LANE, time_ns, state)
+            self._carry.repeat = state
+        texts.add(paths.LOG_PROTOCOL, time_ns, "INFO", f"> step {index} {what}")
+        if index is not None and (target := self.context.targets.get(index)) is not None:
+            rows.target(time_ns, target)
 
     def _events(self, columns: Columns, texts: _Texts) -> None:
         levels, sources, messages = (
@@ -648,35 +520,8 @@ class Translator:
         )
         for row, time_ns in enumerate(columns.times_ns.tolist()):
             if event[row] == "started":
-                where = "simulated rig" if simulated[row] else "rig"
-                text = f"run started: {protocol[row] or '?'} on {where} {rig[row] or '?'}"
+                text = started_text(protocol[row], rig[row], simulated[row])
                 texts.add(paths.LOG_RUN, time_ns, "INFO", text)
             else:
-                level = {"completed": "INFO", "interrupted": "WARN"}.get(
-                    outcome[row] or "", "ERROR"
-                )
-                text = f"run {outcome[row] or 'ended'}: {reason[row] or ''}".rstrip(": ")
+                level, text = ended_text(outcome[row], reason[row])
                 texts.add(paths.LOG_RUN, time_ns, level, text)
-
-
-class _StepFields:
-    """The fields of ``/protocol/step`` used above, read once per batch."""
-
-    def __init__(self, columns: Columns) -> None:
-        self.event = columns.text("event")
-        index = columns.num("index")
-        self.index: list[int | None] = [int(v) if math.isfinite(v) else None for v in index]
-        self.kind = columns.text("kind")
-        self.label = columns.text("label")
-        self.repeat = columns.num("repeat").tolist()
-        self.ok = columns.flag("ok")
-        self.detail = columns.text("detail")
-
-
-class _PromptFields:
-    """The fields of ``/protocol/prompt`` used above."""
-
-    def __init__(self, columns: Columns) -> None:
-        self.text = columns.text("text")
-        self.answer = columns.text("answer")
-        self.answered_by = columns.text("answered_by")
