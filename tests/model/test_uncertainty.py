@@ -113,7 +113,9 @@ def test_linear_and_monte_carlo_agree_within_10_percent(states, knife_edge_state
     mc = propagate_all(chosen, method="monte-carlo", draws=DRAWS)
     for state in chosen:
         assert mc[state.name].u_n == pytest.approx(lin[state.name].u_n, rel=0.10)
-        lo, hi = mc[state.name].interval
+        interval = mc[state.name].interval
+        assert interval is not None
+        lo, hi = interval
         assert lo < lin[state.name].value_n < hi
     if which == "stance":
         rl = ratio_uncertainties(chosen, "baseline")
