@@ -220,7 +220,7 @@ def test_legacy_six_byte_reply_and_its_error_names():
         ("mit-v3", 0x801, True, "00 00 00 7F FF 7F F7 FF", "command", 1),
         ("mit-v3", 0x2902, True, "00 00 00 00 00 00 19 00", "reply", 2),
         ("mit-v3", 0x503, True, "01", "origin", 3),
-        ("mit-v3", 0x103, True, "00 00 0F A0", "unknown", 3),  # servo current mode
+        ("mit-v3", 0x103, True, "00 00 0F A0", "servo", 3),  # servo current mode, 4 A
         ("mit-v3", 0x001, False, "00 00 00 7F FF 7F F7 FF", "unknown", None),
         ("mit-legacy", 0x001, False, "FF FF FF FF FF FF FF FC", "enter", 1),
         ("mit-legacy", 0x002, False, "FF FF FF FF FF FF FF FD", "exit", 2),

@@ -6,6 +6,7 @@ import time
 
 import can
 import pytest
+from twinkit import settled, wait_until
 
 from benchrig.devices import (
     Ak60Motor,
@@ -17,55 +18,11 @@ from benchrig.devices import (
 from benchrig.errors import DeviceError, DeviceTimeout, LimitError, RigError
 from benchrig.sim import SimulatedBench
 
-PROTOCOLS = ("mit-v3", "mit-legacy")
-
-
-@pytest.fixture(autouse=True)
-def _close_leftover_dispatchers():
-    """A failing test may leave motors open: stop their Notifiers so the leak guard stays quiet
-    about the consequence and reports the cause."""
-    yield
-    for dispatcher in list(CanDispatcher._registry.values()):
-        dispatcher.close()
-    CanDispatcher._registry.clear()
-
-
-@pytest.fixture(params=PROTOCOLS)
-def protocol(request):
-    return request.param
-
-
-@pytest.fixture
-def bench(protocol):
-    with SimulatedBench(protocol=protocol, instant=True) as b:
-        yield b
-
-
-@pytest.fixture
-def bus(bench):
-    bus = bench.open_bus()
-    yield bus
-    bus.shutdown()
-
 
 def motors(bus, protocol, **kw):
     a = Ak60Motor(bus, 1, name="A", protocol=protocol, **kw)
     d = Ak60Motor(bus, 2, name="D", protocol=protocol, **kw)
     return a, d
-
-
-def wait_until(condition, timeout_s=1.0):
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "timed out waiting"
-        time.sleep(0.002)
-
-
-def settled(bench):
-    """Wait until the twins have taken every frame sent so far."""
-    time.sleep(0.01)
-    wait_until(bench.node.bus.queue.empty)  # the node's virtual rx queue
-    time.sleep(0.005)
 
 
 def assert_left_safe(bench, protocol, joints=("A", "D")):
@@ -310,13 +267,20 @@ def test_a_dead_bus_is_a_device_error(bench, protocol):
     bus = bench.open_bus()
     a = Ak60Motor(bus, 1, name="A", protocol=protocol)
     a.enable()
+    a.torque(0.1)  # the last frame that reached the motor commands torque
     bus.shutdown()  # the adapter is unplugged under the Notifier
-    deadline = time.monotonic() + 1.0
-    while a._dispatcher.failure is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    with pytest.raises(DeviceError, match=r"CAN bus .* failed"):
+    wait_until(lambda: a._dispatcher.counters.receive_errors > 0)
+    assert "closed bus" in a._dispatcher.counters.last_receive_error
+    # The receive side's failure does not gate sending: the send itself is tried and fails.
+    with pytest.raises(DeviceError, match=r"cannot send on CAN bus .*closed bus"):
         a.torque(0.1)
-    a._enabled = False  # nothing can be sent any more
+    safe = a.make_safe()
+    assert not safe.verified
+    assert safe.attempts == 3  # once through the wrapper, twice straight to the interface
+    assert "raw bus" in safe.errors[-1] and "closed bus" in safe.errors[-1]
+    assert "safe sequence not sent in 3 tries" in safe.describe()
+    torque_id = "0x00000801 [8]" if protocol == "mit-v3" else "0x001 [8]"
+    assert safe.last_frames[-1].startswith(torque_id)  # the torque command
     a.close()
 
 

@@ -103,7 +103,7 @@ def test_decode_table_output(tmp_path, capsys, monkeypatch):
     [
         ("missing.log", None, "no such file"),
         ("frames.csvx", "x", "unknown log format"),
-        ("bad.log", "(nonsense\n", "malformed .log log"),
+        ("bad.log", "(nonsense\n", "bad.log:1: malformed .log line '(nonsense'"),
     ],
 )
 def test_bad_files_exit_2(tmp_path, capsys, name, content, message):

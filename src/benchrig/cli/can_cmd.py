@@ -7,7 +7,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 import typer
 
@@ -30,9 +30,61 @@ def register(app: typer.Typer) -> None:
     app.add_typer(can_app, name="can")
 
 
-def read_log(path: Path) -> Iterator[can.Message]:
-    """Frames of a candump ``-l`` (.log), ASC or BLF file; unreadable files are ``InputError``."""
+class NumberedLines:
+    """A text file that knows which line was read last, so that a parse error names it."""
+
+    def __init__(self, file: TextIO) -> None:
+        self._file = file
+        self.line_number = 0
+        self.line = ""
+
+    def __iter__(self) -> NumberedLines:
+        return self
+
+    def __next__(self) -> str:
+        self.line_number += 1
+        try:
+            self.line = next(self._file)
+        except StopIteration:
+            self.line_number -= 1
+            raise
+        return self.line
+
+    def readline(self) -> str:
+        """The next line, or "" at the end (as a text file)."""
+        try:
+            return next(self)
+        except StopIteration:
+            return ""
+
+    @property
+    def closed(self) -> bool:
+        """True once closed."""
+        return self._file.closed
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+
+def _reader(path: Path, suffix: str) -> tuple[Any, NumberedLines | None]:
+    """python-can's reader of a file, and the numbered lines it reads (text formats)."""
     import can
+
+    if suffix == ".blf":
+        return can.BLFReader(path), None
+    lines = NumberedLines(path.open(encoding="utf-8", errors="strict"))
+    reader_class = can.ASCReader if suffix == ".asc" else can.CanutilsLogReader
+    try:
+        return reader_class(lines), lines  # type: ignore[arg-type]
+    except BaseException:
+        lines.close()
+        raise
+
+
+def read_log(path: Path) -> Iterator[can.Message]:
+    """Frames of a candump ``-l`` (.log), ASC or BLF file; an unreadable file, or a line that
+    does not parse, is an ``InputError`` naming the file and the line number."""
 
     if not path.is_file():
         raise InputError(f"{path}: no such file")
@@ -41,19 +93,26 @@ def read_log(path: Path) -> Iterator[can.Message]:
         raise InputError(
             f"{path}: unknown log format {suffix!r}; use .log (candump -l), .asc, .blf"
         )
+    lines: NumberedLines | None = None
     try:
-        reader = can.LogReader(path)
+        reader, lines = _reader(path, suffix)
     except Exception as err:  # python-can raises assorted types for bad files
         raise InputError(f"{path}: cannot read as {suffix} log: {err}") from err
-    try:
-        with reader:
-            yield from reader
-    except (ValueError, KeyError, IndexError, OSError, can.CanError) as err:
-        raise InputError(f"{path}: malformed {suffix} log: {err}") from err
-    except Exception as err:  # BLF's parser raises its own exception type
-        if type(err).__module__.startswith("can."):
-            raise InputError(f"{path}: malformed {suffix} log: {err}") from err
-        raise
+    with reader:
+        frames = iter(reader)
+        while True:
+            try:
+                msg = next(frames)
+            except StopIteration:
+                return
+            except Exception as err:  # the parsers raise ValueError, IndexError, their own
+                if lines is not None and lines.line_number > 0:
+                    text = lines.line.rstrip("\r\n")
+                    raise InputError(
+                        f"{path}:{lines.line_number}: malformed {suffix} line {text!r}: {err}"
+                    ) from err
+                raise InputError(f"{path}: malformed {suffix} log: {err}") from err
+            yield msg
 
 
 def decoded_records(
@@ -79,14 +138,15 @@ def _table(rows: list[dict[str, Any]], title: str) -> Any:
     from rich.table import Table
 
     table = Table(title=title)
-    for column in ("time (s)", "id", "kind", "motor", *_COLUMNS, "°C", "error"):
+    for column in ("time (s)", "id", "dlc", "kind", "motor", *_COLUMNS, "°C", "error"):
         table.add_column(column, justify="left" if column in ("kind", "error") else "right")
     t0 = rows[0]["timestamp"] if rows else 0.0
     for r in rows:
-        error = r.get("error_name") or ""
+        error = r.get("error_name") or r.get("reason") or ""
         table.add_row(
             f"{r['timestamp'] - t0:.6f}",
             f"{r['arbitration_id']:X}",
+            str(r["dlc"]),
             r["kind"],
             _fmt(r["motor_id"]),
             *(_fmt(r.get(c)) for c in _COLUMNS),
@@ -102,7 +162,8 @@ def decode_cmd(
     protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
     json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
 ) -> None:
-    """Decode a CAN log into MIT commands, replies and special frames."""
+    """Decode a CAN log into MIT commands, replies and special frames; remote, error,
+    malformed and unknown frames are shown as such (with their DLC), never decoded."""
     from benchrig.devices import check_protocol
 
     check_protocol(protocol)

@@ -136,7 +136,7 @@ def replay(
         raise InputError("--save needs --rerun (it names the .rrd file to write)")
 
 
-_FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "data_hex")
+_FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "dlc", "data_hex")
 
 
 def _rig_can_protocol(log: Any) -> str | None:

@@ -5,10 +5,12 @@ run the hardware and the simulated rig (``benchrig.sim``); only the endpoints di
 """
 
 from benchrig.devices.ak60 import (
+    COMMAND_KINDS,
     DEFAULT_MODEL,
     DEFAULT_PROTOCOL,
     DEFAULT_TORQUE_CONSTANT_NM_PER_A,
     FRAME_KINDS,
+    IGNORE_REASONS,
     MIT_LEGACY,
     MIT_V3,
     MOTOR_RANGES,
@@ -16,6 +18,7 @@ from benchrig.devices.ak60 import (
     ZERO_COMMAND,
     Ak60Motor,
     DecodedFrame,
+    FrameClass,
     LegacyError,
     LegacyMitCodec,
     MitCodec,
@@ -25,14 +28,19 @@ from benchrig.devices.ak60 import (
     MotorLimits,
     MotorReply,
     MotorState,
+    SafeState,
     V3Error,
     V3MitCodec,
     check_protocol,
+    classify_legacy,
+    classify_v3,
     codec_for,
     decode_frame,
+    describe_frame,
+    make_safe_together,
     ranges_for,
 )
-from benchrig.devices.canbus import CanDispatcher, FrameTap, TappedBus, open_bus
+from benchrig.devices.canbus import BusCounters, CanDispatcher, FrameTap, TappedBus, open_bus
 from benchrig.devices.esp32_protocol import AxisStatusLine, Esp32ErrorCode
 from benchrig.devices.scale import ManualScale, Scale, SerialScale
 from benchrig.devices.scale_format import (
@@ -52,11 +60,13 @@ from benchrig.devices.stage import (
 from benchrig.devices.timing import sleep_until
 
 __all__ = [
+    "COMMAND_KINDS",
     "DEFAULT_AXES",
     "DEFAULT_MODEL",
     "DEFAULT_PROTOCOL",
     "DEFAULT_TORQUE_CONSTANT_NM_PER_A",
     "FRAME_KINDS",
+    "IGNORE_REASONS",
     "MIT_LEGACY",
     "MIT_V3",
     "MOTOR_RANGES",
@@ -67,11 +77,13 @@ __all__ = [
     "AxisConfig",
     "AxisStatus",
     "AxisStatusLine",
+    "BusCounters",
     "CanDispatcher",
     "DecodedFrame",
     "Esp32ErrorCode",
     "Esp32Link",
     "Esp32Stage",
+    "FrameClass",
     "FrameTap",
     "LegacyError",
     "LegacyMitCodec",
@@ -83,6 +95,7 @@ __all__ = [
     "MotorLimits",
     "MotorReply",
     "MotorState",
+    "SafeState",
     "Scale",
     "ScaleReading",
     "SerialScale",
@@ -91,9 +104,13 @@ __all__ = [
     "V3Error",
     "V3MitCodec",
     "check_protocol",
+    "classify_legacy",
+    "classify_v3",
     "codec_for",
     "decode_frame",
+    "describe_frame",
     "format_scale_line",
+    "make_safe_together",
     "open_bus",
     "parse_scale_line",
     "ranges_for",

@@ -11,18 +11,26 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import can
 
+from benchrig.devices.ak60.frames import (
+    R_ERROR_FRAME,
+    R_UNKNOWN_ID,
+    REPLY,
+    FrameClass,
+    describe_frame,
+)
 from benchrig.errors import DeviceError, RigError
 
 log = logging.getLogger(__name__)
 
 #: ``tap(message, direction)`` with direction ``"rx"`` or ``"tx"``.
 FrameTap = Callable[[can.Message, str], None]
-#: ``router(message) -> motor_id | None``: which motor a frame is a reply from.
-Router = Callable[[can.Message], int | None]
+#: ``classify(message) -> FrameClass``: a codec's classifier (``classify_v3``, ...).
+Classifier = Callable[[can.Message], FrameClass]
 
 
 def open_bus(
@@ -59,13 +67,18 @@ def open_bus(
 
 
 class TappedBus(can.BusABC):
-    """A bus wrapper that shows every sent frame to its TX listeners (RX passes through)."""
+    """A bus wrapper that shows every sent frame to its TX listeners (RX passes through).
+
+    A listener that raises is logged and counted, never passed to the sender: whatever the
+    recorder or a live view does, a frame that reached the bus counts as sent.
+    """
 
     def __init__(self, bus: can.BusABC, *, owns_bus: bool = True) -> None:
         self._bus = bus
         self._owns_bus = owns_bus
         self._tx_listeners: list[Callable[[can.Message], None]] = []
         self._tx_lock = threading.Lock()
+        self.listener_errors = 0
         self.channel_info = f"tapped {bus.channel_info}"
         super().__init__(channel=getattr(bus, "channel", None) or "tapped")
 
@@ -88,8 +101,25 @@ class TappedBus(can.BusABC):
             self._bus.send(msg, timeout)
             msg.timestamp = time.time()
             msg.is_rx = False
+        self.show_tx(msg)
+
+    def send_raw(self, msg: can.Message, timeout: float | None = None) -> None:
+        """Send on the wrapped bus without taking the wrapper's lock (a last resort for the
+        safe state, when a sender may be stuck inside :meth:`send`), then show it."""
+        self._bus.send(msg, timeout)
+        msg.timestamp = time.time()
+        msg.is_rx = False
+        self.show_tx(msg)
+
+    def show_tx(self, msg: can.Message) -> None:
+        """Show a sent frame to the TX listeners; their exceptions are logged, not raised."""
         for listener in list(self._tx_listeners):
-            listener(msg)
+            try:
+                listener(msg)
+            except Exception:  # a broken listener must never make a sent frame look unsent
+                self.listener_errors += 1
+                if self.listener_errors == 1:
+                    log.exception("a CAN TX listener failed (further failures are counted)")
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         return self._bus.recv(timeout), False
@@ -107,20 +137,52 @@ class TappedBus(can.BusABC):
             self._bus.shutdown()
 
 
-class _Route:
-    __slots__ = ("callbacks", "router")
+#: ``callback(message, frame_class)``: a well-formed reply of a motor, or a well-formed command
+#: to it that this host did not send (the dispatcher never passes anything else).
+MotorListener = Callable[[can.Message, FrameClass], None]
 
-    def __init__(self, router: Router) -> None:
-        self.router = router
-        self.callbacks: dict[int, Callable[[can.Message], None]] = {}
+
+class _Route:
+    __slots__ = ("callbacks", "classify")
+
+    def __init__(self, classify: Classifier) -> None:
+        self.classify = classify
+        self.callbacks: dict[int, MotorListener] = {}
+
+
+@dataclass
+class BusCounters:
+    """What a dispatcher saw on its bus besides the frames it delivered: ignored frames by
+    reason, echoes of its own frames, and failures it absorbed (listeners, the receive path)."""
+
+    ignored: dict[str, int] = field(default_factory=dict)
+    delivered: int = 0
+    echoes: int = 0
+    listener_errors: int = 0
+    receive_errors: int = 0
+    last_receive_error: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready counters (for the log's metadata)."""
+        return {
+            "ignored": dict(sorted(self.ignored.items())),
+            "ignored_total": sum(self.ignored.values()),
+            "delivered": self.delivered,
+            "echoes": self.echoes,
+            "listener_errors": self.listener_errors,
+            "receive_errors": self.receive_errors,
+            "last_receive_error": self.last_receive_error,
+        }
 
 
 class CanDispatcher(can.Listener):
     """One Notifier per bus: frames go to motor listeners by motor ID and to every tap.
 
-    Routers are per protocol (a codec's ``reply_motor_id``) so motors of both variants could
-    share a bus. Error frames and bus failures are counted and shown to the taps; a failure of
-    the bus itself is latched and re-raised to every motor as a ``DeviceError``.
+    Every received frame is classified (per protocol, by the codec's classifier) before any
+    field is read: well-formed replies go to their motor, well-formed commands that another
+    node sent to one of our motors go to that motor (a foreign command), everything else is
+    counted by reason. Nothing a frame does can raise into python-can's Notifier, and the
+    receive path has no say over :meth:`send`: a frame is always attempted.
     """
 
     _registry: ClassVar[dict[int, CanDispatcher]] = {}
@@ -134,8 +196,10 @@ class CanDispatcher(can.Listener):
         self._taps: list[FrameTap] = []
         self._lock = threading.Lock()
         self._users = 0
-        self.error_frames = 0
+        self.counters = BusCounters()
         self.failure: BaseException | None = None
+        #: ``on_first_ignored(reason, message)``: called once per reason (for a log event).
+        self.on_first_ignored: Callable[[str, can.Message], None] | None = None
         self.bus.add_tx_listener(self._on_tx)
         self._notifier: can.Notifier | None = can.Notifier(
             self.bus, [self], timeout=notifier_timeout_s
@@ -169,17 +233,18 @@ class CanDispatcher(can.Listener):
 
     # ---- wiring -------------------------------------------------------------------------
     def add_motor(
-        self, protocol: str, router: Router, motor_id: int, callback: Callable[[can.Message], None]
+        self, protocol: str, classify: Classifier, motor_id: int, callback: MotorListener
     ) -> None:
-        """Deliver the replies of ``motor_id`` (as ``router`` reads them) to ``callback``."""
+        """Deliver the replies of ``motor_id`` (as ``classify`` names them) to ``callback``,
+        and any well-formed command to it that this host did not send."""
         with self._lock:
-            route = self._routes.setdefault(protocol, _Route(router))
+            route = self._routes.setdefault(protocol, _Route(classify))
             if motor_id in route.callbacks:
                 raise RigError(f"two motors with CAN ID {motor_id} ({protocol}) on one bus")
             route.callbacks[motor_id] = callback
 
     def remove_motor(self, protocol: str, motor_id: int) -> None:
-        """Stop delivering the replies of ``motor_id``."""
+        """Stop delivering the frames of ``motor_id``."""
         with self._lock:
             route = self._routes.get(protocol)
             if route is not None:
@@ -196,39 +261,105 @@ class CanDispatcher(can.Listener):
             if tap in self._taps:
                 self._taps.remove(tap)
 
+    @property
+    def error_frames(self) -> int:
+        """Error frames the bus has carried since the dispatcher started."""
+        return self.counters.ignored.get(R_ERROR_FRAME, 0)
+
+    @property
+    def channel_info(self) -> str:
+        """The bus as python-can names it."""
+        return str(self._raw_bus.channel_info)
+
     def send(self, msg: can.Message, timeout: float | None = 0.05) -> None:
-        """Send a frame (taps see it as ``"tx"``); a failing bus raises ``DeviceError``."""
-        if self.failure is not None:
-            raise DeviceError(f"CAN bus {self._raw_bus.channel_info} failed: {self.failure}")
+        """Send a frame (taps see it as ``"tx"``); a bus that refuses it raises ``DeviceError``.
+
+        Never refused because of the receive side: a broken receive path (``failure``) is
+        reported through the missing replies, not by silencing commands.
+        """
         try:
             self.bus.send(msg, timeout)
         except can.CanError as err:
-            raise DeviceError(
-                f"cannot send on CAN bus {self._raw_bus.channel_info}: {err}"
-            ) from err
+            raise DeviceError(f"cannot send on CAN bus {self.channel_info}: {err}") from err
+
+    def send_raw(self, msg: can.Message, timeout: float | None = 0.05) -> None:
+        """Send straight on the wrapped bus, past the TX lock (the safe state's retry)."""
+        try:
+            self.bus.send_raw(msg, timeout)
+        except can.CanError as err:
+            raise DeviceError(f"cannot send on CAN bus {self.channel_info}: {err}") from err
 
     # ---- can.Listener -------------------------------------------------------------------
     def on_message_received(self, msg: can.Message) -> None:
-        """Notifier thread: taps first, then the motor the frame is from."""
+        """Notifier thread: taps first, then the motor the frame concerns; never raises."""
+        try:
+            self._dispatch(msg)
+        except Exception:  # nothing received may reach the Notifier (it would call on_error)
+            self._listener_failed("routing a received frame")
+
+    def _dispatch(self, msg: can.Message) -> None:
         with self._lock:
             taps = list(self._taps)
             routes = list(self._routes.values())
         for tap in taps:
-            tap(msg, "rx")
-        if msg.is_error_frame:
-            self.error_frames += 1
-            return
+            try:
+                tap(msg, "rx")
+            except Exception:
+                self._listener_failed("a CAN RX tap")
+        reason: str | None = None
         for route in routes:
-            motor_id = route.router(msg)
-            if motor_id is not None:
-                callback = route.callbacks.get(motor_id)
-                if callback is not None:
-                    callback(msg)
+            frame = route.classify(msg)
+            if not frame.well_formed:
+                reason = reason or frame.reason
+                continue
+            callback = route.callbacks.get(frame.motor_id) if frame.motor_id is not None else None
+            if callback is None:
+                reason = reason or R_UNKNOWN_ID  # a motor nobody here drives
+                continue
+            if frame.kind != REPLY and msg.is_rx is False:
+                self.counters.echoes += 1  # our own frame, echoed by the interface
+                return
+            self.counters.delivered += 1
+            try:
+                callback(msg, frame)
+            except Exception:
+                self._listener_failed(f"the listener of motor {frame.motor_id}")
+            return
+        if not routes:
+            reason = R_ERROR_FRAME if msg.is_error_frame else R_UNKNOWN_ID
+        self._ignore(reason or R_UNKNOWN_ID, msg)
+
+    def _ignore(self, reason: str, msg: can.Message) -> None:
+        ignored = self.counters.ignored
+        ignored[reason] = ignored.get(reason, 0) + 1
+        if ignored[reason] == 1 and reason != R_ERROR_FRAME:
+            log.warning(
+                "CAN bus %s: ignored a frame (%s): %s; further ones are counted",
+                self.channel_info,
+                reason,
+                describe_frame(msg),
+            )
+            if self.on_first_ignored is not None:
+                try:
+                    self.on_first_ignored(reason, msg)
+                except Exception:
+                    self._listener_failed("the ignored-frame hook")
+
+    def _listener_failed(self, what: str) -> None:
+        self.counters.listener_errors += 1
+        if self.counters.listener_errors == 1:
+            log.exception(
+                "CAN bus %s: %s failed (further failures are counted)", self.channel_info, what
+            )
 
     def on_error(self, exc: Exception) -> None:
-        """The bus failed under the Notifier: latch it (motors raise it) and back off."""
+        """The receive path failed under the Notifier (the interface raised in ``recv``):
+        count it and back off. Sending is not affected; a dead receive path shows as missing
+        replies, which the motors report."""
+        self.counters.receive_errors += 1
+        self.counters.last_receive_error = f"{type(exc).__name__}: {exc}"
         if self.failure is None:
-            log.error("CAN bus %s failed: %s", self._raw_bus.channel_info, exc)
+            log.error("CAN bus %s: receiving failed: %s", self.channel_info, exc)
         self.failure = exc
         time.sleep(0.05)  # the Notifier retries at once; do not spin on a dead bus
 

@@ -3,12 +3,15 @@
 ``describe(log)`` is what ``benchrig replay`` prints: the run (protocol, rig, simulated,
 outcome and reason from ``/run/lifecycle``), channels with counts and rates, duration, steps
 with timings (``/protocol/step`` start and end paired), and the problems found: truncation,
-messages dropped or missing, gaps in high-rate channels, a run that never ended.
+messages dropped or missing, gaps in high-rate channels, a run that never ended, received CAN
+frames that were ignored (by reason, from the ``benchrig.can`` metadata) and a safe state that
+could not be verified (``benchrig.safe_state``).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 from typing import Any
 
 import numpy as np
@@ -180,6 +183,50 @@ def _gaps(log: BenchLog, intervals: list[tuple[int, int]], origin_ns: int) -> li
     return found
 
 
+#: Counters of ``benchrig.can`` besides the ignored frames that name absorbed failures.
+_BUS_FAILURE_COUNTERS = ("listener_errors", "tx_listener_errors", "receive_errors")
+
+
+def _bus_problems(metadata: dict[str, dict[str, str]]) -> list[dict[str, Any]]:
+    """Ignored frames by reason and absorbed failures per bus, and an unverified safe state."""
+    problems: list[dict[str, Any]] = []
+    for bus, text in sorted(metadata.get("benchrig.can", {}).items()):
+        try:
+            counters = json.loads(text)
+            ignored = {str(k): int(v) for k, v in (counters.get("ignored") or {}).items()}
+        except (ValueError, TypeError, AttributeError):
+            problems.append(_problem("damaged", f"benchrig.can metadata of bus {bus} unreadable"))
+            continue
+        if sum(ignored.values()):
+            counts = ", ".join(f"{reason} {n}" for reason, n in sorted(ignored.items()) if n)
+            problems.append(
+                _problem(
+                    "ignored_frames",
+                    f"CAN bus {bus}: {sum(ignored.values())} received frames ignored ({counts}):"
+                    " classified and counted, never decoded",
+                    bus=bus,
+                    counts=ignored,
+                )
+            )
+        failures = {k: counters.get(k) for k in _BUS_FAILURE_COUNTERS if counters.get(k)}
+        if failures:
+            listed = ", ".join(f"{k} {v}" for k, v in failures.items())
+            last = counters.get("last_receive_error")
+            problems.append(
+                _problem(
+                    "bus_failures",
+                    f"CAN bus {bus}: failures absorbed ({listed})"
+                    + (f"; last: {last}" if last else ""),
+                    bus=bus,
+                )
+            )
+    safe = metadata.get("benchrig.safe_state", {})
+    if safe.get("verified") == "false":
+        details = "; ".join(v for k, v in sorted(safe.items()) if k != "verified")
+        problems.append(_problem("safe_state", f"SAFE STATE NOT VERIFIED: {details}"))
+    return problems
+
+
 def describe(log: BenchLog) -> dict[str, Any]:
     """The run story as one JSON-ready dict (``schema_version`` 1)."""
     origin = log.start_ns or 0
@@ -214,6 +261,7 @@ def describe(log: BenchLog) -> dict[str, Any]:
         problems.append(_problem("not_ended", "the log has no /run/lifecycle 'ended' message"))
     elif run["outcome"] not in (None, "completed"):
         problems.append(_problem("outcome", f"the run {run['outcome']}: {run['reason']}"))
+    problems.extend(_bus_problems(log.metadata))
     problems.extend(step_problems)
     problems.extend(_gaps(log, intervals, origin))
     for event in _rows(log, schemas.RUN_EVENT):

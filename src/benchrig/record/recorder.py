@@ -250,6 +250,19 @@ class Recorder:
         self._queue.append((_CONTROL, write_header_records))
         self._put_json(schemas.RUN_LIFECYCLE, {"event": "started", **self._run_info}, now, now)
 
+    def add_metadata(self, name: str, record: Mapping[str, object]) -> None:
+        """Queue one more metadata record (values become strings), written in order with the
+        messages; for facts known only at the end of a run. Ignored after ``close()``."""
+        if self._closed:
+            return
+        values = _coerce_metadata({name: record})[name]
+
+        def write_record() -> bool:
+            self._writer.add_metadata(name, values)
+            return False
+
+        self._queue.append((_CONTROL, write_record))
+
     def write(
         self,
         topic: str,

@@ -89,13 +89,21 @@ CAN_FRAME = _object(
         "dlc": _int("Data length code"),
         "data_hex": _str("Payload as lower-case hex, two characters a byte"),
         "is_error_frame": _bool("An error frame reported by the interface"),
-        "is_remote_frame": _bool("A remote transmission request"),
+        "is_remote_frame": _bool("A remote transmission request (a DLC, no data)"),
         "timestamp": _num(
             "The interface's own time of the frame, s (python-can Message.timestamp)",
             nullable=True,
         ),
     },
-    ["bus", "arbitration_id", "is_extended_id", "dlc", "data_hex", "is_error_frame"],
+    [
+        "bus",
+        "arbitration_id",
+        "is_extended_id",
+        "dlc",
+        "data_hex",
+        "is_error_frame",
+        "is_remote_frame",
+    ],
 )
 
 RUN_LIFECYCLE_SCHEMA = _object(

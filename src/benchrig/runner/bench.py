@@ -26,11 +26,13 @@ from benchrig.devices import (
     Scale,
     SerialScale,
     TappedBus,
+    describe_frame,
     open_bus,
 )
 from benchrig.errors import BenchrigError
 from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.programs import Calibration
+from benchrig.runner.safe_state import SafeStateReport, make_motors_safe
 
 log = logging.getLogger(__name__)
 
@@ -60,10 +62,23 @@ class Bench:
     calibration: dict[str, Calibration]
     dispatcher: CanDispatcher | None = None
     _closers: list[Callable[[], None]] = field(default_factory=list)
+    bus_name: str = "can"
 
     def error_frames(self) -> int:
         """Error frames the bus has carried since it opened."""
         return self.dispatcher.error_frames if self.dispatcher is not None else 0
+
+    def make_safe(self) -> SafeStateReport:
+        """Every motor's safe sequence, retried and verified (never raises)."""
+        return make_motors_safe(self.motors)
+
+    def can_counters(self) -> dict[str, dict[str, Any]]:
+        """Per bus: frames ignored by reason, echoes, absorbed failures (for the log)."""
+        if self.dispatcher is None:
+            return {}
+        counters = self.dispatcher.counters.as_dict()
+        counters["tx_listener_errors"] = self.bus.listener_errors
+        return {self.bus_name: counters}
 
     def close(self) -> None:
         """Disable and detach the motors, close the scale, the stage and the bus."""
@@ -148,6 +163,7 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
                 reply_timeout_s=spec.reply_timeout,
                 on_state=_state_writer(sink, name, cal),
                 on_command=_command_writer(sink, name),
+                on_event=_event_writer(sink, f"motor {name}"),
             )
             motors[name] = motor
             closers.append(motor.close)
@@ -158,7 +174,7 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
         stage = _stage(rig, sink, endpoints)
         if stage is not None:
             closers.append(stage.close)
-        return Bench(rig, bus, motors, scale, stage, calibration, dispatcher, closers)
+        return Bench(rig, bus, motors, scale, stage, calibration, dispatcher, closers, bus_name)
     except BaseException:
         for closer in reversed(closers):
             with contextlib.suppress(BenchrigError):
@@ -176,15 +192,32 @@ def _command_writer(sink: Sink, name: str) -> Callable[[MotorCommand], None]:
     return lambda cmd: sink.write(topic, _motor_command_message(cmd))
 
 
+def _event_writer(sink: Sink, source: str) -> Callable[[str, str], None]:
+    return lambda level, message: sink.write(
+        "/run/event", {"level": level, "source": source, "message": message}
+    )
+
+
 def _tap_rx(bus: TappedBus, sink: Sink, bus_name: str) -> CanDispatcher:
-    """Record every received frame; the bench holds the dispatcher until it closes."""
+    """Record every received frame, and the first ignored frame of each reason as an event;
+    the bench holds the dispatcher until it closes."""
     dispatcher = CanDispatcher.acquire(bus)
 
     def tap(msg: Any, direction: str) -> None:
         if direction == "rx":
             sink.write_can(msg, direction, bus_name)
 
+    event = _event_writer(sink, f"can {bus_name}")
+
+    def first_ignored(reason: str, msg: Any) -> None:
+        event(
+            "warning",
+            f"ignored a received frame ({reason}): {describe_frame(msg)}; further ignored "
+            "frames are counted in the log's benchrig.can metadata",
+        )
+
     dispatcher.add_tap(tap)
+    dispatcher.on_first_ignored = first_ignored
     return dispatcher
 
 

@@ -1,7 +1,9 @@
 """Run a plan on a rig and record it: the one place that owns device lifetimes.
 
-Every exit path (end, exception, Ctrl-C, SIGTERM, a device fault) commands zero torque and
-exits motor mode, closes every device, and closes the log with the reason the run ended.
+Every exit path (end, exception, Ctrl-C, SIGTERM, a device fault) sends every motor its safe
+sequence (V3 zero torque; legacy zero, then exit motor mode), verifies it and logs whether it
+was reached, closes every device, and closes the log with the reason the run ended. A safe
+state that cannot be verified makes the run abort with exit 3, whatever else happened.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from benchrig.runner.bench import Ask, Bench
 from benchrig.runner.executor import StepExecutor
 from benchrig.runner.programs import CurrentRamp, HoldPosition
 from benchrig.runner.rigs import RigSession, open_rig
+from benchrig.runner.safe_state import SafeStateReport, signals_deferred
 from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
@@ -67,6 +70,8 @@ class RunResult:
     steps_done: int
     simulated: bool
     frames_on_twin_bus: int | None = None
+    #: True when every motor's last frames were its safe sequence; None if no rig was opened.
+    safe_state_verified: bool | None = None
 
 
 class RecorderFailed(FaultError):
@@ -213,6 +218,7 @@ def run_plan(
     progress = {"done": 0}
     session: RigSession | None = None
     frames: int | None = None
+    safe: SafeStateReport | None = None
     try:
         with _terminate_raises():
             session = open_rig(rig, sink, ask, options.sim_faults)
@@ -244,36 +250,78 @@ def run_plan(
             traceback.format_exc(),
         )
     finally:
-        if session is not None:
-            frames = session.frames_seen()
-            close_error = _close_quietly(session)
-            if close_error and outcome == "completed":
-                outcome, exit_code, reason = (
-                    "aborted",
-                    3,
-                    f"closing the bench failed: {close_error}",
-                )
-        if recorder.error is not None and outcome != "aborted":
-            outcome, exit_code = "aborted", 3
-            reason = f"the log cannot be written any more: {recorder.error}"
-        sink.to_extras(
-            "/run/lifecycle",
-            {
-                "event": "ended",
-                **run_info,
-                "outcome": outcome,
-                "reason": reason,
-                "traceback": tb,
-                "exit_code": exit_code,
-            },
-        )
-        try:
-            recorder.close(outcome, reason, tb, exit_code)
-        except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
-            log.error("closing the log %s failed: %s", log_path, err)
+        with signals_deferred():
+            if session is not None:
+                safe = _make_safe(session, sink, recorder)
+                if not safe.verified:
+                    outcome, exit_code = "aborted", 3
+                    reason = f"{safe.alarm()}; the run had ended: {reason}"
+                frames = session.frames_seen()
+                close_error = _close_quietly(session)
+                _record_bus_counters(session, recorder)
+                if close_error and outcome == "completed":
+                    outcome, exit_code, reason = (
+                        "aborted",
+                        3,
+                        f"closing the bench failed: {close_error}",
+                    )
+            if recorder.error is not None and outcome != "aborted":
+                outcome, exit_code = "aborted", 3
+                reason = f"the log cannot be written any more: {recorder.error}"
+            sink.to_extras(
+                "/run/lifecycle",
+                {
+                    "event": "ended",
+                    **run_info,
+                    "outcome": outcome,
+                    "reason": reason,
+                    "traceback": tb,
+                    "exit_code": exit_code,
+                },
+            )
+            try:
+                recorder.close(outcome, reason, tb, exit_code)
+            except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
+                log.error("closing the log %s failed: %s", log_path, err)
     return RunResult(
-        run_dir, log_path, outcome, reason, exit_code, progress["done"], rig.model.simulated, frames
+        run_dir,
+        log_path,
+        outcome,
+        reason,
+        exit_code,
+        progress["done"],
+        rig.model.simulated,
+        frames,
+        None if safe is None else safe.verified,
     )
+
+
+def _make_safe(session: RigSession, sink: _Tee, recorder: Recorder) -> SafeStateReport:
+    """Every motor's safe sequence, verified; the verdict goes to the log as an event and
+    the ``benchrig.safe_state`` metadata (loudly, as an error, when it failed)."""
+    safe = session.bench.make_safe()
+    level = "info" if safe.verified else "error"
+    if not safe.verified:
+        log.critical("%s", safe.alarm())
+    try:
+        sink.write(
+            "/run/event", {"level": level, "source": "safe state", "message": safe.summary()}
+        )
+        recorder.add_metadata("benchrig.safe_state", safe.metadata())
+    except Exception as err:  # the verdict is in the reason too: the log must not stop it
+        log.error("recording the safe state failed: %s", err)
+    return safe
+
+
+def _record_bus_counters(session: RigSession, recorder: Recorder) -> None:
+    """Per bus, the frames ignored by reason (and absorbed failures), as ``benchrig.can``."""
+    try:
+        counters = session.bench.can_counters()
+        recorder.add_metadata(
+            "benchrig.can", {bus: json.dumps(c, sort_keys=True) for bus, c in counters.items()}
+        )
+    except Exception as err:
+        log.error("recording the CAN bus counters failed: %s", err)
 
 
 def _close_quietly(session: RigSession) -> str | None:
@@ -318,10 +366,7 @@ def _execute(
             _ramp_down(streamer, executor)
         raise
     finally:
-        streamer.stop()
-        for motor in bench.motors.values():
-            with contextlib.suppress(BenchrigError):  # a silent motor has no reply to wait for
-                motor.disable(wait=True)
+        streamer.stop()  # the caller then sends and verifies the safe state (run_plan)
     streamer.check()
 
 

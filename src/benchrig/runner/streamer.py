@@ -14,9 +14,11 @@ import time
 from collections.abc import Callable
 
 from benchrig.devices import Ak60Motor, MotorState
+from benchrig.devices.callbacks import call_quietly
 from benchrig.devices.timing import sleep_until
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
 from benchrig.runner.programs import Limp, Program
+from benchrig.runner.safe_state import make_motors_safe
 
 log = logging.getLogger(__name__)
 
@@ -144,9 +146,20 @@ class Streamer:
                 else DeviceError(f"command stream failed: {err!r}")
             )
             log.error("command stream stopped: %s", self.fault)
-            self._make_safe()
+            verified = self._make_safe()
+            self._event(
+                "error",
+                f"command stream stopped: {self.fault}; "
+                + (
+                    "every motor was sent its safe sequence" if verified else "SAFE SEQUENCE FAILED"
+                ),
+            )
         finally:
             self._stopped.set()
+
+    def _event(self, level: str, message: str) -> None:
+        """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
+        call_quietly(self._on_event, level, message, what="the streamer's event callback")
 
     def _cycle(self) -> None:
         with self._lock:
@@ -185,15 +198,16 @@ class Streamer:
                 f"{motor.reply_timeout_s * 1000:.0f} ms ({since}); check power, wiring, CAN ID, "
                 "bitrate and the protocol variant"
             ) from err
-        if self._on_event is not None and self.missed[name] == 1:
-            self._on_event("warning", f"motor {name}: a command got no reply in time ({err})")
+        if self.missed[name] == 1:
+            self._event("warning", f"motor {name}: a command got no reply in time ({err})")
 
-    def _make_safe(self) -> None:
-        for motor in self.motors.values():
-            try:
-                motor.disable()
-            except BenchrigError as err:
-                log.error("making motor %s safe failed: %s", motor.name, err)
+    def _make_safe(self) -> bool:
+        """At once, on this thread: every motor's safe sequence, retried, not waited for (the
+        runner verifies it again at the end of the run); True if verified for every motor."""
+        report = make_motors_safe(self.motors, ack_timeout_s=None)
+        if not report.verified:
+            log.critical("%s", report.summary())
+        return report.verified
 
 
 def check_limit(condition: bool, message: str) -> None:

@@ -1,8 +1,10 @@
 """AK60-6 twins that answer on a python-can bus like the firmware, in either MIT variant.
 
-One :class:`Ak60Twin` is one motor's firmware (decode, obey, reply once per valid frame: the
-query mode); a :class:`CanTwinNode` hosts the twins of a bus on one ``virtual`` bus object and one
-thread, adds the reply latency, injects error-frame bursts, and counts every frame it sees.
+One :class:`Ak60Twin` is one motor's firmware (classify, decode, obey, reply once per valid
+frame: the query mode); a :class:`CanTwinNode` hosts the twins of a bus on one ``virtual`` bus
+object and one thread, adds the reply latency, injects error-frame bursts, and counts every frame
+it sees. The twins classify frames with the drivers' classifier: a remote, short or unknown frame
+is counted by reason and never decoded, and no frame can stop the node's thread.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import can
 
 from benchrig.devices.ak60.codec import MitCodec, MotorReply, codec_for
+from benchrig.devices.ak60.frames import REPLY, SERVO
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MIT_LEGACY, MitRanges
 from benchrig.devices.timing import sleep_until
 from benchrig.sim.world import SimWorld
@@ -36,13 +39,16 @@ class ReceivedFrame:
 
 @dataclass
 class TwinCounters:
-    """Frames seen on the bus, addressed to this motor, and replies sent."""
+    """Frames seen on the bus, addressed to this motor, and replies sent; ``ignored``: frames
+    dropped during the legacy zero pause; ``rejected``: frames on this motor's ids that the
+    firmware must not act on, by reason (remote, wrong_length, ...)."""
 
     seen: int = 0
     received: int = 0
     replies: int = 0
     ignored: int = 0
     by_kind: dict[str, int] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
 
 
 class Ak60Twin:
@@ -90,11 +96,15 @@ class Ak60Twin:
         now = self.world.now_s()
         with self._lock:
             self.counters.seen += 1
-        if msg.is_error_frame or not self._addressed_to_me(msg):
+        frame = self.codec.classify(msg)
+        if frame.motor_id != self.motor_id or frame.kind == REPLY:
+            return None  # another motor's, or a reply: not for this firmware
+        if frame.reason is not None:
+            with self._lock:
+                rejected = self.counters.rejected
+                rejected[frame.reason] = rejected.get(frame.reason, 0) + 1
             return None
-        decoded = self.codec.decode(msg)
-        if decoded.motor_id != self.motor_id or decoded.kind in ("reply", "unknown"):
-            return None
+        decoded = self.codec.decode(msg, frame)
         with self._lock:
             self.counters.received += 1
             self.counters.by_kind[decoded.kind] = self.counters.by_kind.get(decoded.kind, 0) + 1
@@ -113,14 +123,12 @@ class Ak60Twin:
             self.counters.replies += 1
         return reply
 
-    def _addressed_to_me(self, msg: can.Message) -> bool:
-        """Cheap pre-filter on the ID (V3: low byte of the 29-bit ID; legacy: the 11-bit ID)."""
-        if self.protocol == MIT_LEGACY:
-            return not msg.is_extended_id and msg.arbitration_id == self.motor_id
-        return msg.is_extended_id and (msg.arbitration_id & 0xFF) == self.motor_id
-
     def _obey(self, kind: str, msg: can.Message, now: float) -> None:
+        """Act on a well-formed frame. Servo-mode frames are received and answered but not
+        obeyed: this twin models MIT mode only."""
         world, joint = self.world, self.joint
+        if kind == SERVO:
+            return
         if kind == "command":
             cmd = self.codec.decode_command(bytes(msg.data))
             if self.protocol == MIT_LEGACY and not world.joints[joint].active:
@@ -172,6 +180,9 @@ class CanTwinNode:
         self.frames_seen = 0
         self.error_frames_sent = 0
         self.failure: BaseException | None = None
+        #: Exceptions a twin raised on a frame: counted, logged once, never fatal to the node.
+        self.handler_errors = 0
+        self.last_handler_error: str | None = None
         self._thread = threading.Thread(target=self._run, name="sim-ak60-node", daemon=True)
         self._started = False
 
@@ -210,7 +221,7 @@ class CanTwinNode:
                 received = time.perf_counter()
                 self.frames_seen += 1
                 for twin in self.twins:
-                    reply = twin.handle(msg)
+                    reply = self._handle(twin, msg)
                     if reply is not None:
                         # Sleep then spin: a bare sleep overshoots by ~0.1 ms on a small VM.
                         sleep_until(received + self.reply_latency_s, spin_s=0.0003)
@@ -219,6 +230,17 @@ class CanTwinNode:
             if not self._stop.is_set():
                 log.exception("simulated motor node failed")
                 self.failure = err
+
+    def _handle(self, twin: Ak60Twin, msg: can.Message) -> can.Message | None:
+        """One twin's answer to a frame; a twin that raises costs that frame, not the node."""
+        try:
+            return twin.handle(msg)
+        except Exception as err:
+            self.handler_errors += 1
+            self.last_handler_error = f"{type(err).__name__}: {err}"
+            if self.handler_errors == 1:
+                log.exception("simulated motor %s failed on a frame", twin.joint)
+            return None
 
     def close(self) -> None:
         """Stop the thread and shut the bus down (safe to call twice)."""

@@ -1,8 +1,10 @@
 """A USB-CAN adapter twin speaking slcan (Lawicel) on a pty, bridged to a ``virtual`` bus.
 
 python-can's ``slcan`` interface opens with ``C``, ``S8``, an empty line, ``O`` and ``O`` again:
-each is acknowledged with CR (errors with BEL). ``t``/``T`` lines go onto the virtual bus;
-frames from it come back as ``tIIIL<hex>`` / ``TIIIIIIIIL<hex>`` once the channel is open.
+each is acknowledged with CR (errors with BEL). ``t``/``T`` (data) and ``r``/``R`` (remote) lines
+go onto the virtual bus; frames from it come back as ``tIIIL<hex>`` / ``TIIIIIIIIL<hex>``, and
+remote frames as ``rIIIL`` / ``RIIIIIIIIL`` (a DLC, no data), once the channel is open. A line
+that does not parse is answered with BEL and never stops the adapter.
 """
 
 from __future__ import annotations
@@ -14,6 +16,11 @@ import can
 from benchrig.sim.pty_port import PtyPort
 
 _OK, _ERROR = b"\r", b"\a"
+_HEX = frozenset("0123456789abcdefABCDEF")
+
+
+def _is_hex(text: str) -> bool:
+    return all(c in _HEX for c in text)
 
 
 class SlcanTwin:
@@ -59,24 +66,40 @@ class SlcanTwin:
             return b"V1013\r"
         if head == "N":
             return b"NSIM0\r"
-        if head in "tT" and self.open:
+        if head in "tTrR" and self.open:
             try:
                 msg = self._parse_frame(line)
             except ValueError:
                 return _ERROR
             self.bus.send(msg)
             self.frames_to_bus += 1
-            return b"z\r" if head == "t" else b"Z\r"
+            return b"z\r" if head in "tr" else b"Z\r"
         return _ERROR
 
     @staticmethod
     def _parse_frame(line: str) -> can.Message:
-        extended = line[0] == "T"
+        """``t``/``T``: id, DLC digit, 2 x DLC hex digits; ``r``/``R``: id and DLC only."""
+        extended = line[0] in "TR"
+        remote = line[0] in "rR"
         width = 8 if extended else 3
-        arbitration_id = int(line[1 : 1 + width], 16)
-        dlc = int(line[1 + width])
-        payload = line[2 + width : 2 + width + 2 * dlc]
-        if dlc > 8 or len(payload) != 2 * dlc:
+        head, dlc_text = line[1 : 1 + width], line[1 + width : 2 + width]
+        payload = line[2 + width :]
+        if len(head) != width or not dlc_text.isdigit() or not _is_hex(head):
+            raise ValueError(line)
+        arbitration_id, dlc = int(head, 16), int(dlc_text)
+        limit = 0x1FFFFFFF if extended else 0x7FF
+        if dlc > 8 or arbitration_id > limit:
+            raise ValueError(line)
+        if remote:
+            if payload:
+                raise ValueError(line)
+            return can.Message(
+                arbitration_id=arbitration_id,
+                is_extended_id=extended,
+                is_remote_frame=True,
+                dlc=dlc,
+            )
+        if len(payload) != 2 * dlc or not _is_hex(payload):
             raise ValueError(line)
         return can.Message(
             arbitration_id=arbitration_id,
@@ -87,12 +110,17 @@ class SlcanTwin:
 
     @staticmethod
     def format_frame(msg: can.Message) -> bytes:
-        """The slcan line of a received frame."""
-        if msg.is_extended_id:
-            head = f"T{msg.arbitration_id:08X}{msg.dlc:d}"
+        """The slcan line of a received frame: ``T``/``t`` with the data, ``R``/``r`` (DLC
+        only) for a remote frame. The DLC digit and the bytes are the frame's own, so a frame
+        whose DLC disagrees with its data reaches python-can as that same frame."""
+        if msg.is_remote_frame:
+            kind = "R" if msg.is_extended_id else "r"
+            data = ""
         else:
-            head = f"t{msg.arbitration_id:03X}{msg.dlc:d}"
-        return (head + bytes(msg.data).hex().upper()).encode("ascii") + b"\r"
+            kind = "T" if msg.is_extended_id else "t"
+            data = bytes(msg.data).hex().upper()
+        ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+        return f"{kind}{ident}{min(max(msg.dlc, 0), 8):d}{data}".encode("ascii") + b"\r"
 
     def _run(self) -> None:
         buffer = bytearray()
@@ -105,7 +133,8 @@ class SlcanTwin:
                     del buffer[: cr + 1]
                     self.port.write(self.handle(line))
             while (msg := self.bus.recv(0)) is not None:
-                if self.open and not msg.is_error_frame:
+                # Classic slcan has no line for error or FD frames: the adapter drops them.
+                if self.open and not msg.is_error_frame and not msg.is_fd:
                     self.port.write(self.format_frame(msg))
                     self.frames_to_host += 1
 

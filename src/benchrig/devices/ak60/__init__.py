@@ -1,7 +1,6 @@
 """CubeMars AK60-6 in MIT mode: ranges table, both codecs, error names and the motor driver."""
 
 from benchrig.devices.ak60.codec import (
-    FRAME_KINDS,
     ZERO_COMMAND,
     DecodedFrame,
     LegacyMitCodec,
@@ -13,12 +12,23 @@ from benchrig.devices.ak60.codec import (
     decode_frame,
 )
 from benchrig.devices.ak60.errors import LegacyError, V3Error
+from benchrig.devices.ak60.frames import (
+    COMMAND_KINDS,
+    FRAME_KINDS,
+    IGNORE_REASONS,
+    FrameClass,
+    classify_legacy,
+    classify_v3,
+    describe_frame,
+)
 from benchrig.devices.ak60.motor import (
     DEFAULT_TORQUE_CONSTANT_NM_PER_A,
     Ak60Motor,
     MotorCommand,
     MotorLimits,
     MotorState,
+    SafeState,
+    make_safe_together,
 )
 from benchrig.devices.ak60.packing import float_to_uint, quantum, uint_to_float
 from benchrig.devices.ak60.ranges import (
@@ -34,10 +44,12 @@ from benchrig.devices.ak60.ranges import (
 )
 
 __all__ = [
+    "COMMAND_KINDS",
     "DEFAULT_MODEL",
     "DEFAULT_PROTOCOL",
     "DEFAULT_TORQUE_CONSTANT_NM_PER_A",
     "FRAME_KINDS",
+    "IGNORE_REASONS",
     "MIT_LEGACY",
     "MIT_V3",
     "MOTOR_RANGES",
@@ -45,6 +57,7 @@ __all__ = [
     "ZERO_COMMAND",
     "Ak60Motor",
     "DecodedFrame",
+    "FrameClass",
     "LegacyError",
     "LegacyMitCodec",
     "MitCodec",
@@ -54,12 +67,17 @@ __all__ = [
     "MotorLimits",
     "MotorReply",
     "MotorState",
+    "SafeState",
     "V3Error",
     "V3MitCodec",
     "check_protocol",
+    "classify_legacy",
+    "classify_v3",
     "codec_for",
     "decode_frame",
+    "describe_frame",
     "float_to_uint",
+    "make_safe_together",
     "quantum",
     "ranges_for",
     "uint_to_float",

@@ -16,6 +16,31 @@ from typing import Any, ClassVar
 import can
 
 from benchrig.devices.ak60.errors import LegacyError, V3Error, error_name
+from benchrig.devices.ak60.frames import (
+    COMMAND,
+    LEGACY_ENTER,
+    LEGACY_EXIT,
+    LEGACY_REPLY_ID,
+    LEGACY_SPECIAL_PREFIX,
+    LEGACY_ZERO,
+    ORIGIN,
+    R_UNKNOWN_MODE,
+    REPLY,
+    SERVO,
+    V3_MODE_BRAKE,
+    V3_MODE_CURRENT,
+    V3_MODE_DUTY,
+    V3_MODE_MIT,
+    V3_MODE_ORIGIN,
+    V3_MODE_POSITION,
+    V3_MODE_POSITION_SPEED,
+    V3_MODE_REPLY,
+    V3_MODE_RPM,
+    V3_SERVO_MODES,
+    FrameClass,
+    classify_legacy,
+    classify_v3,
+)
 from benchrig.devices.ak60.packing import float_to_uint, quantum, uint_to_float
 from benchrig.devices.ak60.ranges import (
     DEFAULT_MODEL,
@@ -28,13 +53,7 @@ from benchrig.devices.ak60.ranges import (
 from benchrig.errors import RigError
 
 P_BITS, V_BITS, KP_BITS, KD_BITS, T_BITS = 16, 12, 12, 12, 12
-
-#: Frame kinds reported by :meth:`MitCodec.decode`.
-FRAME_KINDS: tuple[str, ...] = ("command", "reply", "enter", "exit", "zero", "origin", "unknown")
-
-_SPECIAL = bytes([0xFF] * 7)
-LEGACY_ENTER, LEGACY_EXIT, LEGACY_ZERO = 0xFC, 0xFD, 0xFE
-V3_MODE_ORIGIN, V3_MODE_MIT, V3_MODE_REPLY = 5, 8, 0x29
+MIT_PAYLOAD_BYTES = 8
 
 
 @dataclass(frozen=True)
@@ -77,7 +96,11 @@ class MotorReply:
 
 @dataclass(frozen=True)
 class DecodedFrame:
-    """What one CAN frame means under a protocol: kind, motor and the fields it carries."""
+    """What one CAN frame means under a protocol: kind, motor and the fields it carries.
+
+    A frame that must not be decoded (remote, error, wrong length, unknown id or mode) has no
+    fields and a ``reason``; a remote frame keeps its DLC (it has no data to show it by).
+    """
 
     kind: str
     motor_id: int | None
@@ -86,18 +109,25 @@ class DecodedFrame:
     timestamp: float
     data_hex: str
     fields: dict[str, Any] = field(default_factory=dict)
+    dlc: int = 0
+    reason: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        """Flat JSON-ready mapping: identity of the frame, then its fields."""
-        return {
+        """Flat JSON-ready mapping: identity of the frame, then its fields (and the reason a
+        frame was not decoded)."""
+        out: dict[str, Any] = {
             "timestamp": self.timestamp,
             "arbitration_id": self.arbitration_id,
             "is_extended_id": self.is_extended_id,
             "kind": self.kind,
             "motor_id": self.motor_id,
+            "dlc": self.dlc,
             "data_hex": self.data_hex,
-            **self.fields,
         }
+        if self.reason is not None:
+            out["reason"] = self.reason
+        out.update(self.fields)
+        return out
 
 
 def _check_motor_id(motor_id: int) -> int:
@@ -119,7 +149,11 @@ def _reply_fields(reply: MotorReply) -> dict[str, Any]:
 
 
 class MitCodec(ABC):
-    """Packs commands and special frames, unpacks replies, and names any frame of one variant."""
+    """Packs commands and special frames, unpacks replies, and names any frame of one variant.
+
+    Every frame is classified (:meth:`classify`) before a field is read: the decoders cannot
+    raise on bus input, whatever its id, flags or length.
+    """
 
     protocol: ClassVar[str]
     is_extended_id: ClassVar[bool]
@@ -174,14 +208,39 @@ class MitCodec(ABC):
             dlc=len(data),
         )
 
+    def is_safe_sequence(self, motor_id: int, frames: list[can.Message]) -> bool:
+        """True when ``frames`` (the last ones sent to a motor, oldest first) end with this
+        variant's safe sequence (:meth:`disable_frames`): zero torque (V3), zero then exit
+        (legacy)."""
+        safe = self.disable_frames(motor_id)
+        if len(frames) < len(safe):
+            return False
+        tail = frames[len(frames) - len(safe) :]
+        return all(
+            (a.arbitration_id, a.is_extended_id, bytes(a.data), a.is_remote_frame)
+            == (b.arbitration_id, b.is_extended_id, bytes(b.data), False)
+            for a, b in zip(tail, safe, strict=True)
+        )
+
+    @staticmethod
+    def _check_payload(data: bytes | bytearray) -> bytes:
+        if len(data) != MIT_PAYLOAD_BYTES:
+            raise ValueError(f"a MIT command payload has 8 bytes, got {len(data)}")
+        return bytes(data)
+
     # ---- variant-specific ---------------------------------------------------------------
+    @staticmethod
+    @abstractmethod
+    def classify(msg: can.Message) -> FrameClass:
+        """What a frame is under this variant, read from its id, flags and length only."""
+
     @abstractmethod
     def encode_command(self, motor_id: int, cmd: MitCommand) -> can.Message:
         """The MIT command frame to ``motor_id``."""
 
     @abstractmethod
     def decode_command(self, data: bytes | bytearray) -> MitCommand:
-        """The command an 8-byte MIT payload carries."""
+        """The command an 8-byte MIT payload carries (``ValueError`` for another length)."""
 
     @abstractmethod
     def enable_frames(self, motor_id: int) -> list[can.Message]:
@@ -196,38 +255,56 @@ class MitCodec(ABC):
         """The frame that makes the present position the zero."""
 
     @abstractmethod
-    def reply_motor_id(self, msg: can.Message) -> int | None:
-        """The motor a frame is a status reply from, or None (cheap: used to route frames)."""
-
-    @abstractmethod
-    def decode_reply(self, msg: can.Message) -> MotorReply | None:
-        """The status reply a frame carries, or None when it is no reply of this variant."""
+    def _unpack_reply(self, data: bytes, motor_id: int) -> MotorReply:
+        """The fields of a reply the classifier accepted (its payload length is right)."""
 
     @abstractmethod
     def encode_reply(self, reply: MotorReply) -> can.Message:
         """The frame a motor sends for this state (used by the twins)."""
 
-    @abstractmethod
-    def _classify(self, msg: can.Message) -> tuple[str, int | None, dict[str, Any]]:
-        """(kind, motor_id, fields) of a frame that is not a reply."""
+    def _fields(self, msg: can.Message, frame: FrameClass) -> dict[str, Any]:
+        """The fields of a well-formed frame that is neither a reply nor a MIT command."""
+        return {}
 
-    def decode(self, msg: can.Message) -> DecodedFrame:
-        """What any frame on the bus means under this variant (``unknown`` if nothing)."""
-        data = bytes(msg.data)
-        if msg.is_error_frame:
-            kind, motor_id, fields_ = "unknown", None, {"error_frame": True}
-        elif (reply := self.decode_reply(msg)) is not None:
-            kind, motor_id, fields_ = "reply", reply.motor_id, _reply_fields(reply)
-        else:
-            kind, motor_id, fields_ = self._classify(msg)
+    # ---- decoding, after classification -------------------------------------------------
+    def reply_motor_id(self, msg: can.Message) -> int | None:
+        """The motor a frame is a well-formed status reply from, or None."""
+        frame = self.classify(msg)
+        return frame.motor_id if frame.kind == REPLY and frame.well_formed else None
+
+    def decode_reply(self, msg: can.Message, frame: FrameClass | None = None) -> MotorReply | None:
+        """The status reply a frame carries, or None when it is no well-formed reply of this
+        variant (``frame``: its classification, when the caller has it)."""
+        frame = frame if frame is not None else self.classify(msg)
+        if frame.kind != REPLY or not frame.well_formed or frame.motor_id is None:
+            return None
+        return self._unpack_reply(bytes(msg.data), frame.motor_id)
+
+    def decode(self, msg: can.Message, frame: FrameClass | None = None) -> DecodedFrame:
+        """What any frame on the bus means under this variant; fields only for a well-formed
+        frame, the reason for any other (remote, error, malformed, unknown)."""
+        frame = frame if frame is not None else self.classify(msg)
+        fields_: dict[str, Any] = {}
+        if frame.well_formed:
+            if frame.kind == REPLY:
+                reply = self.decode_reply(msg, frame)
+                fields_ = _reply_fields(reply) if reply is not None else {}
+            elif frame.kind == COMMAND:
+                fields_ = self.decode_command(bytes(msg.data)).as_dict()
+            else:
+                fields_ = self._fields(msg, frame)
+        elif frame.reason == R_UNKNOWN_MODE:
+            fields_ = {"mode": frame.mode}
         return DecodedFrame(
-            kind=kind,
-            motor_id=motor_id,
+            kind=frame.kind,
+            motor_id=frame.motor_id,
             arbitration_id=msg.arbitration_id,
             is_extended_id=msg.is_extended_id,
             timestamp=msg.timestamp,
-            data_hex=data.hex(),
+            data_hex=bytes(msg.data).hex(),
             fields=fields_,
+            dlc=msg.dlc,
+            reason=frame.reason,
         )
 
 
@@ -237,6 +314,7 @@ class LegacyMitCodec(MitCodec):
     protocol = MIT_LEGACY
     is_extended_id = False
     error_enum = LegacyError
+    classify = staticmethod(classify_legacy)
 
     def encode_command(self, motor_id: int, cmd: MitCommand) -> can.Message:
         """D0-1 p, D2 v[11:4], D3 v[3:0]|kp[11:8], D4 kp, D5 kd[11:4], D6 kd[3:0]|t[11:8], D7 t."""
@@ -259,7 +337,7 @@ class LegacyMitCodec(MitCodec):
 
     def decode_command(self, data: bytes | bytearray) -> MitCommand:
         """Inverse of :meth:`encode_command` on the payload."""
-        d = data
+        d = self._check_payload(data)
         p = (d[0] << 8) | d[1]
         v = (d[2] << 4) | (d[3] >> 4)
         kp = ((d[3] & 0xF) << 8) | d[4]
@@ -269,7 +347,7 @@ class LegacyMitCodec(MitCodec):
 
     def special_frame(self, motor_id: int, last_byte: int) -> can.Message:
         """``FF FF FF FF FF FF FF <last_byte>`` to the motor (FC enter, FD exit, FE zero)."""
-        return self._message(_check_motor_id(motor_id), _SPECIAL + bytes((last_byte,)))
+        return self._message(_check_motor_id(motor_id), LEGACY_SPECIAL_PREFIX + bytes((last_byte,)))
 
     def enable_frames(self, motor_id: int) -> list[can.Message]:
         """Zero command first (the firmware remembers its last command), then enter (FC)."""
@@ -289,24 +367,16 @@ class LegacyMitCodec(MitCodec):
         """FE: the present position becomes zero (control pauses about 0.5 s)."""
         return self.special_frame(motor_id, LEGACY_ZERO)
 
-    def reply_motor_id(self, msg: can.Message) -> int | None:
-        """Replies come on standard ID 0 with the motor ID in D0 (DLC 6 on older firmware)."""
-        if msg.is_extended_id or msg.arbitration_id != 0 or msg.dlc not in (6, 8):
-            return None
-        return int(msg.data[0])
-
-    def decode_reply(self, msg: can.Message) -> MotorReply | None:
-        """D0 id, D1-2 p, D3-4 v (12 bits), D4-5 torque (12 bits), D6 °C (raw), D7 error."""
-        motor_id = self.reply_motor_id(msg)
-        if motor_id is None or msg.is_error_frame:
-            return None
-        d, r = msg.data, self.ranges
+    def _unpack_reply(self, data: bytes, motor_id: int) -> MotorReply:
+        """D0 id, D1-2 p, D3-4 v (12 bits), D4-5 torque (12 bits), D6 °C (raw), D7 error;
+        DLC 6 (older firmware) has no temperature or error byte."""
+        d, r = data, self.ranges
         p = (d[1] << 8) | d[2]
         v = (d[3] << 4) | (d[4] >> 4)
         t = ((d[4] & 0xF) << 8) | d[5]
         temperature: float | None = None
         error: int | None = None
-        if msg.dlc == 8:
+        if len(d) == 8:
             # The raw byte is taken as °C (TCC); CubeMars support once said "minus 40" [conflict].
             temperature, error = float(d[6]), int(d[7])
         return MotorReply(
@@ -338,16 +408,18 @@ class LegacyMitCodec(MitCodec):
                 (reply.error or 0) & 0xFF,
             )
         )
-        return self._message(0, data)
+        return self._message(LEGACY_REPLY_ID, data)
 
-    def _classify(self, msg: can.Message) -> tuple[str, int | None, dict[str, Any]]:
-        if msg.is_extended_id or msg.dlc != 8 or not 1 <= msg.arbitration_id <= 0xFF:
-            return "unknown", None, {}
-        data = bytes(msg.data)
-        if data[:7] == _SPECIAL and data[7] in (LEGACY_ENTER, LEGACY_EXIT, LEGACY_ZERO):
-            kind = {LEGACY_ENTER: "enter", LEGACY_EXIT: "exit", LEGACY_ZERO: "zero"}[data[7]]
-            return kind, msg.arbitration_id, {}
-        return "command", msg.arbitration_id, self.decode_command(data).as_dict()
+
+#: V3 servo payloads (manual V3.0.1 §4.1): big-endian int32 and its scale to the field's unit.
+_V3_SERVO_FIELD: dict[int, tuple[str, float]] = {
+    V3_MODE_DUTY: ("duty", 1e-5),
+    V3_MODE_CURRENT: ("current_a", 1e-3),
+    V3_MODE_BRAKE: ("brake_current_a", 1e-3),
+    V3_MODE_RPM: ("erpm", 1.0),
+    V3_MODE_POSITION: ("position_rad", math.radians(1e-4)),
+    V3_MODE_POSITION_SPEED: ("position_rad", math.radians(1e-4)),
+}
 
 
 class V3MitCodec(MitCodec):
@@ -356,6 +428,7 @@ class V3MitCodec(MitCodec):
     protocol = MIT_V3
     is_extended_id = True
     error_enum = V3Error
+    classify = staticmethod(classify_v3)
 
     @staticmethod
     def frame_id(mode: int, motor_id: int) -> int:
@@ -381,7 +454,7 @@ class V3MitCodec(MitCodec):
 
     def decode_command(self, data: bytes | bytearray) -> MitCommand:
         """Inverse of :meth:`encode_command` on the payload."""
-        d = data
+        d = self._check_payload(data)
         kp = (d[0] << 4) | (d[1] >> 4)
         kd = ((d[1] & 0xF) << 8) | d[2]
         p = (d[3] << 8) | d[4]
@@ -390,11 +463,13 @@ class V3MitCodec(MitCodec):
         return self.unpack_fields(p, v, kp, kd, t)
 
     def enable_frames(self, motor_id: int) -> list[can.Message]:
-        """V3 has no enter frame: the all-zero MIT frame enables, pings and gets one reply."""
+        """V3 has no enter frame: the zero-torque MIT frame (kp = kd = v = t = 0, position code
+        at mid-scale: ``00 00 00 7F FF 7F F7 FF``) enables, pings and gets one reply."""
         return [self.encode_command(motor_id, ZERO_COMMAND)]
 
     def disable_frames(self, motor_id: int) -> list[can.Message]:
-        """V3's only "off" is the zero-torque frame: the joint goes limp (drops a gravity load)."""
+        """V3's only "off" is the zero-torque frame ``00 00 00 7F FF 7F F7 FF`` (an all-zero
+        payload would command -12 N·m): the joint goes limp and drops a gravity load."""
         return [self.encode_command(motor_id, ZERO_COMMAND)]
 
     def zero_frame(self, motor_id: int, permanent: bool = False) -> can.Message:
@@ -402,12 +477,6 @@ class V3MitCodec(MitCodec):
         return self._message(
             self.frame_id(V3_MODE_ORIGIN, motor_id), bytes((1 if permanent else 0,))
         )
-
-    def reply_motor_id(self, msg: can.Message) -> int | None:
-        """Replies come on extended ID ``0x2900 | id``, DLC 8."""
-        if not msg.is_extended_id or msg.dlc != 8 or (msg.arbitration_id >> 8) != V3_MODE_REPLY:
-            return None
-        return msg.arbitration_id & 0xFF
 
     def erpm_to_rad_s(self, erpm: float) -> float:
         """Output-shaft rad/s from rotor electrical RPM: / (pole pairs x gear) x 2π/60.
@@ -424,13 +493,10 @@ class V3MitCodec(MitCodec):
         r = self.ranges
         return velocity_rad_s * 60.0 * r.pole_pairs * r.gear_ratio / (2.0 * math.pi)
 
-    def decode_reply(self, msg: can.Message) -> MotorReply | None:
+    def _unpack_reply(self, data: bytes, motor_id: int) -> MotorReply:
         """Big-endian: int16 position x0.1° (output shaft), int16 x10 ERPM, int16 x0.01 A,
         int8 driver-board °C, uint8 error."""
-        motor_id = self.reply_motor_id(msg)
-        if motor_id is None or msg.is_error_frame:
-            return None
-        d = bytes(msg.data)
+        d = data
         pos_raw = int.from_bytes(d[0:2], "big", signed=True)
         spd_raw = int.from_bytes(d[2:4], "big", signed=True)
         cur_raw = int.from_bytes(d[4:6], "big", signed=True)
@@ -461,16 +527,23 @@ class V3MitCodec(MitCodec):
         )
         return self._message(self.frame_id(V3_MODE_REPLY, reply.motor_id), data)
 
-    def _classify(self, msg: can.Message) -> tuple[str, int | None, dict[str, Any]]:
-        if not msg.is_extended_id:
-            return "unknown", None, {}
-        mode, motor_id = msg.arbitration_id >> 8, msg.arbitration_id & 0xFF
-        if mode == V3_MODE_MIT and msg.dlc == 8:
-            return "command", motor_id, self.decode_command(bytes(msg.data)).as_dict()
-        if mode == V3_MODE_ORIGIN and msg.dlc >= 1:
-            kind = {0: "temporary", 1: "permanent"}.get(msg.data[0], f"unknown_{msg.data[0]}")
-            return "origin", motor_id, {"origin": kind}
-        return "unknown", motor_id if 0 < mode < 0x40 else None, {"mode": mode}
+    def _fields(self, msg: can.Message, frame: FrameClass) -> dict[str, Any]:
+        """Set-origin: which origin; servo modes: the mode and its set-point in SI units."""
+        data = bytes(msg.data)
+        if frame.kind == ORIGIN:
+            return {"origin": {0: "temporary", 1: "permanent"}.get(data[0], f"unknown_{data[0]}")}
+        if frame.kind != SERVO or frame.mode is None:
+            return {}
+        out: dict[str, Any] = {"mode": frame.mode, "servo_mode": V3_SERVO_MODES[frame.mode]}
+        name, scale = _V3_SERVO_FIELD[frame.mode]
+        out[name] = int.from_bytes(data[0:4], "big", signed=True) * scale
+        if frame.mode == V3_MODE_RPM:
+            out["velocity_rad_s"] = self.erpm_to_rad_s(out["erpm"])
+        if frame.mode == V3_MODE_POSITION_SPEED:
+            out["velocity_rad_s"] = self.erpm_to_rad_s(
+                int.from_bytes(data[4:6], "big", signed=True) * 10.0
+            )
+        return out
 
 
 def codec_for(protocol: str, ranges: MitRanges | None = None) -> MitCodec:

@@ -2,8 +2,10 @@
 
 The public methods check limits and units, send through the bus's :class:`CanDispatcher` and
 wait for the reply (the motors answer once per command, query mode); the listener keeps the
-latest state. Measured faults (error byte, temperature, current, position window) are latched
-and raised by the next call; :meth:`Ak60Motor.disable` always goes through.
+latest state. Measured faults (error byte, temperature, current, position window, a position
+that jumps further than the motor can turn, a command another node sent it) are latched and
+raised by the next call. :meth:`Ak60Motor.make_safe` sends the safe sequence whatever state the
+driver or the receive side is in, retries it past the bus wrapper, and says what it achieved.
 """
 
 from __future__ import annotations
@@ -12,12 +14,24 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
 
 from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand, MotorReply, codec_for
+from benchrig.devices.ak60.frames import (
+    COMMAND,
+    ENTER,
+    EXIT,
+    ORIGIN,
+    REPLY,
+    SERVO,
+    ZERO,
+    FrameClass,
+    describe_frame,
+)
 from benchrig.devices.ak60.ranges import (
     DEFAULT_MODEL,
     DEFAULT_PROTOCOL,
@@ -25,6 +39,7 @@ from benchrig.devices.ak60.ranges import (
     MitRanges,
     ranges_for,
 )
+from benchrig.devices.callbacks import call_quietly
 from benchrig.devices.canbus import CanDispatcher
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, LimitError, RigError
 
@@ -35,6 +50,22 @@ log = logging.getLogger(__name__)
 #: 1/Kv of a ~KV140 motor on the rotor side, without the 6:1 gear: using it would over-state
 #: the current for a torque about 11-fold.
 DEFAULT_TORQUE_CONSTANT_NM_PER_A = 0.78
+#: Position continuity: replies may be delivered bunched (USB adapters batch frames), so the
+#: time a jump is allowed for is the time since the last reply plus this slack.
+CONTINUITY_SLACK_S = 0.005
+#: ... and a jump may exceed the distance by this many position quanta (V3: 0.1° each).
+CONTINUITY_QUANTA = 2.0
+#: Foreign frames logged as events, per motor (the rest are only counted).
+FOREIGN_EVENTS_MAX = 5
+#: What a command another node sent to one of our motors does, by frame kind.
+_FOREIGN_WHAT: dict[str, str] = {
+    COMMAND: "a MIT command",
+    ENTER: "an enter-motor-mode frame",
+    EXIT: "an exit-motor-mode frame",
+    ZERO: "a set-zero frame (the motor re-zeroes)",
+    ORIGIN: "a set-origin frame (the motor re-zeroes)",
+    SERVO: "a servo-mode frame (the motor leaves MIT mode)",
+}
 
 
 @dataclass(frozen=True)
@@ -51,9 +82,12 @@ class MotorLimits:
     position_rad: tuple[float, float] | None = None
     temperature_c: float | None = None
     measured_tolerance: float = 0.1
+    #: The fastest the motor can turn (rad/s), for the position-continuity check; None: the
+    #: velocity range of its MIT variant (AK60-6: 60 rad/s V3, 45 rad/s legacy).
+    velocity_rad_s: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("current_a", "torque_nm", "temperature_c"):
+        for name in ("current_a", "torque_nm", "temperature_c", "velocity_rad_s"):
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise RigError(f"motor limit {name} must be > 0, got {value!r}")
@@ -95,6 +129,41 @@ class MotorCommand:
     timestamp: float
 
 
+@dataclass(frozen=True)
+class SafeState:
+    """What the safe sequence of one motor achieved: ``verified`` when the last frames sent to
+    it are the variant's safe sequence (V3 zero torque; legacy zero, then exit motor mode)."""
+
+    name: str
+    motor_id: int
+    protocol: str
+    verified: bool
+    last_frames: tuple[str, ...]  # the last frames sent to the motor, oldest first
+    path: str  # "bus", "raw bus" or "none" (nothing could be sent)
+    attempts: int
+    errors: tuple[str, ...] = ()
+    acknowledged: bool | None = None  # a reply came after the sequence (None: not waited for)
+    current_a: float | None = None  # the current that reply reported
+
+    def describe(self) -> str:
+        """One line for the log and the console."""
+        last = self.last_frames[-1] if self.last_frames else "nothing"
+        if self.verified:
+            how = "" if self.path == "bus" else f" (via the {self.path}, try {self.attempts})"
+            ack = ""
+            if self.acknowledged and self.current_a is not None:
+                ack = f"; it answered at {self.current_a:.2f} A"
+            elif self.acknowledged is False:
+                ack = "; no reply to it"
+            return f"motor {self.name}: safe, last frame sent {last}{how}{ack}"
+        why = "; ".join(dict.fromkeys(e.split(": ", 1)[-1] for e in self.errors))
+        return (
+            f"motor {self.name} (CAN ID {self.motor_id}, {self.protocol}): safe sequence not "
+            f"sent in {self.attempts} tries ({why or 'another frame went out after it'}); "
+            f"last frame sent {last}"
+        )
+
+
 class Ak60Motor:
     """One AK60-6 (either MIT variant) on a ``can.BusABC`` shared with other motors."""
 
@@ -113,6 +182,7 @@ class Ak60Motor:
         zero_settle_s: float | None = None,
         on_state: Callable[[MotorState], None] | None = None,
         on_command: Callable[[MotorCommand], None] | None = None,
+        on_event: Callable[[str, str], None] | None = None,
     ) -> None:
         if not torque_constant_nm_per_a > 0:
             raise RigError(f"torque constant must be > 0 N·m/A, got {torque_constant_nm_per_a}")
@@ -131,17 +201,26 @@ class Ak60Motor:
         )
         self.on_state = on_state
         self.on_command = on_command
+        #: ``on_event(level, message)``: faults found in received frames, for the run's log.
+        self.on_event = on_event
         self._cond = threading.Condition()
         self._state: MotorState | None = None
         self._seq = 0
         self._fault: BenchrigError | None = None
         self._enabled = False
+        self._safed = False  # after the safe sequence no command goes out until enable()
         self._closed = False
+        self._jump_expected = False  # our own set-zero: the next reply may jump
+        self._foreign_frames = 0  # commands to this motor that another node sent
+        self._sent_lock = threading.Lock()
+        self._sent: deque[can.Message] = deque(maxlen=4)
+        speed = self.limits.velocity_rad_s
+        self._max_speed_rad_s = speed if speed is not None else self.ranges.v_max_rad_s
+        step = math.radians(0.1) if protocol != MIT_LEGACY else self.codec.quanta()["position_rad"]
+        self._position_tolerance_rad = CONTINUITY_QUANTA * step
         self._dispatcher = CanDispatcher.acquire(bus)
         try:
-            self._dispatcher.add_motor(
-                protocol, self.codec.reply_motor_id, motor_id, self._on_frame
-            )
+            self._dispatcher.add_motor(protocol, self.codec.classify, motor_id, self._on_frame)
         except BaseException:
             self._dispatcher.release()
             raise
@@ -184,10 +263,11 @@ class Ak60Motor:
     # ---- commands -----------------------------------------------------------------------
     def enable(self) -> MotorState:
         """Take MIT control without a kick (legacy: zero command, then enter FC; V3: the
-        all-zero frame) and wait for the reply."""
+        zero-torque frame) and wait for the reply."""
         self._check_usable()
         frames = self.codec.enable_frames(self.motor_id)
         ticket = self._seq_now()
+        self._safed = False
         for frame in frames:
             self._send(frame, "enable", ZERO_COMMAND, None)
         self._enabled = True
@@ -195,11 +275,13 @@ class Ak60Motor:
 
     def disable(self, *, wait: bool = False) -> MotorState | None:
         """Leave the motor safe: V3 zero-torque frame (limp), legacy zero command then exit
-        (FD). Sent even when a fault is latched; waits for a reply only if ``wait``."""
+        (FD). Sent even when a fault is latched (``DeviceError`` if the bus refuses it); waits
+        for a reply only if ``wait``. Commands are refused from now until :meth:`enable`."""
         if self._closed:
             return None
         ticket = self._seq_now()
         frames = self.codec.disable_frames(self.motor_id)
+        self._safed = True
         for frame in frames:
             self._send(frame, "disable", ZERO_COMMAND, None)
         self._enabled = False
@@ -207,15 +289,85 @@ class Ak60Motor:
             return None
         return self.wait_reply(ticket, what="disable", raise_fault=False, count=len(frames))
 
+    def make_safe(self, *, attempts: int = 3, ack_timeout_s: float | None = None) -> SafeState:
+        """Send the safe sequence (V3 zero torque; legacy zero, then exit) whatever the driver
+        or the receive side is doing, and verify it (see :func:`make_safe_together`)."""
+        return make_safe_together([self], attempts=attempts, ack_timeout_s=ack_timeout_s)[0]
+
+    def try_safe_sequence(self, attempt: int) -> str | None:
+        """One try of the safe sequence: through the bus wrapper on the first, straight to the
+        interface after. None when the frames went out and are the last sent to the motor,
+        else what went wrong. Never raises; commands are refused from now until enable()."""
+        self._safed = True
+        self._enabled = False
+        raw = attempt > 1
+        try:
+            for frame in self.codec.disable_frames(self.motor_id):
+                self._send(frame, "disable", ZERO_COMMAND, None, raw=raw)
+        except Exception as err:  # any failure of the bus: the caller tries again
+            return f"try {attempt} ({'raw bus' if raw else 'bus'}): {err}"
+        if not self.codec.is_safe_sequence(self.motor_id, self.last_frames_sent()):
+            return f"try {attempt}: another frame to the motor went out after it"
+        return None
+
+    def safe_state(
+        self, attempts: int, errors: list[str], ticket: int, ack_timeout_s: float | None
+    ) -> SafeState:
+        """What the tries achieved: verified from the frames last sent, and (with
+        ``ack_timeout_s``) whether the motor answered the sequence (a silent motor cannot:
+        that does not fail the check)."""
+        verified = self.codec.is_safe_sequence(self.motor_id, self.last_frames_sent())
+        acknowledged: bool | None = None
+        current: float | None = None
+        if verified and ack_timeout_s is not None:
+            count = len(self.codec.disable_frames(self.motor_id))
+            try:
+                state = self.wait_reply(
+                    ticket, ack_timeout_s, what="safe state", raise_fault=False, count=count
+                )
+            except DeviceTimeout:
+                acknowledged = False
+            else:
+                acknowledged, current = True, state.current_a
+        path = "none"
+        if verified:
+            path = "bus" if not errors or attempts == 1 else "raw bus"
+        result = SafeState(
+            name=self.name,
+            motor_id=self.motor_id,
+            protocol=self.protocol,
+            verified=verified,
+            last_frames=tuple(describe_frame(f) for f in self.last_frames_sent()),
+            path=path,
+            attempts=attempts,
+            errors=tuple(errors),
+            acknowledged=acknowledged,
+            current_a=current,
+        )
+        if not verified:
+            log.critical("%s", result.describe())
+        elif errors:
+            log.error("%s", result.describe())
+        return result
+
+    def last_frames_sent(self) -> list[can.Message]:
+        """The last few frames that reached the bus for this motor, oldest first."""
+        with self._sent_lock:
+            return list(self._sent)
+
     def set_zero(self, *, permanent: bool = False) -> MotorState:
         """Make the present position zero (legacy FE, V3 set-origin mode 5), let the firmware
         settle (legacy control pauses ~0.5 s: 1 s by default), then ping with a zero command
         and return the new state."""
         self._check_usable()
-        self._send(self.codec.zero_frame(self.motor_id, permanent), "zero", ZERO_COMMAND, None)
-        if self.zero_settle_s > 0:
-            time.sleep(self.zero_settle_s)
-        return self.wait_reply(self.send_command(ZERO_COMMAND, kind="zero"), what="zero")
+        self._jump_expected = True  # replies until the ping's read near zero: not a fault
+        try:
+            self._send(self.codec.zero_frame(self.motor_id, permanent), "zero", ZERO_COMMAND, None)
+            if self.zero_settle_s > 0:
+                time.sleep(self.zero_settle_s)
+            return self.wait_reply(self.send_command(ZERO_COMMAND, kind="zero"), what="zero")
+        finally:
+            self._jump_expected = False
 
     def send_command(
         self, cmd: MitCommand, *, kind: str = "mit", current_a: float | None = None
@@ -237,17 +389,20 @@ class Ak60Motor:
         count: int = 1,
     ) -> MotorState:
         """The state once ``count`` replies newer than ``ticket`` came (one per frame sent);
-        ``DeviceTimeout`` if they do not come in time."""
+        ``DeviceTimeout`` if they do not come in time. With ``raise_fault`` a fault latched
+        meanwhile is raised at once (a foreign command may also silence the motor)."""
         timeout = self.reply_timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout
         target = ticket + count
         with self._cond:
-            while self._seq < target:
+            while self._seq < target and not (raise_fault and self._fault is not None):
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     break
                 self._cond.wait(remaining)
             state, fresh = self._state, self._seq >= target
+        if raise_fault:
+            self._raise_fault()
         if not fresh or state is None:
             age = self.reply_age_s()
             since = "never answered" if age is None else f"last reply {age:.3f} s ago"
@@ -256,8 +411,6 @@ class Ak60Motor:
                 f"the {what} within {timeout * 1000:.0f} ms ({since}); check power, wiring, "
                 "CAN ID, bitrate and the protocol variant (mit-v3 vs mit-legacy)"
             )
-        if raise_fault:
-            self._raise_fault()
         return state
 
     def command(
@@ -321,30 +474,45 @@ class Ak60Motor:
         if self._closed:
             raise DeviceError(f"motor {self.name} is closed")
         self._raise_fault()
+        if self._safed:
+            raise DeviceError(f"motor {self.name} was made safe: enable it before commanding it")
 
     def _raise_fault(self) -> None:
         if self._fault is not None:
             raise self._fault
 
     def _send(
-        self, frame: can.Message, kind: str, cmd: MitCommand, current_a: float | None
+        self,
+        frame: can.Message,
+        kind: str,
+        cmd: MitCommand,
+        current_a: float | None,
+        *,
+        raw: bool = False,
     ) -> None:
-        self._dispatcher.send(frame)
-        if self.on_command is not None:
-            self.on_command(
-                MotorCommand(
-                    name=self.name,
-                    motor_id=self.motor_id,
-                    kind=kind,
-                    position_rad=cmd.position_rad,
-                    velocity_rad_s=cmd.velocity_rad_s,
-                    kp=cmd.kp,
-                    kd=cmd.kd,
-                    torque_nm=cmd.torque_nm,
-                    current_a=current_a,
-                    timestamp=frame.timestamp,
-                )
-            )
+        """Send one frame to this motor; once it is on the bus, remember it (the safe state is
+        verified on these) and log it. A failing log callback never makes it look unsent."""
+        if raw:
+            self._dispatcher.send_raw(frame)
+        else:
+            self._dispatcher.send(frame)
+        with self._sent_lock:
+            self._sent.append(frame)
+        if self.on_command is None:
+            return
+        command = MotorCommand(
+            name=self.name,
+            motor_id=self.motor_id,
+            kind=kind,
+            position_rad=cmd.position_rad,
+            velocity_rad_s=cmd.velocity_rad_s,
+            kp=cmd.kp,
+            kd=cmd.kd,
+            torque_nm=cmd.torque_nm,
+            current_a=current_a,
+            timestamp=frame.timestamp,
+        )
+        call_quietly(self.on_command, command, what=f"motor {self.name}: on_command")
 
     def _limit(
         self, quantity: str, value: float, unit: str, lo: float, hi: float, why: str = ""
@@ -439,20 +607,82 @@ class Ak60Motor:
                 return self._limit("measured position", state.position_rad, "rad", lo, hi)
         return None
 
-    def _on_frame(self, msg: can.Message) -> None:
-        """Notifier thread: decode, latch measured faults, publish the state."""
-        reply = self.codec.decode_reply(msg)
+    def _continuity_fault(
+        self, before: MotorState, state: MotorState, msg: can.Message
+    ) -> DeviceError | None:
+        """A position that moved further since the last reply than the motor can turn in that
+        time (velocity limit x (time + slack) + two quanta): re-zeroed, or an encoder fault."""
+        if self._jump_expected:
+            return None
+        jump = state.position_rad - before.position_rad
+        dt_s = max(
+            state.received_monotonic_s - before.received_monotonic_s,
+            state.timestamp - before.timestamp,
+            0.0,
+        )
+        reach = self._max_speed_rad_s * (dt_s + CONTINUITY_SLACK_S) + self._position_tolerance_rad
+        if abs(jump) <= reach:
+            return None
+        return DeviceError(
+            f"motor {self.name} (CAN ID {self.motor_id}): position jumped from "
+            f"{before.position_rad:.3f} rad to {state.position_rad:.3f} rad ({jump:+.3f} rad) "
+            f"in {dt_s * 1000:.1f} ms, more than it can turn ({reach:.3f} rad at "
+            f"{self._max_speed_rad_s:g} rad/s): re-zeroed or an encoder fault; reply "
+            f"{describe_frame(msg)}"
+        )
+
+    def _foreign_fault(self, msg: can.Message, frame: FrameClass) -> DeviceError:
+        what = _FOREIGN_WHAT.get(frame.kind, f"a {frame.kind} frame")
+        return DeviceError(
+            f"motor {self.name} (CAN ID {self.motor_id}, {self.protocol}): {what} that "
+            f"benchrig did not send was on the bus: {describe_frame(msg)}; another node is "
+            "commanding the motor"
+        )
+
+    def _latch(self, fault: BenchrigError) -> bool:
+        """Keep the first fault (the caller holds ``_cond``); True if this one was kept."""
+        if self._fault is not None:
+            return False
+        self._fault = fault
+        log.error("%s", fault)
+        return True
+
+    def _event(self, level: str, message: str) -> None:
+        """Tell the run's log (outside any lock: the callback may be slow)."""
+        call_quietly(self.on_event, level, message, what=f"motor {self.name}: on_event")
+
+    def _on_frame(self, msg: can.Message, frame: FrameClass | None = None) -> None:
+        """Notifier thread: a well-formed reply (decode, latch measured faults and position
+        jumps, publish the state) or a command another node sent this motor (a fault). The
+        offending frame of a fault is named in its message, which goes to the run's log."""
+        frame = frame if frame is not None else self.codec.classify(msg)
+        if frame.motor_id != self.motor_id:
+            return
+        if frame.commands_motor:
+            fault = self._foreign_fault(msg, frame)
+            with self._cond:
+                self._latch(fault)
+                self._cond.notify_all()
+            self._foreign_frames += 1
+            if self._foreign_frames <= FOREIGN_EVENTS_MAX:  # each one is evidence, to a point
+                self._event("error", str(fault))
+            return
+        if frame.kind != REPLY:
+            return
+        reply = self.codec.decode_reply(msg, frame)
         if reply is None:
             return
         with self._cond:
             seq = self._seq + 1
             state = self._state_from(reply, msg, seq)
-            fault = self._measured_fault(state)
-            if fault is not None and self._fault is None:
-                self._fault = fault
-                log.error("%s", fault)
+            found = self._measured_fault(state)
+            if found is None and self._state is not None:
+                found = self._continuity_fault(self._state, state, msg)
+            latched = found is not None and self._latch(found)
             self._state, self._seq = state, seq
             self._cond.notify_all()
+        if latched:
+            self._event("error", str(found))
         if self.on_state is not None:
             try:
                 self.on_state(state)
@@ -460,3 +690,37 @@ class Ak60Motor:
                 log.exception("motor %s: on_state callback failed", self.name)
                 if self._fault is None:
                     self._fault = DeviceError(f"motor {self.name}: state callback failed: {err}")
+
+
+def make_safe_together(
+    motors: list[Ak60Motor],
+    *,
+    attempts: int = 3,
+    ack_timeout_s: float | None = None,
+    retry_pause_s: float = 0.002,
+) -> list[SafeState]:
+    """The safe sequence to every motor, in rounds: every motor's first try goes out before
+    any retry (one motor's dead path never delays another's zero torque); a motor whose try
+    failed is tried again straight on the interface, up to ``attempts`` times. Then each is
+    verified, and with ``ack_timeout_s`` its reply waited for. Never raises for a bus."""
+    tickets = [motor._seq for motor in motors]  # no lock: the receive side may not delay this
+    errors: list[list[str]] = [[] for _ in motors]
+    tries = [0] * len(motors)
+    pending = list(range(len(motors)))
+    for attempt in range(1, max(attempts, 1) + 1):
+        if attempt > 1:
+            time.sleep(retry_pause_s)
+        failed = []
+        for i in pending:
+            tries[i] = attempt
+            problem = motors[i].try_safe_sequence(attempt)
+            if problem is not None:
+                errors[i].append(problem)
+                failed.append(i)
+        pending = failed
+        if not pending:
+            break
+    return [
+        motor.safe_state(tries[i], errors[i], tickets[i], ack_timeout_s)
+        for i, motor in enumerate(motors)
+    ]
