@@ -202,3 +202,57 @@ def test_the_safe_state_is_retried_past_a_full_transmit_queue(bench, protocol):
         a.close()
     finally:
         bus.shutdown()
+
+
+class StallingTransmit(can.BusABC):
+    """A virtual bus whose next send stalls inside the interface until released (a USB
+    adapter that stops taking frames for a while); the sends after it pass."""
+
+    def __init__(self, channel: str) -> None:
+        self._bus = can.Bus(interface="virtual", channel=channel)
+        self.stall_next = False
+        self.release = threading.Event()
+        self.stalled = threading.Event()
+        super().__init__(channel=channel)
+
+    def send(self, msg, timeout=None):
+        if self.stall_next:
+            self.stall_next = False
+            self.stalled.set()
+            self.release.wait(5.0)
+        self._bus.send(msg, timeout)
+
+    def _recv_internal(self, timeout):
+        return self._bus.recv(timeout), False
+
+    def shutdown(self):
+        super().shutdown()
+        self._bus.shutdown()
+
+
+def test_a_stuck_sender_neither_blocks_the_safe_state_nor_fools_its_verification(bench, protocol):
+    bus = StallingTransmit(bench.can_channel)
+    try:
+        a = Ak60Motor(bus, 1, name="A", protocol=protocol)
+        a.enable()
+        bus.stall_next = True
+        stuck = threading.Thread(target=a.torque, args=(1.0,), kwargs={"wait": False})
+        stuck.start()
+        assert bus.stalled.wait(2.0)
+        safe = a.make_safe()  # returns although a sender is stuck inside the interface
+        assert not safe.verified
+        assert "may have sent after it" in safe.errors[-1]
+        bus.release.set()
+        stuck.join(2.0)
+        settled(bench)
+        # The stuck 1 A command reached the motor after the safe frames: "not verified" was true.
+        last = bench.twins["A"].last_frame()
+        assert last.kind == "command" and abs(last.fields["torque_nm"]) > 0.7
+        again = a.make_safe(ack_timeout_s=0.5)  # nothing stuck now
+        assert again.verified and again.acknowledged
+        settled(bench)
+        assert last_is_safe(bench, protocol, "A", 1)
+        a.close()
+    finally:
+        bus.release.set()
+        bus.shutdown()

@@ -96,11 +96,16 @@ class TappedBus(can.BusABC):
         self._tx_listeners.remove(listener)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        """Send on the wrapped bus, stamp the frame with the send time, then show it."""
-        with self._tx_lock:
+        """Send on the wrapped bus, stamp the frame with the send time, then show it. Another
+        sender is waited for at most ``timeout`` too (``CanOperationError`` after it)."""
+        if not self._tx_lock.acquire(timeout=-1 if timeout is None else timeout):
+            raise can.CanOperationError(f"the bus was busy with another sender for {timeout} s")
+        try:
             self._bus.send(msg, timeout)
             msg.timestamp = time.time()
             msg.is_rx = False
+        finally:
+            self._tx_lock.release()
         self.show_tx(msg)
 
     def send_raw(self, msg: can.Message, timeout: float | None = None) -> None:

@@ -73,11 +73,27 @@ def make_motors_safe(
     ack_timeout_s: float | None = ACK_TIMEOUT_S,
 ) -> SafeStateReport:
     """Send every motor its safe sequence (every first try before any retry) and verify it;
-    never raises for a motor or a bus."""
+    never raises (a driver that does anyway leaves every motor reported as not verified)."""
     names = list(motors)
-    states = make_safe_together(
-        [motors[name] for name in names], attempts=attempts, ack_timeout_s=ack_timeout_s
-    )
+    try:
+        states = make_safe_together(
+            [motors[name] for name in names], attempts=attempts, ack_timeout_s=ack_timeout_s
+        )
+    except Exception as err:
+        log.exception("the safe sequence failed")
+        states = [
+            SafeState(
+                name=name,
+                motor_id=motors[name].motor_id,
+                protocol=motors[name].protocol,
+                verified=False,
+                last_frames=(),
+                path="none",
+                attempts=0,
+                errors=(f"{type(err).__name__}: {err}",),
+            )
+            for name in names
+        ]
     return SafeStateReport(dict(zip(names, states, strict=True)))
 
 

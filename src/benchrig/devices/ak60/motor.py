@@ -55,6 +55,8 @@ DEFAULT_TORQUE_CONSTANT_NM_PER_A = 0.78
 CONTINUITY_SLACK_S = 0.005
 #: ... and a jump may exceed the distance by this many position quanta (V3: 0.1° each).
 CONTINUITY_QUANTA = 2.0
+#: A send waits at most this long for another sender to the same motor (a stuck one).
+SEND_LOCK_TIMEOUT_S = 0.1
 #: Foreign frames logged as events, per motor (the rest are only counted).
 FOREIGN_EVENTS_MAX = 5
 #: What a command another node sent to one of our motors does, by frame kind.
@@ -212,8 +214,10 @@ class Ak60Motor:
         self._closed = False
         self._jump_expected = False  # our own set-zero: the next reply may jump
         self._foreign_frames = 0  # commands to this motor that another node sent
+        self._tx_order = threading.Lock()  # one sender at a time: the bus order of _sent
         self._sent_lock = threading.Lock()
         self._sent: deque[can.Message] = deque(maxlen=4)
+        self._order_known = True  # False after a safe frame went out past a stuck sender
         speed = self.limits.velocity_rad_s
         self._max_speed_rad_s = speed if speed is not None else self.ranges.v_max_rad_s
         step = math.radians(0.1) if protocol != MIT_LEGACY else self.codec.quanta()["position_rad"]
@@ -303,12 +307,18 @@ class Ak60Motor:
         raw = attempt > 1
         try:
             for frame in self.codec.disable_frames(self.motor_id):
-                self._send(frame, "disable", ZERO_COMMAND, None, raw=raw)
+                self._send(frame, "disable", ZERO_COMMAND, None, raw=raw, safe=True)
         except Exception as err:  # any failure of the bus: the caller tries again
             return f"try {attempt} ({'raw bus' if raw else 'bus'}): {err}"
-        if not self.codec.is_safe_sequence(self.motor_id, self.last_frames_sent()):
-            return f"try {attempt}: another frame to the motor went out after it"
+        if not self._verified():
+            return f"try {attempt}: another sender to the motor may have sent after it"
         return None
+
+    def _verified(self) -> bool:
+        """The last frames sent are the safe sequence, in an order that is known."""
+        with self._sent_lock:
+            sent, known = list(self._sent), self._order_known
+        return known and self.codec.is_safe_sequence(self.motor_id, sent)
 
     def safe_state(
         self, attempts: int, errors: list[str], ticket: int, ack_timeout_s: float | None
@@ -316,7 +326,7 @@ class Ak60Motor:
         """What the tries achieved: verified from the frames last sent, and (with
         ``ack_timeout_s``) whether the motor answered the sequence (a silent motor cannot:
         that does not fail the check)."""
-        verified = self.codec.is_safe_sequence(self.motor_id, self.last_frames_sent())
+        verified = self._verified()
         acknowledged: bool | None = None
         current: float | None = None
         if verified and ack_timeout_s is not None:
@@ -489,15 +499,35 @@ class Ak60Motor:
         current_a: float | None,
         *,
         raw: bool = False,
+        safe: bool = False,
+    ) -> bool:
+        """Send one frame to this motor and remember it in bus order (the safe state is verified
+        on these), then log it; a failing log callback never makes it look unsent. A send waits
+        at most ``SEND_LOCK_TIMEOUT_S`` for another sender to this motor; a ``safe`` one then
+        goes out anyway and returns False (its order among the frames is not known)."""
+        ordered = self._tx_order.acquire(timeout=SEND_LOCK_TIMEOUT_S)
+        if not ordered and not safe:
+            raise DeviceError(
+                f"motor {self.name}: another sender has been sending to it for more than "
+                f"{SEND_LOCK_TIMEOUT_S * 1000:.0f} ms"
+            )
+        try:
+            if raw:
+                self._dispatcher.send_raw(frame)
+            else:
+                self._dispatcher.send(frame)
+            with self._sent_lock:
+                self._sent.append(frame)
+                self._order_known = ordered
+        finally:
+            if ordered:
+                self._tx_order.release()
+        self._log_command(frame, kind, cmd, current_a)
+        return ordered
+
+    def _log_command(
+        self, frame: can.Message, kind: str, cmd: MitCommand, current_a: float | None
     ) -> None:
-        """Send one frame to this motor; once it is on the bus, remember it (the safe state is
-        verified on these) and log it. A failing log callback never makes it look unsent."""
-        if raw:
-            self._dispatcher.send_raw(frame)
-        else:
-            self._dispatcher.send(frame)
-        with self._sent_lock:
-            self._sent.append(frame)
         if self.on_command is None:
             return
         command = MotorCommand(
