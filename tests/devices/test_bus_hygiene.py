@@ -159,14 +159,19 @@ def test_a_receive_failure_does_not_gate_sending(bench, bus, protocol):
     a.close()
 
 
-class BusyTransmitQueue(can.BusABC):
-    """A virtual bus whose transmit queue is full for the next ``busy`` sends, as socketcan's
-    ``ENOBUFS`` ("Transmit buffer full") under a burst."""
+class TroubledTransmit(can.BusABC):
+    """A virtual bus with the transmit troubles of real adapters: the next ``busy`` sends are
+    refused as socketcan's ``ENOBUFS`` ("Transmit buffer full") under a burst, and with
+    ``stall_next`` the next send hangs inside the interface until ``release`` (a USB adapter
+    that stops taking frames for a while); the other sends pass."""
 
-    def __init__(self, channel: str, busy: int = 0) -> None:
+    def __init__(self, channel: str) -> None:
         self._bus = can.Bus(interface="virtual", channel=channel)
-        self.busy = busy
+        self.busy = 0
         self.refused = 0
+        self.stall_next = False
+        self.stalled = threading.Event()
+        self.release = threading.Event()
         super().__init__(channel=channel)
 
     def send(self, msg, timeout=None):
@@ -174,18 +179,23 @@ class BusyTransmitQueue(can.BusABC):
             self.busy -= 1
             self.refused += 1
             raise can.CanOperationError("Transmit buffer full", error_code=105)
+        if self.stall_next:
+            self.stall_next = False
+            self.stalled.set()
+            self.release.wait(5.0)
         self._bus.send(msg, timeout)
 
     def _recv_internal(self, timeout):
         return self._bus.recv(timeout), False
 
     def shutdown(self):
+        self.release.set()
         super().shutdown()
         self._bus.shutdown()
 
 
 def test_the_safe_state_is_retried_past_a_full_transmit_queue(bench, protocol):
-    bus = BusyTransmitQueue(bench.can_channel)
+    bus = TroubledTransmit(bench.can_channel)
     try:
         a = Ak60Motor(bus, 1, name="A", protocol=protocol)
         a.enable()
@@ -204,34 +214,8 @@ def test_the_safe_state_is_retried_past_a_full_transmit_queue(bench, protocol):
         bus.shutdown()
 
 
-class StallingTransmit(can.BusABC):
-    """A virtual bus whose next send stalls inside the interface until released (a USB
-    adapter that stops taking frames for a while); the sends after it pass."""
-
-    def __init__(self, channel: str) -> None:
-        self._bus = can.Bus(interface="virtual", channel=channel)
-        self.stall_next = False
-        self.release = threading.Event()
-        self.stalled = threading.Event()
-        super().__init__(channel=channel)
-
-    def send(self, msg, timeout=None):
-        if self.stall_next:
-            self.stall_next = False
-            self.stalled.set()
-            self.release.wait(5.0)
-        self._bus.send(msg, timeout)
-
-    def _recv_internal(self, timeout):
-        return self._bus.recv(timeout), False
-
-    def shutdown(self):
-        super().shutdown()
-        self._bus.shutdown()
-
-
 def test_a_stuck_sender_neither_blocks_the_safe_state_nor_fools_its_verification(bench, protocol):
-    bus = StallingTransmit(bench.can_channel)
+    bus = TroubledTransmit(bench.can_channel)
     try:
         a = Ak60Motor(bus, 1, name="A", protocol=protocol)
         a.enable()
@@ -254,5 +238,4 @@ def test_a_stuck_sender_neither_blocks_the_safe_state_nor_fools_its_verification
         assert last_is_safe(bench, protocol, "A", 1)
         a.close()
     finally:
-        bus.release.set()
         bus.shutdown()
