@@ -1,13 +1,16 @@
 """Run a plan on a rig and record it: the one place that owns device lifetimes.
 
-Every exit path (end, exception, Ctrl-C, SIGTERM, a device fault) commands zero torque and
-exits motor mode, closes every device, and closes the log with the reason the run ended.
+Every exit path (end, exception, Ctrl-C, SIGTERM, a device fault) sends every motor its safe
+sequence (V3 zero torque; legacy zero, then exit motor mode), verifies it and logs whether it
+was reached, closes every device, and closes the log with the reason the run ended. A safe
+state that cannot be verified makes the run abort with exit 3, whatever else happened.
 """
 
 from __future__ import annotations
 
 import contextlib
 import getpass
+import json
 import logging
 import signal
 import socket
@@ -32,6 +35,7 @@ from benchrig.runner.bench import Ask, Bench
 from benchrig.runner.executor import StepExecutor
 from benchrig.runner.programs import CurrentRamp, HoldPosition
 from benchrig.runner.rigs import RigSession, open_rig
+from benchrig.runner.safe_state import SafeStateReport, signals_deferred
 from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
@@ -66,6 +70,8 @@ class RunResult:
     steps_done: int
     simulated: bool
     frames_on_twin_bus: int | None = None
+    #: True when every motor's last frames were its safe sequence; None if no rig was opened.
+    safe_state_verified: bool | None = None
 
 
 class RecorderFailed(FaultError):
@@ -177,6 +183,34 @@ def _terminate_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@dataclass
+class _Ending:
+    """How a run ended, as it goes to the lifecycle message, the log's summary and the exit code."""
+
+    outcome: str = "completed"
+    reason: str = "all steps done"
+    traceback: str | None = None
+    exit_code: int = 0
+
+    def abort(self, reason: str, exit_code: int = 3) -> None:
+        self.outcome, self.reason, self.exit_code = "aborted", reason, exit_code
+
+
+def _ending_of(err: BaseException, session: RigSession | None) -> _Ending:
+    """The ending an exception out of the run means (interrupt, fault, or a failure to start)."""
+    ending = _Ending(traceback=traceback.format_exc())
+    if isinstance(err, KeyboardInterrupt | RunInterrupted):
+        ending.outcome, ending.exit_code = "interrupted", 130
+        ending.reason = (
+            str(err) if isinstance(err, RunInterrupted) else "interrupted by the operator (Ctrl-C)"
+        )
+        return ending
+    ending.abort(f"{type(err).__name__}: {err}")
+    if isinstance(err, BenchrigError) and not isinstance(err, FaultError) and session is None:
+        ending.exit_code = err.exit_code  # the rig could not be built: nothing moved
+    return ending
+
+
 def run_plan(
     plan: Plan, protocol: Loaded[Protocol], rig: Loaded[Rig], ask: Ask, options: RunOptions
 ) -> RunResult:
@@ -200,10 +234,11 @@ def run_plan(
     sink = _Tee(recorder, options.extra_sinks)
     run_info = {"protocol": plan.protocol, "rig": rig.model.rig, "simulated": rig.model.simulated}
     sink.to_extras("/run/lifecycle", {"event": "started", **run_info})
-    outcome, reason, tb, exit_code = "completed", "all steps done", None, 0
+    ending = _Ending()
     progress = {"done": 0}
     session: RigSession | None = None
     frames: int | None = None
+    safe: SafeStateReport | None = None
     try:
         with _terminate_raises():
             session = open_rig(rig, sink, ask, options.sim_faults)
@@ -212,59 +247,92 @@ def run_plan(
             if options.on_started is not None:
                 options.on_started(run_dir, rig.model.simulated)
             _execute(plan, session.bench, sink, session.ask, options, progress)
-    except (KeyboardInterrupt, RunInterrupted) as err:
-        outcome, exit_code = "interrupted", 130
-        reason = (
-            str(err) if isinstance(err, RunInterrupted) else "interrupted by the operator (Ctrl-C)"
-        )
-        tb = traceback.format_exc()
-    except BenchrigError as err:
-        outcome, exit_code, reason, tb = (
-            "aborted",
-            3,
-            f"{type(err).__name__}: {err}",
-            traceback.format_exc(),
-        )
-        if not isinstance(err, FaultError) and session is None:
-            exit_code = err.exit_code  # the rig could not be built: nothing moved
-    except Exception as err:
-        outcome, exit_code, reason, tb = (
-            "aborted",
-            3,
-            f"{type(err).__name__}: {err}",
-            traceback.format_exc(),
-        )
+    except (KeyboardInterrupt, Exception) as err:
+        ending = _ending_of(err, session)
     finally:
-        if session is not None:
-            frames = session.frames_seen()
-            close_error = _close_quietly(session)
-            if close_error and outcome == "completed":
-                outcome, exit_code, reason = (
-                    "aborted",
-                    3,
-                    f"closing the bench failed: {close_error}",
-                )
-        if recorder.error is not None and outcome != "aborted":
-            outcome, exit_code = "aborted", 3
-            reason = f"the log cannot be written any more: {recorder.error}"
-        sink.to_extras(
-            "/run/lifecycle",
-            {
-                "event": "ended",
-                **run_info,
-                "outcome": outcome,
-                "reason": reason,
-                "traceback": tb,
-                "exit_code": exit_code,
-            },
-        )
-        try:
-            recorder.close(outcome, reason, tb, exit_code)
-        except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
-            log.error("closing the log %s failed: %s", log_path, err)
+        with signals_deferred():
+            if session is not None:
+                safe = _make_safe(session, sink, recorder)
+                frames = session.frames_seen()
+                _stop_bench(session, recorder, safe, ending)
+            _close_log(recorder, sink, run_info, ending, log_path)
     return RunResult(
-        run_dir, log_path, outcome, reason, exit_code, progress["done"], rig.model.simulated, frames
+        run_dir,
+        log_path,
+        ending.outcome,
+        ending.reason,
+        ending.exit_code,
+        progress["done"],
+        rig.model.simulated,
+        frames,
+        None if safe is None else safe.verified,
     )
+
+
+def _stop_bench(
+    session: RigSession, recorder: Recorder, safe: SafeStateReport, ending: _Ending
+) -> None:
+    """After the safe state: close every device and log the bus counters; an unverified safe
+    state or a failed close turns the ending into an abort (exit 3)."""
+    if not safe.verified:
+        ending.outcome, ending.exit_code = "aborted", 3
+        ending.reason = f"{safe.alarm()}; the run had ended: {ending.reason}"
+    close_error = _close_quietly(session)
+    _record_bus_counters(session, recorder)
+    if close_error and ending.outcome == "completed":
+        ending.abort(f"closing the bench failed: {close_error}")
+
+
+def _close_log(
+    recorder: Recorder, sink: _Tee, run_info: dict[str, Any], ending: _Ending, log_path: Path
+) -> None:
+    """The ``ended`` lifecycle message and the log's summary; a log that cannot be written any
+    more makes the run an abort."""
+    if recorder.error is not None and ending.outcome != "aborted":
+        ending.abort(f"the log cannot be written any more: {recorder.error}")
+    sink.to_extras(
+        "/run/lifecycle",
+        {
+            "event": "ended",
+            **run_info,
+            "outcome": ending.outcome,
+            "reason": ending.reason,
+            "traceback": ending.traceback,
+            "exit_code": ending.exit_code,
+        },
+    )
+    try:
+        recorder.close(ending.outcome, ending.reason, ending.traceback, ending.exit_code)
+    except (OSError, TimeoutError) as err:  # the log keeps what reached the disk
+        log.error("closing the log %s failed: %s", log_path, err)
+
+
+def _make_safe(session: RigSession, sink: _Tee, recorder: Recorder) -> SafeStateReport:
+    """Every motor's safe sequence, verified; the verdict goes to the log as an event and
+    the ``benchrig.safe_state`` metadata (loudly, as an error, when it failed)."""
+    safe = session.bench.make_safe()
+    level = "info" if safe.verified else "error"
+    if not safe.verified:
+        log.critical("%s", safe.alarm())
+    try:
+        sink.write(
+            "/run/event", {"level": level, "source": "safe state", "message": safe.summary()}
+        )
+        recorder.add_metadata("benchrig.safe_state", safe.metadata())
+    except Exception as err:  # the verdict is in the reason too: the log must not stop it
+        log.error("recording the safe state failed: %s", err)
+    return safe
+
+
+def _record_bus_counters(session: RigSession, recorder: Recorder) -> None:
+    """Per bus, the frames ignored by reason (and absorbed failures), as ``benchrig.can``."""
+    try:
+        counters = session.bench.can_counters()
+        recorder.add_metadata(
+            "benchrig.can", {bus: json.dumps(c, sort_keys=True) for bus, c in counters.items()}
+        )
+    except Exception as err:
+        log.error("recording the CAN bus counters failed: %s", err)
 
 
 def _close_quietly(session: RigSession) -> str | None:
@@ -309,10 +377,7 @@ def _execute(
             _ramp_down(streamer, executor)
         raise
     finally:
-        streamer.stop()
-        for motor in bench.motors.values():
-            with contextlib.suppress(BenchrigError):  # a silent motor has no reply to wait for
-                motor.disable(wait=True)
+        streamer.stop()  # the caller then sends and verifies the safe state (run_plan)
     streamer.check()
 
 
