@@ -42,6 +42,15 @@ class LogError(InputError):
     """An MCAP log that cannot be read as a benchrig log (corrupt, truncated beyond use)."""
 
 
+class CorruptLog(LogError):
+    """The bytes at ``offset`` of an MCAP file are not what the format holds there."""
+
+    def __init__(self, offset: int, problem: str) -> None:
+        super().__init__(f"{problem} (at byte {offset})")
+        self.offset = offset
+        self.problem = problem
+
+
 class FaultError(BenchrigError):
     """A fault during a run: the hardware was made safe and the run aborted; exit code 3."""
 

@@ -1,10 +1,12 @@
 """Turn one channel's message blocks into a typed pandas DataFrame, vectorised.
 
-The payloads of a JSON channel are joined into one NDJSON buffer and parsed by
-``pyarrow.json`` in C++ against an Arrow schema derived from the channel's JSON schema (fields
-not in the schema are inferred). Nested objects are flattened to ``parent.child`` columns. The
-index is the log time (UTC, ns); ``log_time_ns``, ``publish_time_ns`` and ``sequence`` are kept
-as columns. Payloads that are not newline-terminated JSON fall back to one ``json.loads`` each.
+The payloads of a JSON channel are joined into one NDJSON buffer (in C++: an Arrow binary-view
+array over the chunks' own bytes, cast to one contiguous binary array) and parsed by
+``pyarrow.json`` on its thread pool against an Arrow schema derived from the channel's JSON
+schema (fields not in the schema are inferred). Nested objects are flattened to
+``parent.child`` columns. The index is the log time (UTC, ns); ``log_time_ns``,
+``publish_time_ns`` and ``sequence`` are kept as columns. Payloads that are not
+newline-terminated JSON fall back to one ``json.loads`` each.
 """
 
 from __future__ import annotations
@@ -18,11 +20,16 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.json as pa_json
 
-from benchrig.record.scan import MessageBlock
+from benchrig.record.chunks import MessageBlock
 
 META_COLUMNS = ("log_time_ns", "publish_time_ns", "sequence")
 INDEX_NAME = "log_time"
 _NEWLINE = 0x0A
+#: Bytes of NDJSON per parse task: big enough to amortise a task, small enough to share out.
+_PARSE_BLOCK_BYTES = 4 << 20
+#: Arrow's binary-view layout: length, first four bytes, buffer index, offset (16 bytes each).
+_VIEW = np.dtype([("length", "<i4"), ("prefix", "<u4"), ("buffer", "<i4"), ("offset", "<i4")])
+_VIEW_INLINE_MAX = 12  # shorter values live inside the view itself
 
 
 class PayloadError(ValueError):
@@ -63,23 +70,52 @@ def arrow_schema(json_schema: dict[str, Any] | None) -> pa.Schema | None:
     return pa.schema(list(typed))
 
 
-def _join_payloads(blocks: Sequence[MessageBlock]) -> tuple[bytes, bool, int]:
+def _join_payloads(blocks: Sequence[MessageBlock]) -> tuple[pa.Buffer, bool, int]:
     """All payloads in file order as one buffer; whether each ends in a newline; longest."""
-    joined: list[bytes] = []
-    terminated = True
-    longest = 0
-    for block in blocks:
-        if len(block.start) == 0:
-            continue
-        u8 = np.frombuffer(block.buf, dtype=np.uint8)
-        lengths = block.end - block.start
-        longest = max(longest, int(lengths.max()))
-        if terminated and (np.any(lengths == 0) or np.any(u8[block.end - 1] != _NEWLINE)):
-            terminated = False
-        # One join per block keeps the copies cache-local (2-3 times faster than one big join).
-        getter = block.buf.__getitem__
-        joined.append(b"".join(map(getter, map(slice, block.start.tolist(), block.end.tolist()))))
-    return b"".join(joined), terminated, longest
+    used = [block for block in blocks if len(block.start)]
+    if not used:
+        return pa.py_buffer(b""), True, 0
+    lengths = [block.end - block.start for block in used]
+    longest = max(int(length.max()) for length in lengths)
+    terminated = all(
+        not np.any(length == 0)
+        and bool(np.all(np.frombuffer(block.buf, dtype=np.uint8)[block.end - 1] == _NEWLINE))
+        for block, length in zip(used, lengths, strict=True)
+    )
+    if min(int(length.min()) for length in lengths) <= _VIEW_INLINE_MAX:
+        joined = b"".join(piece for block in used for piece in _pieces(block))
+        return pa.py_buffer(joined), terminated, longest
+    views = np.empty(sum(map(len, lengths)), dtype=_VIEW)
+    at = 0
+    for index, (block, length) in enumerate(zip(used, lengths, strict=True)):
+        part = views[at : at + len(length)]
+        part["length"] = length
+        part["prefix"] = _prefixes(block.buf, block.start)
+        part["buffer"] = index
+        part["offset"] = block.start
+        at += len(length)
+    array = pa.Array.from_buffers(
+        pa.binary_view(),
+        len(views),
+        [None, pa.py_buffer(views), *(pa.py_buffer(block.buf) for block in used)],
+    )
+    contiguous = array.cast(pa.large_binary())
+    size = int(np.frombuffer(contiguous.buffers()[1], dtype=np.int64)[len(views)])
+    return contiguous.buffers()[2].slice(0, size), terminated, longest
+
+
+def _prefixes(buf: bytes, starts: np.ndarray) -> np.ndarray:
+    """The first four bytes of each value, as the little-endian word a view stores."""
+    windows = np.lib.stride_tricks.sliding_window_view(np.frombuffer(buf, dtype=np.uint8), 4)
+    prefixes: np.ndarray = windows[starts].view("<u4").reshape(len(starts))
+    return prefixes
+
+
+def _pieces(block: MessageBlock) -> list[bytes]:
+    return [
+        block.buf[start:end]
+        for start, end in zip(block.start.tolist(), block.end.tolist(), strict=True)
+    ]
 
 
 def _slow_table(blob_pieces: list[bytes]) -> pa.Table:
@@ -109,8 +145,8 @@ def _slow_table(blob_pieces: list[bytes]) -> pa.Table:
     return pa.table(columns)
 
 
-def _parse_ndjson(blob: bytes, schema: pa.Schema | None, longest: int) -> pa.Table:
-    read_options = pa_json.ReadOptions(block_size=max(1 << 20, 2 * longest + 16))
+def _parse_ndjson(blob: pa.Buffer, schema: pa.Schema | None, longest: int) -> pa.Table:
+    read_options = pa_json.ReadOptions(block_size=max(_PARSE_BLOCK_BYTES, 2 * longest + 16))
     parse = pa_json.ParseOptions(explicit_schema=schema, unexpected_field_behavior="infer")
     table = pa_json.read_json(pa.BufferReader(blob), read_options=read_options, parse_options=parse)
     # Inference turns ISO-looking strings into timestamps: read those fields back as strings.
@@ -143,12 +179,7 @@ def payload_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | 
                 continue
             if table.num_rows == count:
                 return table
-    pieces: list[bytes] = []
-    for block in blocks:
-        pieces.extend(
-            block.buf[s:e] for s, e in zip(block.start.tolist(), block.end.tolist(), strict=True)
-        )
-    return _slow_table(pieces)
+    return _slow_table([piece for block in blocks for piece in _pieces(block)])
 
 
 def _flatten(table: pa.Table) -> pa.Table:
@@ -186,11 +217,7 @@ def channel_frame(
     if encoding == "json":
         table = _flatten(payload_table(blocks, json_schema))
     else:
-        raw = [
-            block.buf[s:e]
-            for block in blocks
-            for s, e in zip(block.start.tolist(), block.end.tolist(), strict=True)
-        ]
+        raw = [piece for block in blocks for piece in _pieces(block)]
         table = pa.table({"data": pa.array(raw, type=pa.binary())})
     order: np.ndarray | None = None
     if len(log_time) > 1 and np.any(np.diff(log_time) < 0):
