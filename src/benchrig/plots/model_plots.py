@@ -50,39 +50,67 @@ def _save(fig: Figure, path: Path) -> None:
             os.unlink(tmp)
 
 
+class LinkageArtists:
+    """The lines of a drawn leg, kept so that the same axes can show another pose later."""
+
+    def __init__(self, ax: Axes, label: str | None = None) -> None:
+        self.links = {
+            name: ax.plot([], [], color=LINK_COLOURS[name], lw=3, solid_capstyle="round")[0]
+            for name in "NADBCE"  # the ground link first, the foot link on top
+        }
+        self.joints = ax.plot([], [], "o", color="black", ms=4)[0]
+        self.foot = ax.plot([], [], "*", color="black", ms=10, label=label)[0]
+
+    def show(self, lengths: LinkLengths, state: LegState | None) -> None:
+        """The leg at one pose (scalar ``state``); None hides it."""
+        for line in (*self.links.values(), self.joints, self.foot):
+            line.set_visible(state is not None)
+        if state is None:
+            return
+        a_o = np.array([0.0, 0.0])
+        d_o = np.array([lengths.N, 0.0])
+        b_o, c_o = np.asarray(state.elbow_b), np.asarray(state.elbow_c)
+        e_o, foot = np.asarray(state.knee_e), np.asarray(state.foot)
+        segments = {
+            "N": (a_o, d_o),
+            "A": (a_o, b_o),
+            "D": (d_o, c_o),
+            "B": (b_o, e_o),
+            "C": (c_o, e_o),
+            "E": (e_o, foot),
+        }
+        for name, (p, q) in segments.items():
+            self.links[name].set_data([p[0], q[0]], [p[1], q[1]])
+        joints = np.array([a_o, d_o, b_o, c_o, e_o])
+        self.joints.set_data(joints[:, 0], joints[:, 1])
+        self.foot.set_data([foot[0]], [foot[1]])
+
+
 def draw_linkage(ax: Axes, lengths: LinkLengths, state: LegState, label: str | None = None) -> None:
     """Draw the leg at one pose in the paper's colours (scalar ``state``)."""
-    a_o = np.array([0.0, 0.0])
-    d_o = np.array([lengths.N, 0.0])
-    b_o, c_o = np.asarray(state.elbow_b), np.asarray(state.elbow_c)
-    e_o, foot = np.asarray(state.knee_e), np.asarray(state.foot)
-    segments = {
-        "N": (a_o, d_o),
-        "A": (a_o, b_o),
-        "D": (d_o, c_o),
-        "B": (b_o, e_o),
-        "C": (c_o, e_o),
-        "E": (e_o, foot),
-    }
-    for name, (p, q) in segments.items():
-        ax.plot([p[0], q[0]], [p[1], q[1]], color=LINK_COLOURS[name], lw=3, solid_capstyle="round")
-    joints = np.array([a_o, d_o, b_o, c_o, e_o])
-    ax.plot(joints[:, 0], joints[:, 1], "o", color="black", ms=4)
-    ax.plot([foot[0]], [foot[1]], "*", color="black", ms=10, label=label)
+    LinkageArtists(ax, label).show(lengths, state)
+
+
+def map_limits(values: np.ndarray) -> tuple[float, float]:
+    """Colour range of a map: 1st to 97th percentile (the singular edges would swamp it)."""
+    finite = values[np.isfinite(values)]
+    if not finite.size:
+        return 0.0, 1.0
+    low, high = np.percentile(finite, [1, 97])
+    return float(low), float(high)
 
 
 def draw_map(ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit: str) -> None:
     """A map over the grid with a colour bar (1st-97th percentile: the singular edges would
     swamp the scale) and the usable-workspace outline in black."""
-    finite = values[np.isfinite(values)]
-    vmin, vmax = np.percentile(finite, [1, 97]) if finite.size else (0.0, 1.0)
+    vmin, vmax = map_limits(values)
     image = ax.imshow(
         values,
         origin="lower",
         extent=grid.extent_m,
         cmap=cmap,
-        vmin=float(vmin),
-        vmax=float(vmax),
+        vmin=vmin,
+        vmax=vmax,
         interpolation="nearest",
     )
     ax.figure.colorbar(image, ax=ax, shrink=0.85).set_label(unit)

@@ -1,48 +1,36 @@
-"""Figures of the pass/fail report, rendered to deterministic SVG bytes.
+"""Figures of the pass/fail report, rendered to reproducible image bytes.
 
-Inputs are plain numbers and arrays (``benchrig.plots`` does not know the report's types).
-Every figure is drawn under one fixed style: DejaVu Sans (bundled with matplotlib) drawn as
-paths, a fixed hash salt for SVG ids and no date in the metadata, so the same data always gives
-the same bytes. Labels coming from protocols or logs go through ``plot_text`` (no mathtext).
+Inputs are plain numbers and arrays (``benchrig.plots`` does not know the report's types). The
+style, the fixed layout and the rendering are ``benchrig.plots.canvas``; the repeats' time line
+is ``benchrig.plots.ramps``. A ``ForceMapCanvas`` draws every map of a report on one figure.
 """
 
 from __future__ import annotations
 
-import io
 import math
-import re
-import warnings
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, cast
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from benchrig.model import LegState, WorkspaceGrid
-from benchrig.plots.model_plots import draw_linkage, draw_map
+from benchrig.plots.canvas import (
+    ImageFormat,
+    Margins,
+    new_figure,
+    place_axes,
+    plot_text,
+    render,
+    report_style,
+)
+from benchrig.plots.model_plots import LinkageArtists, map_limits
+from benchrig.plots.ramps import MEASURED_COLOUR, PREDICTED_COLOUR
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
+    from matplotlib.artist import Artist
+    from matplotlib.contour import QuadContourSet
 
-#: The style every report figure is drawn in (part of what makes the SVG bytes reproducible).
-STYLE: dict[str, Any] = {
-    "svg.hashsalt": "benchrig-report",
-    "svg.fonttype": "path",
-    "svg.image_inline": True,
-    "font.family": ["DejaVu Sans"],
-    "font.size": 9.0,
-    "figure.dpi": 100.0,
-    "savefig.dpi": 100.0,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "path.simplify": True,
-    "legend.fontsize": 8.0,
-}
-MOTOR_COLOURS = {"A": "#d62728", "D": "#1f77b4"}
-MEASURED_COLOUR = "#2b2b2b"
-PREDICTED_COLOUR = "#2ca02c"
 MODEL_ONLY_COLOUR = "#9e9e9e"
 VERDICT_COLOURS = {
     "PASS": "#1a7f37",
@@ -51,39 +39,6 @@ VERDICT_COLOURS = {
     "SKIPPED": "#6e7781",
     "ABORTED": "#8250df",
 }
-
-
-#: Control characters: XML (and so SVG, whose comments repeat each label) cannot hold them.
-_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
-
-
-def plot_text(value: object) -> str:
-    """A label from a protocol or a log as literal text: one line, ``$`` escaped (no
-    mathtext), control characters replaced by U+FFFD."""
-    return _CONTROL.sub("\ufffd", " ".join(str(value).split())).replace("$", r"\$")
-
-
-@contextmanager
-def _style() -> Iterator[None]:
-    import matplotlib
-
-    with matplotlib.rc_context(cast(Any, STYLE)), warnings.catch_warnings():
-        # A name in a script DejaVu Sans lacks draws boxes; that is not an error of the report.
-        warnings.filterwarnings("ignore", message=r"Glyph \d+ .*missing from", category=UserWarning)
-        yield
-
-
-def _figure(width_in: float, height_in: float) -> Figure:
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width_in, height_in), layout="constrained")
-
-
-def svg_bytes(fig: Figure) -> bytes:
-    """The figure as SVG, without a creation date (call inside the report style)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="svg", metadata={"Date": None})
-    return buffer.getvalue()
 
 
 def _finite(value: float | None) -> bool:
@@ -115,11 +70,14 @@ class ComparisonBar:
     model_only_n: float | None
 
 
-def comparison_svg(bars: Sequence[ComparisonBar]) -> bytes:
+_COMPARISON_MARGINS = Margins(left=0.7, right=0.2, bottom=0.75, top=0.15)
+
+
+def comparison_image(bars: Sequence[ComparisonBar], image_format: ImageFormat) -> bytes:
     """Grouped bars per configuration: measured (95 % CI), predicted (± tolerance), model only."""
-    with _style():
-        fig = _figure(max(8.0, 1.6 * len(bars) + 2.0), 3.8)
-        ax = fig.add_subplot(1, 1, 1)
+    with report_style():
+        fig = new_figure(max(8.0, 1.6 * len(bars) + 2.0), 3.8)
+        ax = place_axes(fig, _COMPARISON_MARGINS)
         x = np.arange(len(bars), dtype=float)
         width = 0.26
 
@@ -189,159 +147,96 @@ def comparison_svg(bars: Sequence[ComparisonBar]) -> bytes:
         ax.set_ylim(0.0, top * 1.18)
         ax.set_xticks(x, [plot_text(b.name) for b in bars])
         ax.set_ylabel("F_x at the scale (N)")
-        fig.legend(loc="outside lower center", ncols=3, frameon=False)
-        return svg_bytes(fig)
-
-
-# -- each repeat's ramp -------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RampPanel:
-    """One repeat over time (s from its first step): motor currents (reported and commanded),
-    the scale force, the sampled windows, the samples kept and the prediction."""
-
-    title: str
-    motor_t_s: Mapping[str, np.ndarray]
-    current_a: Mapping[str, np.ndarray]
-    command_t_s: Mapping[str, np.ndarray] = field(default_factory=dict)
-    command_current_a: Mapping[str, np.ndarray] = field(default_factory=dict)
-    scale_t_s: np.ndarray = field(default_factory=lambda: np.empty(0))
-    scale_n: np.ndarray = field(default_factory=lambda: np.empty(0))
-    kept_t_s: np.ndarray = field(default_factory=lambda: np.empty(0))
-    kept_n: np.ndarray = field(default_factory=lambda: np.empty(0))
-    windows_s: Sequence[tuple[float, float]] = ()
-    predicted_n: float | None = None
-
-
-def _ramp(ax: Axes, panel: RampPanel) -> tuple[list[Any], list[str]]:
-    for motor in sorted(panel.current_a):
-        colour = MOTOR_COLOURS.get(motor, "#444444")
-        ax.plot(
-            panel.motor_t_s[motor],
-            panel.current_a[motor],
-            color=colour,
-            lw=1.2,
-            label=f"motor {plot_text(motor)} current (reported)",
-        )
-        if motor in panel.command_current_a and len(panel.command_current_a[motor]):
-            ax.plot(
-                panel.command_t_s[motor],
-                panel.command_current_a[motor],
-                color=colour,
-                lw=0.9,
-                ls="--",
-                alpha=0.7,
-                label=f"motor {plot_text(motor)} commanded",
-            )
-    ax.set_xlabel("time from the repeat's start (s)")
-    ax.set_ylabel("current (A)")
-    for i, (start, end) in enumerate(panel.windows_s):
-        ax.axvspan(
-            start, end, color="#f0a030", alpha=0.2, label="sampled window" if i == 0 else None
-        )
-    scale_ax = ax.twinx()
-    scale_ax.grid(False)
-    if len(panel.scale_t_s):
-        scale_ax.plot(
-            panel.scale_t_s,
-            panel.scale_n,
-            ".-",
-            color=MEASURED_COLOUR,
-            lw=0.8,
-            ms=3,
-            label="scale force",
-        )
-    if len(panel.kept_t_s):
-        scale_ax.plot(
-            panel.kept_t_s,
-            panel.kept_n,
-            "o",
-            color="#f0a030",
-            mec="black",
-            ms=5,
-            label="samples kept",
-        )
-    predicted = panel.predicted_n
-    if predicted is not None and math.isfinite(predicted) and panel.windows_s:
-        start = min(w[0] for w in panel.windows_s)
-        end = max(w[1] for w in panel.windows_s)
-        scale_ax.hlines(
-            predicted,
-            start,
-            end,
-            colors=PREDICTED_COLOUR,
-            lw=2.0,
-            label="predicted (motor states)",
-        )
-    scale_ax.set_ylabel("scale force (N)")
-    peaks = [float(np.nanmax(panel.scale_n))] if np.isfinite(panel.scale_n).any() else []
-    if predicted is not None and math.isfinite(predicted):
-        peaks.append(predicted)
-    scale_ax.set_ylim(0.0, max([*peaks, 1.0]) * 1.15)
-    ax.set_title(plot_text(panel.title), fontsize=9)
-    handles, labels = ax.get_legend_handles_labels()
-    more_handles, more_labels = scale_ax.get_legend_handles_labels()
-    return handles + more_handles, labels + more_labels
-
-
-def ramps_svg(panels: Sequence[RampPanel], columns: int = 3) -> bytes:
-    """Every repeat of one configuration, one panel each, legend in the first."""
-    with _style():
-        cols = max(1, min(columns, len(panels)))
-        rows = max(1, math.ceil(len(panels) / cols))
-        fig = _figure(max(4.6 * cols, 7.0), 3.0 * rows + 0.6)
-        legend: dict[str, Any] = {}
-        for i, panel in enumerate(panels):
-            handles, labels = _ramp(fig.add_subplot(rows, cols, i + 1), panel)
-            for handle, label in zip(handles, labels, strict=True):
-                legend.setdefault(label, handle)
-        fig.legend(
-            list(legend.values()),
-            list(legend),
-            loc="outside lower center",
-            ncols=4,
-            frameon=False,
-            fontsize=7,
-        )
-        return svg_bytes(fig)
+        fig.legend(loc="lower center", bbox_to_anchor=(0.5, 0.0), ncols=3, frameon=False)
+        return render(fig, image_format)
 
 
 # -- force map with the pose --------------------------------------------------------------------
 
+_MAP_SIZE_IN = (5.4, 4.2)
+_MAP_MARGINS = Margins(left=0.75, right=1.05, bottom=0.5, top=0.3)
+_COLOURBAR_RECT_IN = (4.55, 0.5, 0.14, 3.4)  # left, bottom, width, height
 
-def force_map_svg(
-    grid: WorkspaceGrid,
-    title: str,
-    planned: LegState | None,
-    measured_foot_m: tuple[float, float] | None = None,
-) -> bytes:
-    """The max-|F_x| map (N per N·m) over the usable workspace, the leg drawn at its planned
-    pose and the foot where the reported joint angles put it."""
-    with _style():
-        fig = _figure(5.4, 4.2)
-        ax = fig.add_subplot(1, 1, 1)
-        draw_map(ax, grid, grid.max_fx_per_nm, "viridis", "max |F_x| per N·m (N/(N·m))")
-        if planned is not None and bool(np.all(planned.reachable)):
-            draw_linkage(ax, grid.lengths, planned, label="planned pose")
-        if measured_foot_m is not None and all(math.isfinite(v) for v in measured_foot_m):
-            ax.plot(
-                [measured_foot_m[0]],
-                [measured_foot_m[1]],
+
+class ForceMapCanvas:
+    """The max-|F_x| map (N per N·m) over the usable workspace, the leg at its planned pose and
+    the foot where the reported joint angles put it; one figure for every map of a report."""
+
+    def __init__(self) -> None:
+        with report_style():
+            self.fig = new_figure(*_MAP_SIZE_IN)
+            self.ax = place_axes(self.fig, _MAP_MARGINS)
+            width, height = _MAP_SIZE_IN
+            left, bottom, bar_width, bar_height = _COLOURBAR_RECT_IN
+            cax = self.fig.add_axes(
+                (left / width, bottom / height, bar_width / width, bar_height / height)
+            )
+            self.image = self.ax.imshow(
+                np.zeros((2, 2)), origin="lower", cmap="viridis", interpolation="nearest"
+            )
+            self.colourbar = self.fig.colorbar(self.image, cax=cax)
+            self.colourbar.set_label("max |F_x| per N·m (N/(N·m))")
+            self.outline: QuadContourSet | None = None
+            self.leg = LinkageArtists(self.ax, label="planned pose")
+            self.foot = self.ax.plot(
+                [],
+                [],
                 "o",
                 mfc="none",
                 mec="white",
                 mew=1.5,
                 ms=9,
                 label="foot from reported angles",
-            )
-        ax.set_title(plot_text(title), fontsize=9)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_aspect("equal")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
-        return svg_bytes(fig)
+            )[0]
+            self.ax.set_xlabel("x (m)")
+            self.ax.set_ylabel("y (m)")
+            self.ax.set_aspect("equal")
+        self.legend: Artist | None = None
+
+    def draw(
+        self,
+        grid: WorkspaceGrid,
+        title: str,
+        planned: LegState | None,
+        measured_foot_m: tuple[float, float] | None,
+        image_format: ImageFormat,
+    ) -> bytes:
+        """One configuration's map, as ``image_format`` bytes."""
+        with report_style():
+            values = grid.max_fx_per_nm
+            x0, x1, y0, y1 = grid.extent_m
+            self.image.set_data(values)
+            self.image.set_extent((x0, x1, y0, y1))
+            self.image.set_clim(*map_limits(values))
+            self.colourbar.update_normal(self.image)
+            self.ax.set_xlim(x0, x1)
+            self.ax.set_ylim(y0, y1)
+            if self.outline is not None:
+                self.outline.remove()
+                self.outline = None
+            if grid.usable.any():
+                self.outline = self.ax.contour(
+                    grid.xs,
+                    grid.ys,
+                    grid.usable.astype(float),
+                    levels=[0.5],
+                    colors="black",
+                    linewidths=0.8,
+                )
+            shown = planned is not None and bool(np.all(planned.reachable))
+            self.leg.show(grid.lengths, planned if shown else None)
+            foot = measured_foot_m
+            has_foot = foot is not None and all(math.isfinite(v) for v in foot)
+            if foot is not None and has_foot:
+                self.foot.set_data([foot[0]], [foot[1]])
+            self.foot.set_visible(has_foot)
+            self.ax.set_title(plot_text(title), fontsize=9, y=1.0, pad=6)
+            if self.legend is not None:
+                self.legend.remove()
+                self.legend = None
+            if shown or has_foot:
+                self.legend = self.ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+            return render(self.fig, image_format)
 
 
 # -- trend across runs --------------------------------------------------------------------------
@@ -357,13 +252,18 @@ class TrendSeries:
     predicted_n: Sequence[float]
 
 
-def trend_svg(run_labels: Sequence[str], series: Sequence[TrendSeries]) -> bytes:
+_TREND_MARGINS = Margins(left=0.7, right=0.2, bottom=1.0, top=0.15)
+
+
+def trend_image(
+    run_labels: Sequence[str], series: Sequence[TrendSeries], image_format: ImageFormat
+) -> bytes:
     """Measured (95 % CI) and predicted force per configuration, runs in time order."""
     import matplotlib
 
-    with _style():
-        fig = _figure(max(5.0, 0.9 * len(run_labels) + 3.0), 3.6)
-        ax = fig.add_subplot(1, 1, 1)
+    with report_style():
+        fig = new_figure(max(5.0, 0.9 * len(run_labels) + 3.0), 3.6)
+        ax = place_axes(fig, _TREND_MARGINS)
         x = np.arange(len(run_labels), dtype=float)
         cycle = matplotlib.colormaps["tab10"]
         for i, item in enumerate(series):
@@ -389,4 +289,4 @@ def trend_svg(run_labels: Sequence[str], series: Sequence[TrendSeries]) -> bytes
         ax.set_xticks(x, [plot_text(label) for label in run_labels], rotation=20, ha="right")
         ax.set_ylabel("F_x at the scale (N)")
         ax.legend(fontsize=7, framealpha=0.9)
-        return svg_bytes(fig)
+        return render(fig, image_format)

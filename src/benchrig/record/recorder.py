@@ -19,7 +19,6 @@ import traceback as traceback_module
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, Literal, Protocol, Self
@@ -101,9 +100,11 @@ class _Counters:
 
 
 def _library() -> str:
+    from importlib import metadata  # at first use: readers of this package do not pay for it
+
     try:
-        version = importlib_metadata.version("benchrig")
-    except importlib_metadata.PackageNotFoundError:  # pragma: no cover - always installed
+        version = metadata.version("benchrig")
+    except metadata.PackageNotFoundError:  # pragma: no cover - always installed
         version = "unknown"
     return f"benchrig {version}; {LIBRARY_IDENTIFIER}"
 

@@ -13,13 +13,15 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
 
 from benchrig.errors import LogError
 from benchrig.record.reader import BenchLog, open_log
+
+if TYPE_CHECKING:
+    from mcap.writer import Writer
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,8 @@ def recover(
         raise LogError(f"{target}: exists already; choose another output path")
     if target.exists() and target.resolve() == source.resolve():
         raise LogError(f"{target}: the output must not be the log being recovered")
+    from mcap.writer import CompressionType, Writer  # the writer only when writing
+
     log = open_log(source, salvage=True)
     scan = log.scan
     integrity = log.integrity

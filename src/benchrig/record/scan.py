@@ -17,9 +17,8 @@ from __future__ import annotations
 import os
 import zlib
 from collections.abc import Callable, Iterable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -61,6 +60,9 @@ from benchrig.record.framing import (
 )
 from benchrig.record.salvage import ChunkInfo, Salvage
 
+if TYPE_CHECKING:
+    from concurrent.futures import Future, ThreadPoolExecutor
+
 __all__ = [
     "MAGIC",
     "AttachmentRecord",
@@ -75,7 +77,7 @@ __all__ = [
 ]
 
 #: Smaller files are located in the calling thread (a pool would cost more than it saves).
-_POOL_MIN_FILE_BYTES = 2 << 20
+_POOL_MIN_FILE_BYTES = 16 << 20
 _POOL_MAX_WORKERS = 4
 
 
@@ -167,6 +169,8 @@ class _Scanner:
             self.scan.summary_crc_checked, self.scan.data_crc_checked = check_finished(data)
         workers = min(_POOL_MAX_WORKERS, os.cpu_count() or 1)
         if len(data) >= _POOL_MIN_FILE_BYTES and workers > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
             self.pool = ThreadPoolExecutor(workers, thread_name_prefix="benchrig-scan")
         try:
             self._walk(strict_end=finished and not self.salvage.enabled, finished=finished)
@@ -325,9 +329,10 @@ class _Scanner:
                 self._add_blocks(item)
                 continue
             outcome = item.outcome
-            if isinstance(outcome, Future):
-                outcome = outcome.result()
-            assert outcome is not None  # every chunk in found has ended
+            if outcome is None:  # pragma: no cover - every chunk in found has ended
+                raise RuntimeError("a chunk was taken before it was located")
+            if not isinstance(outcome, ChunkContents | CorruptLog):
+                outcome = outcome.result()  # a future of the pool
             self._take_chunk(item.chunk, outcome)
 
     def _take_chunk(self, chunk: ChunkRecord, outcome: ChunkContents | CorruptLog) -> None:
