@@ -25,6 +25,7 @@ from typing import IO, Any, Literal, Protocol, Self
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
+from benchrig.errors import CorruptLog
 from benchrig.record import schemas
 from benchrig.record.encode import encode_can, encode_json
 
@@ -464,7 +465,8 @@ class Recorder:
         except BaseException as err:
             self._error = err
             logger.exception("recorder of %s failed; the log stops here (recoverable)", self.path)
-            self._count_unflushed_as_dropped()
+            self._close_after_error()
+            self._count_unwritten_as_dropped()
             self._discard()
 
     def _loop(self) -> None:
@@ -622,28 +624,30 @@ class Recorder:
                 self._counters.late += late
             logger.warning("%d messages arrived after %s was closed: not recorded", late, self.path)
 
-    def _count_unflushed_as_dropped(self) -> None:
-        """After a write error, what was written since the last good flush never reached the
-        disk whole: move it from the written counts to the dropped ones."""
-        with self._drop_lock:
-            for topic, count in self._written_counts().items():
-                lost = count - self._flushed.get(topic, 0)
-                if lost > 0:
-                    self._counters.dropped[topic] = self._counters.dropped.get(topic, 0) + lost
-            self._counters.written = {
-                t: n for t, n in self._flushed.items() if t not in (schemas.CAN_TX, schemas.CAN_RX)
-            }
-            self._can_written = [
-                self._flushed.get(schemas.CAN_TX, 0),
-                self._flushed.get(schemas.CAN_RX, 0),
-            ]
-
-    def _discard(self) -> None:
-        """After a write error: count everything still coming as dropped until close()."""
+    def _close_after_error(self) -> None:
         try:
             self._file.close()
         except OSError:
             logger.exception("closing %s after a write error failed", self.path)
+
+    def _count_unwritten_as_dropped(self) -> None:
+        """After a write error, count as written what the file holds (read back from it), and
+        the rest as dropped; if it cannot be read back, what the last good flush had written."""
+        on_disk = _messages_in(self.path)
+        kept = on_disk if on_disk is not None else self._flushed
+        with self._drop_lock:
+            for topic, count in self._written_counts().items():
+                lost = count - min(count, kept.get(topic, 0))
+                if lost > 0:
+                    self._counters.dropped[topic] = self._counters.dropped.get(topic, 0) + lost
+            written = {t: min(n, kept.get(t, 0)) for t, n in self._written_counts().items()}
+            self._counters.written = {
+                t: n for t, n in written.items() if t not in (schemas.CAN_TX, schemas.CAN_RX)
+            }
+            self._can_written = [written.get(schemas.CAN_TX, 0), written.get(schemas.CAN_RX, 0)]
+
+    def _discard(self) -> None:
+        """After a write error: count everything still coming as dropped until close()."""
         while True:
             try:
                 item = self._queue.popleft()
@@ -660,3 +664,18 @@ class Recorder:
                 continue
             topic = item[1] if item[0] == _JSON else (schemas.CAN_RX if item[1] else schemas.CAN_TX)
             self._drop(topic)
+
+
+def _messages_in(path: Path) -> dict[str, int] | None:
+    """Messages per topic that a (cut) log holds, or None if it cannot be read back."""
+    from benchrig.record.scan import scan_bytes  # only after a write error
+
+    try:
+        scan = scan_bytes(path.read_bytes())
+    except (OSError, CorruptLog):
+        return None
+    counts: dict[str, int] = {}
+    for channel_id, blocks in scan.blocks.items():
+        topic = scan.channels[channel_id].topic
+        counts[topic] = counts.get(topic, 0) + sum(len(block.start) for block in blocks)
+    return counts
