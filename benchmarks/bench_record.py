@@ -5,8 +5,13 @@ Figures (printed by ``python benchmarks/run.py --only record``):
   closed), against ``bare_writer_msgs_per_s``: ``mcap.writer.Writer.add_message`` fed the same
   frames pre-encoded, same compression and CRCs; ``recorder_vs_bare_ratio`` (target >= 0.5).
 - ``sustained_*``: a producer paced at 50,000 frames/s: dropped messages must be 0.
-- ``read_msgs_per_s``: ``open_log`` plus every table, against ``iter_messages`` + ``json.loads``
-  per message (``read_vs_iter_json_ratio``); target >= 500,000 messages/s.
+- ``read_msgs_per_s``: ``open_log`` plus every table (typed DataFrames) of a 1M-message log
+  (4 in 5 CAN frames, 1 in 5 motor states), target >= 2M messages/s; against python-mcap's own
+  ``iter_messages`` over the same file without decoding (``iter_raw_msgs_per_s``,
+  ``read_vs_iter_raw_ratio``, target >= 5) and with a ``json.loads`` per message
+  (``iter_json_msgs_per_s``, ``read_vs_iter_json_ratio``).
+- The recorder and the bare writer run alternately, three times each (one with ``--quick``);
+  the ratio is the median of the three pairs' ratios (the machine is shared and noisy).
 """
 
 from __future__ import annotations
@@ -167,6 +172,16 @@ def _iter_json_rate(path: Path) -> float:
     return rows / (time.perf_counter() - started)
 
 
+def _iter_raw_rate(path: Path) -> float:
+    """python-mcap's own reader over the file, every message, no decoding."""
+    started = time.perf_counter()
+    rows = 0
+    with path.open("rb") as stream:
+        for _ in make_reader(stream).iter_messages():
+            rows += 1
+    return rows / (time.perf_counter() - started)
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure and return the figures (see the module docstring)."""
     write_total = 60_000 if quick else 300_000
@@ -175,17 +190,15 @@ def run(quick: bool = False) -> dict[str, Any]:
     figures: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
-        bare = max(_bare_rate(frames, write_total) for _ in range(1 if quick else 2))
-        rec = max(
-            (
-                _recorder_rate(root / "write.mcap", frames, write_total)
-                for _ in range(1 if quick else 2)
-            ),
-            key=lambda f: f["recorder_msgs_per_s"],
-        )
+        pairs = []
+        for _ in range(1 if quick else 3):
+            bare_rate = _bare_rate(frames, write_total)
+            pairs.append((_recorder_rate(root / "write.mcap", frames, write_total), bare_rate))
+        rec = max((r for r, _ in pairs), key=lambda r: r["recorder_msgs_per_s"])
+        ratios = sorted(r["recorder_msgs_per_s"] / b for r, b in pairs)
         figures["recorder_msgs_per_s"] = round(rec["recorder_msgs_per_s"])
-        figures["bare_writer_msgs_per_s"] = round(bare)
-        figures["recorder_vs_bare_ratio"] = round(rec["recorder_msgs_per_s"] / bare, 3)
+        figures["bare_writer_msgs_per_s"] = round(max(b for _, b in pairs))
+        figures["recorder_vs_bare_ratio"] = round(ratios[len(ratios) // 2], 3)
         figures["recorder_producer_us_per_msg"] = round(rec["recorder_producer_us_per_msg"], 3)
         figures["recorder_bytes_per_msg"] = round(rec["recorder_bytes_per_msg"], 1)
         figures.update(_sustained(root / "sustained.mcap", frames, 50_000.0, 1.0 if quick else 3.0))
@@ -193,10 +206,13 @@ def run(quick: bool = False) -> dict[str, Any]:
         mixed = root / "mixed.mcap"
         _mixed_log(mixed, frames, read_total)
         read, rows = max(_read_rate(mixed) for _ in range(3))
+        raw = _iter_raw_rate(mixed)
         baseline = _iter_json_rate(mixed)
         figures["read_messages"] = rows
         figures["read_file_mb"] = round(os.path.getsize(mixed) / 1e6, 2)
         figures["read_msgs_per_s"] = round(read)
+        figures["iter_raw_msgs_per_s"] = round(raw)
+        figures["read_vs_iter_raw_ratio"] = round(read / raw, 2)
         figures["iter_json_msgs_per_s"] = round(baseline)
         figures["read_vs_iter_json_ratio"] = round(read / baseline, 2)
     return figures

@@ -1,24 +1,34 @@
-"""Benchmark of benchrig.report: analysing a run log and writing its four files.
+"""Benchmark of benchrig.report: analysing a run log, writing its four files, the whole command.
 
-Figures (``python benchmarks/run.py --only report``), on ``fixtures/logs/quick_pull_pass.mcap``:
-- ``read_tables_s``: ``open_log`` and the tables the analysis reads (the floor);
-- ``analyse_s``: ``build_report`` (read, windows, predictions, statistics, verdicts) and
-  ``analyse_vs_read_ratio`` against that floor;
-- ``write_s``: rendering HTML (with its SVG figures), Markdown, JSON, JUnit and writing them;
-- ``html_bytes`` and whether a rebuild is byte-identical (``rebuild_identical``).
+Figures (``python benchmarks/run.py --only report``):
+- ``report_cli_s``: the whole ``benchrig report LOG --out DIR`` command (interpreter start,
+  imports, reading, analysis, figures, files), best of three after one warm-up run, on a
+  ``pull_force`` log recorded on the twin by ``benchrig run protocols/pull_force.yaml`` in the
+  same benchmark (``--quick``: on ``fixtures/logs/quick_pull_pass.mcap``; the environment
+  variable ``BENCHRIG_BENCH_PULL_LOG`` names an existing pull_force log to use instead);
+  target <= 1.5 s; ``report_cli_median_s`` beside it;
+- ``rebuild_identical``: the three reports written by the command are byte for byte the same;
+- in-process, on the same log: ``read_tables_s`` (``open_log`` and the tables the analysis
+  reads: the floor), ``analyse_s`` (``build_report``) and ``write_s`` (rendering the HTML with
+  its figures, Markdown, JSON, JUnit and writing them); ``html_bytes``.
 """
 
 from __future__ import annotations
 
+import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from clitime import command_s
+
 from benchrig.record import open_log
 from benchrig.report import build_report, write_report
 
-LOG = Path(__file__).resolve().parents[1] / "fixtures" / "logs" / "quick_pull_pass.mcap"
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURE = ROOT / "fixtures" / "logs" / "quick_pull_pass.mcap"
 TOPICS = (
     "/motor/A/state",
     "/motor/D/state",
@@ -26,6 +36,7 @@ TOPICS = (
     "/protocol/step",
     "/model/prediction",
 )
+FILES = ("report.html", "report.md", "report.json", "report.junit.xml")
 
 
 def _best(repeats: int, work: Any) -> float:
@@ -37,30 +48,60 @@ def _best(repeats: int, work: Any) -> float:
     return best
 
 
-def run(quick: bool = False) -> dict[str, object]:
-    repeats = 1 if quick else 3
+def _pull_force_log(folder: Path) -> Path:
+    """A fresh pull_force log recorded on the twin (about 45 s)."""
+    command_s("run", str(ROOT / "protocols" / "pull_force.yaml"), "--yes", "--out", str(folder))
+    return next(folder.glob("*/run.mcap"))
 
-    def read() -> None:
-        log = open_log(LOG)
-        for topic in TOPICS:
-            log.table(topic)
 
-    read_s = _best(repeats, read)
-    analyse_s = _best(repeats, lambda: build_report([LOG]))
-    report = build_report([LOG])
-    with tempfile.TemporaryDirectory() as tmp:
-        write_s = _best(repeats, lambda: write_report(report, Path(tmp) / "a"))
-        first = (Path(tmp) / "a" / "report.html").read_bytes()
-        write_report(build_report([LOG]), Path(tmp) / "b")
-        identical = all(
-            (Path(tmp) / "a" / name).read_bytes() == (Path(tmp) / "b" / name).read_bytes()
-            for name in ("report.html", "report.md", "report.json", "report.junit.xml")
-        )
+def _cli(log: Path, folder: Path) -> dict[str, Any]:
+    command_s("report", str(log), "--out", str(folder / "warm"), check=False)
+    times = [
+        command_s("report", str(log), "--out", str(folder / f"r{i}"), check=False) for i in range(3)
+    ]
+    identical = all(
+        (folder / "r0" / name).read_bytes() == (folder / f"r{i}" / name).read_bytes()
+        for i in (1, 2)
+        for name in FILES
+    )
     return {
-        "read_tables_s": round(read_s, 4),
-        "analyse_s": round(analyse_s, 4),
-        "analyse_vs_read_ratio": round(analyse_s / read_s, 2),
-        "write_s": round(write_s, 3),
-        "html_bytes": len(first),
+        "report_cli_s": round(min(times), 3),
+        "report_cli_median_s": round(statistics.median(times), 3),
         "rebuild_identical": identical,
     }
+
+
+def run(quick: bool = False) -> dict[str, object]:
+    repeats = 1 if quick else 3
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        named = os.environ.get("BENCHRIG_BENCH_PULL_LOG")
+        if named:
+            log = Path(named)
+        elif quick:
+            log = FIXTURE
+        else:
+            log = _pull_force_log(folder / "runs")
+        figures: dict[str, object] = {"report_log": log.name if named or quick else "pull_force"}
+        figures["report_log_messages"] = open_log(log).message_count
+        figures.update(_cli(log, folder))
+
+        def read() -> None:
+            opened = open_log(log)
+            for topic in TOPICS:
+                opened.table(topic)
+
+        read_s = _best(repeats, read)
+        analyse_s = _best(repeats, lambda: build_report([log]))
+        report = build_report([log])
+        write_s = _best(repeats, lambda: write_report(report, folder / "a"))
+        figures.update(
+            {
+                "read_tables_s": round(read_s, 4),
+                "analyse_s": round(analyse_s, 4),
+                "analyse_vs_read_ratio": round(analyse_s / read_s, 2),
+                "write_s": round(write_s, 3),
+                "html_bytes": len((folder / "a" / "report.html").read_bytes()),
+            }
+        )
+    return figures

@@ -77,6 +77,7 @@ class RecorderStats:
     bytes_written: int
     error: str | None
     closed: bool
+    queued: int = 0  # messages waiting in the queue when the snapshot was taken
 
     @property
     def messages_written(self) -> int:
@@ -405,6 +406,7 @@ class Recorder:
             bytes_written=counters.bytes_written,
             error=None if self._error is None else f"{type(self._error).__name__}: {self._error}",
             closed=self._closed and not self._thread.is_alive(),
+            queued=len(self._queue),
         )
 
     def _written_counts(self) -> dict[str, int]:

@@ -1,0 +1,45 @@
+"""The report's figures: reusing figure objects never changes what a figure shows."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from benchrig.report import build_report
+from benchrig.report.figures import FigureMaker
+from benchrig.report.text import repeat_text
+
+
+def test_a_figure_is_the_same_bytes_whatever_was_drawn_before(fixture_logs) -> None:
+    pass_run = build_report([fixture_logs["pass"]]).runs[0]
+    weak_run = build_report([fixture_logs["weak"]]).runs[0]
+    first, second = pass_run.configurations[:2]
+    fresh = FigureMaker()
+    alone_ramps = fresh.ramps(pass_run, second)
+    alone_map = fresh.force_map(second)
+    used = FigureMaker()
+    for run in (weak_run, pass_run):  # other runs and configurations on the same figures
+        for config in run.configurations:
+            used.ramps(run, config)
+            used.force_map(config)
+    assert used.ramps(pass_run, second) == alone_ramps
+    assert used.force_map(second) == alone_map
+    assert used.ramps(pass_run, first) != alone_ramps  # and the figures do differ by data
+
+
+def test_the_ramps_figure_shows_every_repeat_on_one_time_line(fixture_logs) -> None:
+    run = build_report([fixture_logs["pass"]]).runs[0]
+    config = run.configurations[0]
+    figure = FigureMaker().ramps(run, config)
+    assert figure is not None and figure.media_type == "image/svg+xml"
+    assert ET.fromstring(figure.svg).tag == "{http://www.w3.org/2000/svg}svg"
+    repeats = [t for t in run.traces if t.configuration == config.name]
+    assert len(repeats) >= 2
+    for trace in repeats:  # text is drawn as paths, each preceded by a comment with its text
+        assert f"<!-- repeat {repeat_text(trace.repeat)} -->".encode() in figure.svg
+
+
+def test_png_figures_are_pngs(fixture_logs) -> None:
+    run = build_report([fixture_logs["pass"]]).runs[0]
+    figure = FigureMaker("png").comparison(run)
+    assert figure.media_type == "image/png"
+    assert figure.svg.startswith(b"\x89PNG\r\n\x1a\n")
