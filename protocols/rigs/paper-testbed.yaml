@@ -35,4 +35,5 @@ geometry: {A: 10 cm, B: 20 cm, C: 20 cm, D: 10 cm, E: 5 cm, N: 10 cm}
 limits:
   condition_number_max: 10
   foot_force_max: 200 N
+  hold_while_prompting: 60 s    # longest a current is held waiting for a person (thermal)
 operator: null

@@ -15,6 +15,7 @@ from benchrig.protocol.planner import make_plan
 from benchrig.report import Verdict, report_for_run
 from benchrig.runner import RunOptions, run_plan
 from benchrig.runner.bench import as_operator
+from benchrig.runner.operator import Answer, Prompt
 
 FIXTURES = Path(__file__).resolve().parents[2] / "fixtures" / "protocols"
 QUANTUM_NM = 2 * ranges_for("AK60-6", "mit-v3").t_max_nm / 4095
@@ -97,14 +98,12 @@ def test_a_plain_ask_function_is_answered_by_the_operator():
         return f"{text}/{action}"
 
     operator = as_operator(ask)
-    assert operator.answered_by == "operator"
-    assert operator("clamp?", "clamp") == "clamp?/clamp"
+    answer = operator.ask(Prompt("clamp?", "clamp"))
+    assert (answer.text, answer.by) == ("clamp?/clamp", "operator")
 
     class Yes:
-        answered_by = "--yes"
-
-        def __call__(self, text: str, action: str | None) -> str:
-            return "yes"
+        def ask(self, prompt: Prompt) -> Answer:
+            return Answer("yes", "--yes")
 
     yes = Yes()
     assert as_operator(yes) is yes

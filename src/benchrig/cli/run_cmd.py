@@ -40,12 +40,19 @@ def run_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
     rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
     out: Path = typer.Option(Path("runs"), "--out", "-o", help="Folder for run directories."),
-    yes: bool = typer.Option(False, "--yes", "-y", help="Answer operator prompts with yes."),
+    yes: bool = typer.Option(
+        False, "--yes", "-y", help="Answer confirmations with yes (never a scale reading)."
+    ),
     sim_fault: list[str] = typer.Option(
         None, "--sim-fault", help="Inject a twin fault, e.g. weak_motor=0.7 (repeatable)."
     ),
     dry_run: bool = typer.Option(False, "--dry-run", help="Plan and print; nothing moves."),
     operator: str | None = typer.Option(None, "--operator", help="Operator name for the log."),
+    rehearse: bool = typer.Option(
+        False,
+        "--rehearse",
+        help="On a simulated rig: you answer every prompt and read the twin's scale display.",
+    ),
     view: bool = typer.Option(False, "--view", help="Show the run live in the Rerun viewer."),
     rerun_save: Path | None = typer.Option(
         None, "--rerun-save", help="Write the live Rerun recording to FILE.rrd."
@@ -66,5 +73,6 @@ def run_cmd(
         dry_run=dry_run,
         operator=operator,
         view=ViewRequest(view, rerun_save, rerun_connect),
+        rehearse=rehearse,
     )
     raise typer.Exit(code)

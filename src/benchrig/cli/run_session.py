@@ -11,6 +11,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from benchrig.cli.output import console
 from benchrig.cli.plan_view import steps_table
+from benchrig.cli.prompter import TerminalOperator, YesOperator
 from benchrig.errors import RigError
 
 if TYPE_CHECKING:
@@ -29,35 +30,6 @@ class ViewRequest:
     connect: str | None = None
 
 
-class TerminalAsk:
-    """Operator prompts in the terminal (the live progress display pauses while asking)."""
-
-    answered_by = "operator"
-
-    def __init__(self, progress: Progress | None) -> None:
-        self.progress = progress
-
-    def __call__(self, text: str, action: str | None) -> str:
-        if self.progress is not None:
-            self.progress.stop()
-        try:
-            hint = " (type the displayed value, e.g. 10.6 kg)" if action == "read_scale" else ""
-            return console.input(f"[bold yellow]operator:[/] {text}{hint} [Enter] ") or "ok"
-        finally:
-            if self.progress is not None:
-                self.progress.start()
-
-
-class YesAsk:
-    """``--yes``: every prompt answered yes (simulated rigs, CI)."""
-
-    answered_by = "--yes"
-
-    def __call__(self, text: str, action: str | None) -> str:
-        console.print(f"[dim]operator (--yes): {text} -> yes[/]")
-        return "yes"
-
-
 def execute(
     protocol: Path,
     rig: Path | None,
@@ -68,6 +40,7 @@ def execute(
     dry_run: bool,
     operator: str | None,
     view: ViewRequest | None = None,
+    rehearse: bool = False,
 ) -> int:
     """Load, plan, (run), report; returns the exit code."""
     from benchrig.protocol import load_protocol, load_rig
@@ -81,6 +54,13 @@ def execute(
         )
     else:
         console.print(f"benchrig run: HARDWARE rig {spec.rig!r} ({loaded_rig.path})")
+    if rehearse and not spec.simulated:
+        raise RigError(
+            "--rehearse is for a simulated rig (a person at the twin); on this hardware rig "
+            "the prompts already come to you"
+        )
+    if rehearse:
+        console.print("REHEARSAL: you answer every prompt and type the readings; the twins act")
     loaded = load_protocol(protocol)
     plan = make_plan(loaded, loaded_rig)
     if sim_faults:
@@ -89,8 +69,6 @@ def execute(
         from benchrig.sim import parse_faults
 
         parse_faults(sim_faults)  # refuse a bad spec before anything starts
-    if not spec.simulated and spec.scale.kind == "manual" and yes:
-        raise RigError("--yes cannot type the readings of a manual scale: run without --yes")
     console.print(
         f"plan: {len(plan.configurations)} configurations, {len(plan.steps)} steps, "
         f"about {plan.duration_s:.0f} s"
@@ -107,6 +85,7 @@ def execute(
         sim_faults=sim_faults,
         operator=operator,
         view=view or ViewRequest(),
+        rehearse=rehearse,
     )
 
 
@@ -120,6 +99,7 @@ def _run(
     sim_faults: list[str],
     operator: str | None,
     view: ViewRequest,
+    rehearse: bool = False,
 ) -> int:
     from benchrig.runner import RunOptions, run_plan
     from benchrig.viz import RerunSink, ViewerTarget
@@ -147,7 +127,8 @@ def _run(
     def on_started(run_dir: Path, simulated: bool) -> None:
         console.print(f"recording to {run_dir}/")
 
-    ask = YesAsk() if yes else TerminalAsk(progress)
+    person = TerminalOperator(console, progress)
+    ask = YesOperator(console, person) if yes else person
     options = RunOptions(
         out_dir=out,
         operator=operator,
@@ -155,6 +136,7 @@ def _run(
         on_step=on_step,
         on_started=on_started,
         extra_sinks=sinks,
+        rehearse=rehearse,
     )
     try:
         with progress:

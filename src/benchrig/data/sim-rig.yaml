@@ -41,6 +41,7 @@ geometry: {A: 10 cm, B: 20 cm, C: 20 cm, D: 10 cm, E: 5 cm, N: 10 cm}
 limits:
   condition_number_max: 10
   foot_force_max: 250 N
+  hold_while_prompting: 60 s    # longest a current is held waiting for a person (thermal)
 # Twin physics (benchrig.sim.WorldParams): gearbox Coulomb friction and viscous damping of a
 # real AK60-6; the twin's true torque constant and calibration are the rig's own by default.
 sim:

@@ -154,14 +154,20 @@ class SerialScale:
             self._port.close()
 
 
-_TYPED = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+))\s*(kg|g|lb|lbs|N)?\s*$", re.IGNORECASE)
+#: What a person may type: a number and optionally a unit (kg, N, lb); nothing else.
+_TYPED = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+))\s*([a-zA-Z]*)\s*$")
+#: Units a typed reading may carry, as typed (case-insensitive) -> the unit's name.
+TYPED_UNITS: dict[str, str] = {"kg": "kg", "n": "N", "lb": "lb", "lbs": "lb"}
+#: How the accepted units are named in prompts and messages.
+TYPED_UNITS_TEXT = "kg, N or lb"
 
 
 class ManualScale:
     """The operator reads the display and types it (``"10.6"``, ``"10.6 kg"``, ``"23 lb"``).
 
     ``ask(prompt) -> str`` is injected (a console prompt, or the simulated operator). Typed
-    values count as stable; ``timeout_s`` cannot interrupt a person and is ignored.
+    values count as stable; ``timeout_s`` cannot interrupt a person and is ignored. The runner
+    asks through its own prompts and uses :meth:`parse`; :meth:`read` serves callers without.
     """
 
     def __init__(
@@ -182,13 +188,26 @@ class ManualScale:
         self.on_sample = on_sample
 
     def parse(self, text: str) -> ScaleReading:
-        """A typed answer as a reading; ``DeviceError`` if it is no number."""
+        """A typed answer as a reading (no unit: the display's ``unit``); ``DeviceError``
+        saying why when it is no reading (no number, another unit, a negative tension)."""
         match = _TYPED.match(text)
         if not match:
-            raise DeviceError(f"{text!r} is not a scale reading (type e.g. '10.6' or '10.6 kg')")
+            raise DeviceError(
+                f"{text.strip()!r} is not a scale reading: type a number with an optional "
+                f"unit ({TYPED_UNITS_TEXT}), e.g. 10.6 kg"
+            )
         value = float(match.group(1))
-        unit = (match.group(2) or self.unit).lower().rstrip("s")
-        unit = "N" if unit == "n" else unit
+        typed_unit = match.group(2)
+        unit = TYPED_UNITS.get(typed_unit.lower(), "") if typed_unit else self.unit
+        if not unit:
+            raise DeviceError(
+                f"unit {typed_unit!r} is not accepted: type kg, N or lb (or no unit for "
+                f"{self.unit})"
+            )
+        if value < 0:
+            raise DeviceError(
+                f"{text.strip()!r} is negative: a crane scale reads the cable's tension (>= 0)"
+            )
         force = to_newtons(value, unit)
         if not math.isfinite(force):
             raise DeviceError(f"{text!r} is not a finite reading")

@@ -129,6 +129,9 @@ class SampleScaleParams(Frozen):
     duration_s: float | None
     wait_stable: bool
     timeout_s: float
+    #: Peak-hold readings, compared with the largest prediction of the pull; written to
+    #: plan.json only when true (plans without it keep their shape).
+    peak: bool = Field(False, exclude_if=lambda peak: not peak)
 
 
 class FollowPathParams(Frozen):

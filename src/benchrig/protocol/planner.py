@@ -520,8 +520,27 @@ class Planner:
             duration_s=step.duration,
             wait_stable=step.wait_stable,
             timeout_s=step.timeout,
+            peak=step.peak,
         )
+        self._check_manual_sampling(step, at)
         self.steps.append(SampleScaleStep(**header, params=params))
+
+    def _check_manual_sampling(self, step: spec.SampleScaleStep, at: _At) -> None:
+        """A person types readings one by one (samples: N); a peak-hold value is typed."""
+        manual = self.rig.scale.kind == "manual"
+        if manual and step.samples is None:
+            self.problem(
+                at.path,
+                "sample_scale.duration",
+                "the rig's scale is manual (a person types each reading): give samples: N",
+            )
+        if step.peak and not manual:
+            self.problem(
+                at.path,
+                "sample_scale.peak",
+                "peak: true is a peak-hold value a person types: the rig's scale is serial "
+                "(it streams live values); remove peak or use a manual scale",
+            )
 
     # -- currents ------------------------------------------------------------------------------
 

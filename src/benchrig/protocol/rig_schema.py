@@ -155,6 +155,13 @@ class RigLimitsSpec(StrictModel):
     joint_speed_max: AngularVelocity = Field(
         3.0, gt=0.0, description="Trajectories are slowed so no joint turns faster than this."
     )
+    hold_while_prompting: Duration = Field(
+        60.0,
+        gt=0.0,
+        le=3600.0,
+        description="Longest a current is held while waiting for a person (thermal); then it "
+        "is ramped down and the prompt says so.",
+    )
 
 
 class Rig(StrictModel):

@@ -208,11 +208,18 @@ class SampleScaleStep(StrictModel):
     duration: Duration | None = Field(None, gt=0.0)
     wait_stable: bool = Field(True, description="Only stable readings count.")
     timeout: Duration = Field(5.0, gt=0.0, description="Give up (fault) after this long.")
+    peak: bool = Field(
+        False,
+        description="The readings are the display's peak-hold value: compared with the "
+        "largest prediction over the hold, not its mean (a manual scale, samples: N).",
+    )
 
     @model_validator(mode="after")
     def _one_amount(self) -> SampleScaleStep:
         if (self.samples is None) == (self.duration is None):
             raise ValueError("give exactly one of samples: N or duration: T")
+        if self.peak and self.samples is None:
+            raise ValueError("peak: true reads the peak-hold value: give samples: N, not duration")
         return self
 
 

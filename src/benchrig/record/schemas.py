@@ -224,6 +224,24 @@ PROTOCOL_PROMPT_SCHEMA = _object(
             "Who answered", enum=["operator", "--yes", "simulated-operator"], nullable=True
         ),
         "action": _str("The action the prompt asked for", nullable=True),
+        "expects": _str("What the prompt asked back", enum=["confirm", "reading"], nullable=True),
+        "outcome": _str(
+            "What the answer did",
+            enum=["confirmed", "reading", "rejected", "undo", "skipped", "interrupted"],
+            nullable=True,
+        ),
+        "reason": _str("Why an entry was not taken, or what interrupted", nullable=True),
+        "asked_ns": _int("When the prompt appeared, ns since the epoch", nullable=True),
+        "answered_ns": _int("When it was answered (the message's log time)", nullable=True),
+        "held_until_ns": _int(
+            "When the hold limit ramped the current down while waiting", nullable=True
+        ),
+        "step": _int("Plan index of the step that asked", nullable=True),
+        "configuration": _str("Configuration of that step", nullable=True),
+        "repeat": _int("Repeat of that step", nullable=True),
+        "reading": _int("Which reading of the step (1-based)", nullable=True),
+        "peak": _bool("The reading is a peak-hold value", nullable=True),
+        "undoes_ns": _int("answered_ns of the reading an undo takes back", nullable=True),
     },
     ["text", "answer", "answered_by"],
 )

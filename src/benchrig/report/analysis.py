@@ -3,7 +3,8 @@
 For every ``sample_scale`` step of the plan that ended well, the measured force is the mean of
 the scale samples the step kept (inside its start and end events; only stable ones when the
 step waited for stable readings), and the prediction is F = J^-T(q) tau recomputed from the
-motor states reported inside the same window. Per configuration the repeat means are summarised
+motor states reported inside the same window (a typed reading has a window of its own:
+``benchrig.report.gather.step_windows``). Per configuration the repeat means are summarised
 (mean, sd, n, Student-t 95 % interval) and judged against the protocol's tolerance.
 
 Three stages: gather (``benchrig.report.gather``: what the log holds in each window), summarise
@@ -36,6 +37,7 @@ from benchrig.report.gather import (
     read_tables,
     repeat_groups,
     span,
+    step_windows,
     window_samples,
 )
 from benchrig.report.judge import (
@@ -46,7 +48,14 @@ from benchrig.report.judge import (
     run_outcome,
     verdict,
 )
-from benchrig.report.predict import MotorSamples, Prediction, pair_states, predict, states_at
+from benchrig.report.predict import (
+    MotorSamples,
+    Prediction,
+    largest,
+    pair_states,
+    predict,
+    states_at,
+)
 from benchrig.report.results import (
     ConfigurationResult,
     CrossCheck,
@@ -114,26 +123,34 @@ class _RunAnalyser:
 
     # -- gather: one window ------------------------------------------------------------------
 
-    def _window(
+    def _windows(
         self, config: PlannedConfiguration, step: SampleScaleStep
-    ) -> _WindowEvidence | None:
-        """The evidence of one ``sample_scale`` step, if it ended well."""
-        event = self.source.events.get(step.index)
-        if event is None or not event.ok or event.start_ns is None or event.end_ns is None:
-            return None
-        start, end = event.start_ns, event.end_ns
-        times, samples = window_samples(self.tables, start, end, step.params.wait_stable)
+    ) -> tuple[list[_WindowEvidence], int]:
+        """The evidence of one ``sample_scale`` step's windows, if it ended well, and how many
+        of its readings are missing."""
+        found = step_windows(self.tables, self.source.steps, self.source.events, step)
+        if found is None:
+            return [], 0
         config_steps = self.by_config.get(config.name, [])
         pose = _pose_before(config_steps, step.index)
         branch: AssemblyBranch = pose.branch if pose else "down"
-        prediction = None
-        if self.tables.has_motors:
-            states = pair_states(self.tables.motors, start, end)
-            prediction = self._predict(config, states, branch)
-        live_t, live_v = live_predictions(self.tables, config.name, start, end)
-        window = Window(step.index, start, end, times, samples)
         model_only = _model_only(config_steps, step.index)
-        return _WindowEvidence(window, branch, prediction, model_only, live_t, live_v)
+        evidence = []
+        for w in found.windows:
+            times, samples = window_samples(
+                self.tables, w.samples_from_ns, w.samples_to_ns, step.params.wait_stable
+            )
+            prediction = None
+            if self.tables.has_motors:
+                states = pair_states(self.tables.motors, w.start_ns, w.end_ns)
+                prediction = self._predict(config, states, branch)
+                prediction = largest(prediction) if w.peak else prediction
+            live_t, live_v = live_predictions(
+                self.tables, config.name, w.samples_from_ns, w.samples_to_ns
+            )
+            window = Window(step.index, w.start_ns, w.end_ns, times, samples)
+            evidence.append(_WindowEvidence(window, branch, prediction, model_only, live_t, live_v))
+        return evidence, found.missing
 
     def _predict(
         self, config: PlannedConfiguration, states: MotorSamples, branch: AssemblyBranch
@@ -147,14 +164,14 @@ class _RunAnalyser:
         self, config: PlannedConfiguration, repeat: int | None, steps: list[PlanStep]
     ) -> Repeat:
         """One repeat's windows gathered and summarised."""
-        found = [self._window(config, s) for s in steps if isinstance(s, SampleScaleStep)]
-        evidence = _RepeatEvidence.join([e for e in found if e is not None])
+        found = [self._windows(config, s) for s in steps if isinstance(s, SampleScaleStep)]
+        evidence = _RepeatEvidence.join([e for windows, _ in found for e in windows])
         recomputed = np.empty(0)
         if len(evidence.live_t_ns) and self.tables.has_motors:
             at = states_at(self.tables.motors, evidence.live_t_ns)
             recomputed = self._predict(config, at, evidence.branch).scale_n
         complete = span(steps, self.source.events).ok
-        result = evidence.result(config.name, repeat, complete)
+        result = evidence.result(config.name, repeat, complete, sum(m for _, m in found))
         return Repeat(result, steps, evidence.live_t_ns, evidence.live_n, recomputed)
 
     # -- summarise and judge: one configuration ----------------------------------------------
@@ -268,8 +285,11 @@ class _RepeatEvidence:
         """One field of the predictions (``scale_n``, ``fx_n``, ``fy_n``) over every window."""
         return _concatenate([getattr(p, key) for p in self.predictions])
 
-    def result(self, configuration: str, repeat: int | None, complete: bool) -> RepeatResult:
-        """The repeat's means (None where nothing was there to average)."""
+    def result(
+        self, configuration: str, repeat: int | None, complete: bool, missing: int = 0
+    ) -> RepeatResult:
+        """The repeat's means (None where nothing was there to average); ``missing``: readings
+        planned but not typed."""
         scale_n = self.predicted("scale_n")
         return RepeatResult(
             configuration=configuration,
@@ -285,6 +305,7 @@ class _RepeatEvidence:
             live_scale_n=_mean(self.live_n),
             motor_states=len(scale_n),
             q_rad=_mean_angles(self.predictions),
+            readings_missing=missing,
         )
 
 
@@ -380,6 +401,7 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
         protocol=source.protocol,
         rig=source.rig,
         simulated=source.simulated,
+        rehearsal=source.rehearsal,
         software_version=source.software_version,
         git_describe=source.git_describe,
         start_ns=source.start_ns,

@@ -1,8 +1,9 @@
 """Gather: what one log holds for the analysis, found by time and by plan step.
 
-The tables the analysis reads, the scale samples and live predictions inside a step's window,
-time series for plots, which steps belong to which repeat, and when a group of steps ran.
-Nothing here summarises or judges (``benchrig.report.analysis`` does).
+The tables the analysis reads, the sampling windows of a step (its span for a serial scale;
+for readings a person typed, the interval of each kept reading), the scale samples and live
+predictions inside a window, time series for plots, which steps belong to which repeat, and
+when a group of steps ran. Nothing here summarises or judges (``benchrig.report.analysis`` does).
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from benchrig.plan import MOTORS, PlanStep, SampleScaleStep
+from benchrig.plan import MOTORS, ClampStep, PlanStep, RampCurrentStep, SampleScaleStep
 from benchrig.record import schemas
 from benchrig.report.source import RunSource, StepEvents
 
 #: Longest series drawn per motor and repeat (decimated by a fixed stride beyond).
 TRACE_POINTS_MAX = 500
+#: A typed reading answered faster than this after its prompt appeared (faster than a person
+#: reads a display: piped answers) is judged over the hold it belongs to instead, s.
+READING_WINDOW_MIN_S = 0.1
 
 _EMPTY_STATES = pd.DataFrame(
     {
@@ -38,6 +42,7 @@ class Tables:
     commands: dict[str, pd.DataFrame | None]
     scale: pd.DataFrame | None
     live: pd.DataFrame | None
+    prompts: pd.DataFrame | None = None
 
     @property
     def has_motors(self) -> bool:
@@ -53,8 +58,120 @@ def read_tables(source: RunSource) -> Tables:
         motors[motor] = frame if frame is not None else _EMPTY_STATES
     commands = {m: source.table(schemas.motor_command_topic(m)) for m in MOTORS}
     return Tables(
-        motors, commands, source.table(schemas.SCALE_SAMPLE), source.table(schemas.MODEL_PREDICTION)
+        motors,
+        commands,
+        source.table(schemas.SCALE_SAMPLE),
+        source.table(schemas.MODEL_PREDICTION),
+        source.table(schemas.PROTOCOL_PROMPT),
     )
+
+
+@dataclass(frozen=True)
+class SamplingWindow:
+    """Where the evidence of one sampling window is: the motor states over [start_ns, end_ns],
+    the scale samples over [samples_from_ns, samples_to_ns]; ``peak``: the samples are
+    peak-hold values, compared with the largest prediction of the window."""
+
+    start_ns: int
+    end_ns: int
+    samples_from_ns: int
+    samples_to_ns: int
+    peak: bool = False
+
+
+@dataclass(frozen=True)
+class StepWindows:
+    """The windows of one ``sample_scale`` step that ended well, and how many of its planned
+    readings are missing (typed readings skipped, or not asked: never invented)."""
+
+    windows: tuple[SamplingWindow, ...]
+    missing: int = 0
+
+
+def step_windows(
+    tables: Tables, steps: Sequence[PlanStep], events: Mapping[int, StepEvents], step: PlanStep
+) -> StepWindows | None:
+    """The windows of ``step``: one per kept typed reading, else the step's span. None when the
+    step did not end well.
+
+    A typed reading's window runs from its prompt appearing to its answer (or to the hold limit
+    ramping the current down); an answer faster than a person reads a display is judged over
+    the hold it belongs to (from the end of the ramp before it); a peak-hold reading over the
+    whole pull since the foot was clamped (the peak hold is reset at the clamp).
+    """
+    event = events.get(step.index)
+    if event is None or not event.ok or event.start_ns is None or event.end_ns is None:
+        return None
+    typed = _typed_readings(tables.prompts, step.index)
+    if typed is None:
+        whole = SamplingWindow(event.start_ns, event.end_ns, event.start_ns, event.end_ns)
+        return StepWindows((whole,))
+    peak = isinstance(step, SampleScaleStep) and step.params.peak
+    hold_start = _end_of_last(steps, events, step, RampCurrentStep, event.start_ns)
+    if peak:
+        hold_start = _end_of_last(steps, events, step, ClampStep, hold_start)
+    windows = tuple(_reading_window(reading, hold_start, peak) for reading in typed)
+    planned = step.params.samples if isinstance(step, SampleScaleStep) else None
+    return StepWindows(windows, max(0, (planned or len(windows)) - len(windows)))
+
+
+def _typed_readings(
+    prompts: pd.DataFrame | None, step_index: int
+) -> list[tuple[int, int, int | None]] | None:
+    """(asked, answered, held until) of the readings typed for a step and not undone; None
+    when the step asked for no typed reading (a serial scale, or a log from before)."""
+    if prompts is None or prompts.empty or not set(prompts.columns) >= _TYPED_COLUMNS:
+        return None
+    rows = prompts[_is(prompts["step"], step_index)]
+    if not _is(rows["expects"], "reading").any():
+        return None
+    undoes = rows["undoes_ns"] if "undoes_ns" in rows else pd.Series(dtype="Int64")
+    undone = {int(t) for t in undoes[_is(rows["outcome"], "undo")].dropna()}
+    kept = rows[_is(rows["outcome"], "reading")]
+    held = kept["held_until_ns"] if "held_until_ns" in kept else pd.Series([None] * len(kept))
+    return [
+        (int(asked), int(answered), None if pd.isna(until) else int(until))
+        for asked, answered, until in zip(
+            kept["asked_ns"], kept["answered_ns"], held.tolist(), strict=True
+        )
+        if int(answered) not in undone
+    ]
+
+
+#: The prompt fields a log of typed readings has.
+_TYPED_COLUMNS = {"step", "outcome", "expects", "asked_ns", "answered_ns"}
+
+
+def _is(column: pd.Series, value: object) -> np.ndarray:
+    """Where ``column`` equals ``value`` (missing values never do)."""
+    same: np.ndarray = (column.astype(object) == value).to_numpy(dtype=bool)
+    return same
+
+
+def _end_of_last(
+    steps: Sequence[PlanStep],
+    events: Mapping[int, StepEvents],
+    step: PlanStep,
+    kind: type[PlanStep],
+    fallback: int,
+) -> int:
+    """When the last step of ``kind`` before ``step`` in its configuration ended (the hold's
+    current reached after a ramp; the pull's start after a clamp), else ``fallback``."""
+    same = [s for s in steps if s.configuration == step.configuration]
+    before = latest_before(same, step.index, (kind,))
+    end = events.get(before.index) if before is not None else None
+    return end.end_ns if end is not None and end.end_ns is not None else fallback
+
+
+def _reading_window(
+    reading: tuple[int, int, int | None], hold_start_ns: int, peak: bool
+) -> SamplingWindow:
+    asked, answered, held_until = reading
+    end = answered if held_until is None else min(answered, held_until)
+    start = asked
+    if peak or (end - start) < READING_WINDOW_MIN_S * 1e9:
+        start = min(start, hold_start_ns)
+    return SamplingWindow(start, max(start, end), answered, answered, peak)
 
 
 def _bounds(times: np.ndarray, start_ns: int, end_ns: int) -> slice:

@@ -156,14 +156,33 @@ def config_warnings(steps: Sequence[PlanStep], result: ConfigurationResult) -> l
         )
     wanted = {s.index: s.params.samples for s in steps if isinstance(s, SampleScaleStep)}
     for repeat in result.repeats:
-        for window in repeat.windows:
-            planned = wanted.get(window.step_index)
-            if planned is not None and len(window.samples_n) < planned:
+        if repeat.readings_missing:
+            continue  # typed readings skipped or not asked: said once below
+        kept: dict[int, int] = {}
+        for window in repeat.windows:  # a step of typed readings has a window per reading
+            kept[window.step_index] = kept.get(window.step_index, 0) + len(window.samples_n)
+        for index, count in kept.items():
+            planned = wanted.get(index)
+            if planned is not None and count < planned:
                 out.append(
                     f"{result.name} repeat {_repeat_text(repeat.repeat)}: the sampled window holds "
-                    f"{len(window.samples_n)} of {planned} planned samples"
+                    f"{count} of {planned} planned samples"
                 )
-    return out
+    return out + _missing_readings(result)
+
+
+def _missing_readings(config: ConfigurationResult) -> list[str]:
+    """A warning when typed readings were planned but not typed (skipped, or not asked after
+    the hold limit): the means are of the readings typed, none is made up."""
+    missing = [(r.repeat, r.readings_missing) for r in config.repeats if r.readings_missing]
+    if not missing:
+        return []
+    where = ", ".join(f"repeat {_repeat_text(r)}: {n}" for r, n in missing)
+    total = sum(n for _, n in missing)
+    return [
+        f"{config.name}: {total} reading{'s' if total > 1 else ''} missing ({where}), skipped "
+        "or not asked; the means are of the readings typed"
+    ]
 
 
 def _repeat_text(repeat: int | None) -> str:

@@ -105,3 +105,21 @@ def predict(
     with np.errstate(invalid="ignore"):
         scale = np.where(np.isfinite(fx), np.maximum(scale_sign * fx, 0.0), np.nan)
     return Prediction(q, tau, fx, fy, scale, force.condition)
+
+
+def largest(prediction: Prediction) -> Prediction:
+    """The prediction at the state of its largest scale reading (what a peak-hold display
+    holds); unchanged when it has no finite value."""
+    finite = np.isfinite(prediction.scale_n)
+    if not finite.any():
+        return prediction
+    i = int(np.argmax(np.where(finite, prediction.scale_n, -np.inf)))
+    pick = slice(i, i + 1)
+    return Prediction(
+        {m: v[pick] for m, v in prediction.q_rad.items()},
+        {m: v[pick] for m, v in prediction.tau_nm.items()},
+        prediction.fx_n[pick],
+        prediction.fy_n[pick],
+        prediction.scale_n[pick],
+        prediction.condition[pick],
+    )

@@ -76,7 +76,7 @@ def _figure(figure: Figure | None, **attrs: object) -> Html | None:
 def _facts(run: RunReport) -> Html:
     rows: list[tuple[str, str]] = [
         ("protocol", run.protocol),
-        ("rig", run.rig + (" (simulated)" if run.simulated else " (hardware)")),
+        ("rig", f"{run.rig} ({run.rig_kind})"),
         ("log", run.log_name),
         ("log sha256", run.sha256),
         ("started", text.iso_utc(run.start_ns)),

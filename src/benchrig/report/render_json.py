@@ -65,6 +65,7 @@ def _repeat(repeat: RepeatResult) -> dict[str, Any]:
         "model_only_fx_n": _num(repeat.model_only_fx_n),
         "live_prediction_scale_n": _num(repeat.live_scale_n),
         "motor_states": repeat.motor_states,
+        "readings_missing": repeat.readings_missing,
         "q_rad": None if repeat.q_rad is None else {k: _num(v) for k, v in repeat.q_rad.items()},
         "windows": [
             {
@@ -113,6 +114,7 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
             "uncertainty_n": _num(config.published_uncertainty_n),
         },
         "planned_repeats": config.planned_repeats,
+        "readings_missing": sum(r.readings_missing for r in config.repeats),
         "start_ns": config.start_ns,
         "duration_s": _num(config.duration_s),
         "pose": None
@@ -154,6 +156,7 @@ def _run(run: RunReport) -> dict[str, Any]:
         "protocol": run.protocol,
         "rig": run.rig,
         "simulated": run.simulated,
+        "rehearsal": run.rehearsal,
         "software_version": run.software_version,
         "git_describe": run.git_describe,
         "started_ns": run.start_ns,

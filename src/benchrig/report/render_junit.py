@@ -77,6 +77,7 @@ def _suite(root: ET.Element, run: RunReport) -> dict[str, int]:
         ("log_sha256", run.sha256),
         ("rig", run.rig),
         ("simulated", "true" if run.simulated else "false"),
+        ("rehearsal", "true" if run.rehearsal else "false"),
         ("run_outcome", run.run_outcome),
         ("run_reason", run.run_reason),
         ("outcome", run.outcome.value),

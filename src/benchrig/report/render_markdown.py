@@ -59,7 +59,7 @@ _RATIO_HEADER = (
 
 
 def _heading(run: RunReport) -> list[str]:
-    where = " (simulated)" if run.simulated else " (hardware)"
+    where = f" ({run.rig_kind})"
     return [
         f"## {md(run.label)}: {run.outcome.value.upper()}",
         "",

@@ -58,6 +58,7 @@ class RepeatResult:
     live_scale_n: float | None  # mean of the log's /model/prediction in the windows
     motor_states: int
     q_rad: dict[str, float] | None  # mean link angles A and D over the windows
+    readings_missing: int = 0  # typed readings planned but skipped or not asked
 
     @property
     def samples_n(self) -> tuple[float, ...]:
@@ -169,6 +170,14 @@ class RunReport:
     warnings: tuple[str, ...]
     integrity: tuple[str, ...]
     traces: tuple[RepeatTrace, ...] = field(repr=False, default=())
+    rehearsal: bool = False  # a person answered the prompts of a simulated rig
+
+    @property
+    def rig_kind(self) -> str:
+        """How the rig is described beside its name: hardware, simulated, or a rehearsal."""
+        if not self.simulated:
+            return "hardware"
+        return "simulated, rehearsal: a person at the twin" if self.rehearsal else "simulated"
 
     @property
     def duration_s(self) -> float:

@@ -73,6 +73,11 @@ class RunSource:
         return self.plan.simulated
 
     @property
+    def rehearsal(self) -> bool:
+        """True for a rehearsal: a person answered the prompts of the simulated rig."""
+        return self.log.metadata.get("benchrig", {}).get("rehearsal") == "true"
+
+    @property
     def marginal_band(self) -> float:
         """The protocol's marginal band (fraction of the tolerance)."""
         return self.plan.marginal_band

@@ -11,7 +11,7 @@ import contextlib
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol
 
 import can
 
@@ -34,44 +34,12 @@ from benchrig.devices import (
 from benchrig.errors import BenchrigError
 from benchrig.model import Calibration
 from benchrig.protocol.rig_schema import Rig
+from benchrig.runner.operator import Ask, Operator, Prompt, as_operator
 from benchrig.runner.safe_state import SafeStateReport, make_motors_safe
 
 log = logging.getLogger(__name__)
 
-
-@runtime_checkable
-class Operator(Protocol):
-    """Who answers the prompts: ``operator(text, action) -> answer`` (terminal, ``--yes``, the
-    twin operator), and how the log names them."""
-
-    @property
-    def answered_by(self) -> str:
-        """Who answers, as the log's ``/protocol/prompt`` names them."""
-        ...
-
-    def __call__(self, text: str, action: str | None) -> str:
-        """Ask ``text`` (doing ``action`` first, if any) and return the answer."""
-        ...
-
-
-#: An operator, or a plain ``ask(text, action) -> answer`` function (answered by "operator").
-Ask = Operator | Callable[[str, str | None], str]
-
-
-@dataclass(frozen=True)
-class _Answering:
-    """A plain ask function as an ``Operator``."""
-
-    ask: Callable[[str, str | None], str]
-    answered_by: str = "operator"
-
-    def __call__(self, text: str, action: str | None) -> str:
-        return self.ask(text, action)
-
-
-def as_operator(ask: Ask) -> Operator:
-    """``ask`` if it names who answers, else the plain function answered by "operator"."""
-    return ask if isinstance(ask, Operator) else _Answering(ask)
+__all__ = ["Ask", "Bench", "Operator", "Sink", "as_operator", "build_bench"]
 
 
 class Sink(Protocol):
@@ -261,7 +229,11 @@ def _scale(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any]) -> Scale:
         sink.write("/scale/sample", reading.as_dict())
 
     if rig.scale.kind == "manual":
-        return ManualScale(lambda text: ask(text, "read_scale"), on_sample=record)
+        operator = as_operator(ask)
+        return ManualScale(
+            lambda text: operator.ask(Prompt(text, "read_scale", "reading")).text,
+            on_sample=record,
+        )
     port = str(endpoints.get("scale_port", rig.scale.port))
     return SerialScale(port, baudrate=rig.scale.baudrate, on_sample=record)
 

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from benchrig.devices import MotorState, ScaleReading
+from benchrig.devices import ManualScale, MotorState, ScaleReading
 from benchrig.errors import DeviceError, DeviceTimeout, FaultError, LimitError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
@@ -48,8 +48,13 @@ from benchrig.plan import (
     WaitStep,
 )
 from benchrig.protocol.rig_schema import MotorSpec
+from benchrig.runner import prompts
 from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
+from benchrig.runner.hold_guard import HoldGuard
+from benchrig.runner.operator import Prompt
 from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TrackPath
+from benchrig.runner.prompting import Asked, PromptDesk
+from benchrig.runner.readings import TypedSampling
 from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
@@ -64,6 +69,8 @@ PATH_RATE_HZ = 200.0
 WALK_APPROACH_SPEED_M_S = 0.1
 #: Below this current (A) on both motors a clamped foot pushes on nothing worth checking.
 IDLE_CURRENT_A = 0.05
+#: How long the current is ramped down when the hold limit of a prompt runs out (s).
+HOLD_LIMIT_RAMP_S = 0.3
 
 
 @dataclass(frozen=True)
@@ -124,6 +131,8 @@ class StepExecutor:
         self.clamped = False
         self._error_history: list[tuple[float, int]] = []
         self.sample_index = 0
+        self.desk = PromptDesk(self.ask, sink, streamer.check)
+        self.repeats = _repeats_per_configuration(plan)
 
     # -- helpers --------------------------------------------------------------------------------
 
@@ -171,15 +180,51 @@ class StepExecutor:
             },
         )
 
-    def prompt(self, text: str, action: str | None) -> str:
-        """Ask the operator (commands keep streaming meanwhile) and record question and answer."""
-        answer = self.ask(text, action)
+    def where(self, step: PlanStep) -> prompts.Where:
+        """The configuration and repeat (k of n) a step runs in, as prompts say it."""
+        return prompts.Where(step.configuration, step.repeat, self.repeats[step.configuration])
+
+    def prompt(self, step: PlanStep, text: str, action: str | None) -> str:
+        """Ask the operator to do something and confirm (commands keep streaming meanwhile);
+        the question and the answer go to the log."""
+        prompt = Prompt(prompts.confirmation(self.where(step), text), action, "confirm")
+        asked = self.desk.ask(step, prompt, self.hold_guard(reading_wanted=False))
+        self.after_prompt(asked)
+        self.desk.record(step, asked, "confirmed")
         self.streamer.check()
-        self.sink.write(
-            "/protocol/prompt",
-            {"text": text, "answer": answer, "answered_by": self.ask.answered_by, "action": action},
-        )
-        return answer
+        return asked.answer.text
+
+    def hold_guard(self, *, reading_wanted: bool) -> HoldGuard | None:
+        """A guard bounding the hold by the rig's ``limits.hold_while_prompting`` while a
+        person is asked, if current flows (None otherwise)."""
+        held = dict(self.motor_current_a)
+        if all(abs(v) < IDLE_CURRENT_A for v in held.values()):
+            return None
+        limit_s = self.bench.rig.limits.hold_while_prompting
+        _, kd = self.gains("hold")
+        ramp = CurrentRamp(held, dict.fromkeys(MOTORS, 0.0), HOLD_LIMIT_RAMP_S, self.motors, kd)
+        notice = prompts.hold_limit_notice(limit_s, reading_wanted)
+
+        def expired() -> None:
+            self.sink.write(
+                "/run/event", {"level": "warning", "source": "hold limit", "message": notice}
+            )
+
+        return HoldGuard(self.streamer, ramp, limit_s, notice, expired)
+
+    def after_prompt(self, asked: Asked) -> None:
+        """Once answered: if the hold limit ramped the current down meanwhile, let the ramp
+        end and hold the pose at zero current, as a ramp to 0 A does."""
+        if asked.held_until_ns is None:
+            return
+        self.streamer.wait_program_done()
+        self._hold_at_zero_current()
+
+    def _hold_at_zero_current(self) -> None:
+        self.motor_current_a = dict.fromkeys(MOTORS, 0.0)
+        if self.pose is not None:
+            kp, kd_pose = self.gains("pose")
+            self.streamer.set_program(HoldPosition(dict(self.held_motor_position), kp, kd_pose))
 
     def predict(self, states: Mapping[str, MotorState]) -> LivePrediction:
         """The model's foot force for these motor states, at the pose in effect."""
@@ -265,6 +310,7 @@ class StepExecutor:
         self._move_stage(step.params.axis_moves_mm)
         if step.params.prompt:
             self.prompt(
+                step,
                 step.params.prompt,
                 "set_lengths " + " ".join(f"{k}={v:.6g}" for k, v in target.items()),
             )
@@ -404,12 +450,25 @@ class StepExecutor:
     # -- clamp, prompts, waits ------------------------------------------------------------------
 
     def _do_clamp(self, step: ClampStep) -> str:
-        self.prompt(step.params.prompt, "clamp")
+        text = step.params.prompt
+        if self._peak_read_before_release(step):
+            text += ", then reset the crane scale's peak hold"
+        self.prompt(step, text, "clamp")
         self.clamped = True
         return "clamped"
 
+    def _peak_read_before_release(self, clamp: ClampStep) -> bool:
+        """A peak-hold value is read before the foot is released again (the person resets
+        the peak hold once the foot is clamped)."""
+        for later in self.plan.steps[clamp.index + 1 :]:
+            if isinstance(later, ReleaseStep | ClampStep):
+                return False
+            if isinstance(later, SampleScaleStep) and later.params.peak:
+                return True
+        return False
+
     def _do_release(self, step: ReleaseStep) -> str:
-        self.prompt(step.params.prompt, "release")
+        self.prompt(step, step.params.prompt, "release")
         self.clamped = False
         return "released"
 
@@ -418,7 +477,7 @@ class StepExecutor:
         return ""
 
     def _do_prompt(self, step: PromptStep) -> str:
-        return "answer: " + self.prompt(step.params.prompt, None)
+        return "answer: " + self.prompt(step, step.params.prompt, None)
 
     # -- currents -------------------------------------------------------------------------------
 
@@ -431,15 +490,17 @@ class StepExecutor:
         self.streamer.set_program(ramp)
         self.streamer.wait_program_done()
         self.motor_current_a = dict(target)
-        if all(abs(v) < 1e-12 for v in target.values()) and self.pose is not None:
-            kp, kd_pose = self.gains("pose")
-            self.streamer.set_program(HoldPosition(dict(self.held_motor_position), kp, kd_pose))
+        if all(abs(v) < 1e-12 for v in target.values()):
+            self._hold_at_zero_current()
         states = self.latest_states()
         return ", ".join(f"{m} {states[m].current_a:+.2f} A" for m in MOTORS)
 
     # -- the scale ------------------------------------------------------------------------------
 
     def _do_sample_scale(self, step: SampleScaleStep) -> str:
+        scale = self.bench.scale
+        if isinstance(scale, ManualScale):
+            return TypedSampling(self, step, scale).run()
         params = step.params
         self.bench.scale.flush()
         started = time.monotonic()
@@ -454,14 +515,15 @@ class StepExecutor:
             reading = self.bench.scale.read(min(1.0, max(0.05, params.timeout_s - elapsed)))
             if params.wait_stable and not reading.stable:
                 continue
-            self._ceiling(reading)
+            self.check_ceiling(reading)
             kept.append(reading)
-            self._record_prediction(step, reading)
+            self.record_prediction(step, reading)
         forces = [r.force_n for r in kept]
         mean = sum(forces) / len(forces) if forces else math.nan
         return f"{len(kept)} samples, mean {mean:.2f} N"
 
-    def _ceiling(self, reading: ScaleReading) -> None:
+    def check_ceiling(self, reading: ScaleReading) -> None:
+        """``LimitError`` when a reading is an overload or above the rig's foot-force ceiling."""
         ceiling = self.bench.rig.limits.foot_force_max
         if reading.overload or reading.force_n > ceiling:
             raise LimitError(
@@ -470,17 +532,24 @@ class StepExecutor:
                 f"force ceiling {ceiling:g} N"
             )
 
-    def _record_prediction(self, step: PlanStep, reading: ScaleReading) -> None:
-        """The model's prediction for this sample, from the reported motor states."""
+    def record_prediction(
+        self,
+        step: PlanStep,
+        reading: ScaleReading,
+        log_time_ns: int | None = None,
+        states: Mapping[str, MotorState] | None = None,
+    ) -> None:
+        """The model's prediction for this sample, from the reported motor states (those of
+        the sample's time ``log_time_ns`` when given, else the latest)."""
         message: dict[str, object] = {
-            **self.predict(self.latest_states()).message(),
+            **self.predict(states or self.latest_states()).message(),
             "configuration": step.configuration,
             "repeat": step.repeat,
             "sample_index": self.sample_index,
             "measured_n": reading.force_n,
         }
         self.sample_index += 1
-        self.sink.write("/model/prediction", message)
+        self.sink.write("/model/prediction", message, log_time_ns=log_time_ns)
 
     # -- walking --------------------------------------------------------------------------------
 
@@ -558,3 +627,12 @@ def _joint_move(lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, f
         ds * (goal["D"] - q_now["D"]),
         states,
     )
+
+
+def _repeats_per_configuration(plan: Plan) -> dict[str, int]:
+    """How many repeats each configuration runs (1 when it has none), for "repeat k of n"."""
+    counts: dict[str, int] = {c.name: 1 for c in plan.configurations}
+    for step in plan.steps:
+        if step.repeat is not None:
+            counts[step.configuration] = max(counts.get(step.configuration, 1), step.repeat + 1)
+    return counts

@@ -3,8 +3,10 @@
 The only runtime module that imports ``benchrig.sim``: for a rig with ``simulated: true`` it
 starts the twins (motors on a virtual CAN channel, scale and ESP32 on ptys), then builds the
 very same drivers on their endpoints. Prompts go to the simulated operator, who does the
-physical part (clamps the foot, moves links by hand) and answers. What the twins cannot
-represent is refused (``RigError``) before anything starts.
+physical part (clamps the foot, moves links by hand) and answers; in a rehearsal (``--rehearse``,
+or a simulated rig whose file says ``operator: null``) they go to the person instead, who is
+shown what the twin's scale display shows, and the twin does the physical part once they
+confirm. What the twins cannot represent is refused (``RigError``) before anything starts.
 """
 
 from __future__ import annotations
@@ -12,17 +14,18 @@ from __future__ import annotations
 import contextlib
 import difflib
 import logging
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
 from benchrig.errors import BenchrigError, RigError
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.bench import Ask, Bench, Sink, build_bench
+from benchrig.runner.operator import Answer, Operator, Prompt, as_operator
 
 if TYPE_CHECKING:
     from benchrig.devices import AxisConfig
-    from benchrig.sim import SimOperator, SimulatedBench, WorldParams
+    from benchrig.sim import ScaleParams, ScaleTwin, SimOperator, SimulatedBench, WorldParams
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +42,7 @@ class RigSession:
     bench: Bench
     ask: Ask
     sim: SimulatedBench | None = None
+    rehearsal: bool = False  # a person answers the prompts of a simulated rig
 
     def frames_seen(self) -> int | None:
         """Frames the twins' CAN node saw (simulated rigs only)."""
@@ -55,23 +59,76 @@ class RigSession:
                 self.sim.close()
 
 
+#: Actions the twin's operator performs physically once a prompt is answered.
+PHYSICAL_ACTIONS = ("clamp", "release", "set_lengths")
+
+
+def _action(action: str) -> tuple[str, dict[str, float], set[str]]:
+    """``set_lengths B=0.15 C=0.15`` -> name, numeric parameters, bare flags (``peak``)."""
+    name, _, rest = action.partition(" ")
+    params: dict[str, float] = {}
+    flags: set[str] = set()
+    for item in rest.split():
+        key, equals, value = item.partition("=")
+        if equals:
+            params[key] = float(value)
+        else:
+            flags.add(key)
+    return name, params, flags
+
+
 class SimulatedOperatorAsk:
-    """Prompts answered by the twin operator, who performs the action they name."""
+    """Prompts answered by the twin operator, who performs the action they name and reads the
+    scale's display once it has settled, as a person would."""
 
     answered_by = "simulated-operator"
 
     def __init__(self, operator: SimOperator) -> None:
         self.operator = operator
 
-    def __call__(self, text: str, action: str | None) -> str:
-        if action is None:
-            return str(self.operator.ask(text))
-        name, _, rest = action.partition(" ")
-        params: dict[str, float] = {}
-        for item in rest.split():
-            key, _, value = item.partition("=")
-            params[key] = float(value)
-        return str(self.operator.perform(name, **params))
+    def ask(self, prompt: Prompt) -> Answer:
+        """Do the prompt's action (or read the display) and answer."""
+        if prompt.action is None:
+            text = self.operator.ask(prompt.text) if prompt.expects == "reading" else "ok"
+            return Answer(text, self.answered_by)
+        name, params, flags = _action(prompt.action)
+        if name == "read_scale":
+            return Answer(self.operator.read_scale(peak="peak" in flags), self.answered_by)
+        return Answer(str(self.operator.perform(name, **params)), self.answered_by)
+
+
+class RehearsalOperator:
+    """A person at the twin: every prompt goes to them (a reading with what the twin's display
+    shows), and the twin's operator does the physical part once they confirm."""
+
+    def __init__(self, person: Operator, twin: SimOperator, scale: ScaleTwin) -> None:
+        self.person = person
+        self.twin = twin
+        self.scale = scale
+
+    def ask(self, prompt: Prompt) -> Answer:
+        """The person's answer; the twin clamps, releases or moves links after it."""
+        if prompt.action is None:
+            return self.person.ask(prompt)
+        name, params, flags = _action(prompt.action)
+        if name == "read_scale":
+            peak = "peak" in flags
+            display = lambda: self.scale.display(peak=peak).describe()  # noqa: E731
+            return self.person.ask(replace(prompt, display=display))
+        if name not in PHYSICAL_ACTIONS:
+            return self.person.ask(prompt)
+        rehearsed = f"{prompt.text}\n(rehearsal: once you confirm, the twin does it: {name})"
+        answer = self.person.ask(replace(prompt, text=rehearsed))
+        self.twin.perform(name, **params)
+        return answer
+
+
+def rehearses(spec: Rig, rehearse: bool) -> bool:
+    """A person answers a simulated rig's prompts: ``--rehearse``, or its file says
+    ``operator: null`` (nobody simulated)."""
+    if not spec.simulated:
+        return False
+    return rehearse or ("operator" in spec.model_fields_set and spec.operator is None)
 
 
 def sim_world_params(rig: Rig) -> WorldParams:
@@ -80,20 +137,44 @@ def sim_world_params(rig: Rig) -> WorldParams:
 
     given = dict(rig.sim or {})
     world_keys = {f.name for f in fields(WorldParams)}
-    unknown = sorted(set(given) - world_keys - set(SIM_KEYS_BESIDE_WORLD))
-    if unknown:
-        hint = difflib.get_close_matches(unknown[0], sorted(world_keys), n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise RigError(
-            f"rig file sim section: unknown parameter {unknown[0]!r}{tip}; "
-            f"parameters: {', '.join(sorted(world_keys))}, reply_latency_s"
-        )
+    _refuse_unknown("sim", given, world_keys, SIM_KEYS_BESIDE_WORLD)
     values = {k: v for k, v in given.items() if k in world_keys}
     values.setdefault("scale_sign", rig.scale.sign)
     try:
         return WorldParams(**values)
     except TypeError as err:
         raise RigError(f"rig file sim section: {err}") from err
+
+
+def sim_scale_params(rig: Rig) -> ScaleParams:
+    """The twin indicator's display: the rig's scale resolution, under the rig file's
+    ``sim.scale`` section (``settle_time_constant_s``, ``noise_n``, ``resolution_kg`` ...)."""
+    from benchrig.devices.scale_format import STANDARD_GRAVITY_M_S2
+    from benchrig.sim import ScaleParams
+
+    given = (rig.sim or {}).get("scale") or {}
+    if not isinstance(given, dict):
+        raise RigError("rig file sim.scale: expected a mapping of indicator parameters")
+    _refuse_unknown("sim.scale", given, {f.name for f in fields(ScaleParams)})
+    values = {"resolution_kg": rig.scale.resolution / STANDARD_GRAVITY_M_S2, **given}
+    try:
+        return ScaleParams(**values)
+    except TypeError as err:
+        raise RigError(f"rig file sim.scale section: {err}") from err
+
+
+def _refuse_unknown(
+    section: str, given: dict[str, object], known: set[str], beside: tuple[str, ...] = ()
+) -> None:
+    """``RigError`` naming the first key of a rig file's ``section`` that is no parameter."""
+    unknown = sorted(set(given) - known - set(beside))
+    if unknown:
+        hint = difflib.get_close_matches(unknown[0], sorted(known), n=1)
+        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise RigError(
+            f"rig file {section} section: unknown parameter {unknown[0]!r}{tip}; "
+            f"parameters: {', '.join([*sorted(known), *beside])}"
+        )
 
 
 def sim_torque_constants(rig: Rig) -> dict[str, float] | None:
@@ -104,11 +185,14 @@ def sim_torque_constants(rig: Rig) -> dict[str, float] | None:
     return {name: m.torque_constant for name, m in rig.motors.items()}
 
 
-def open_rig(rig: Loaded[Rig], sink: Sink, ask: Ask, sim_faults: list[str]) -> RigSession:
-    """Open ``rig``'s devices (starting the twins first for a simulated rig)."""
+def open_rig(
+    rig: Loaded[Rig], sink: Sink, ask: Ask, sim_faults: list[str], rehearse: bool = False
+) -> RigSession:
+    """Open ``rig``'s devices (starting the twins first for a simulated rig); ``rehearse``:
+    ``ask`` (a person) answers a simulated rig's prompts instead of the twin's operator."""
     spec = rig.model
     if spec.simulated:
-        return _open_simulated(spec, sink, sim_faults)
+        return _open_simulated(spec, sink, sim_faults, ask if rehearses(spec, rehearse) else None)
     if sim_faults:
         raise RigError("--sim-fault is for the simulated rig; this rig is hardware")
     return RigSession(build_bench(spec, sink, ask), ask)
@@ -132,8 +216,9 @@ def _sim_axes(spec: Rig) -> dict[str, AxisConfig]:
     }
 
 
-def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
-    """Start the twins of ``spec``, then build the drivers on their endpoints."""
+def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | None) -> RigSession:
+    """Start the twins of ``spec``, then build the drivers on their endpoints; prompts go to
+    the twin's operator, or to ``person`` rehearsing."""
     from benchrig.model import LinkLengths
     from benchrig.sim import SimulatedBench
 
@@ -148,6 +233,7 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
         torque_constants=sim_torque_constants(spec),
         axes=_sim_axes(spec),
         reply_latency_s=float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S)),
+        scale_params=sim_scale_params(spec),
     )
     try:
         sim.start()
@@ -156,10 +242,12 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
             "scale_port": sim.scale_port,
             "stage_port": sim.esp32_port,
         }
-        operator_ask = SimulatedOperatorAsk(sim.operator)
-        bench = build_bench(spec, sink, operator_ask, endpoints)
+        operator: Operator = SimulatedOperatorAsk(sim.operator)
+        if person is not None:
+            operator = RehearsalOperator(as_operator(person), sim.operator, sim.scale)
+        bench = build_bench(spec, sink, operator, endpoints)
     except BaseException:
         with contextlib.suppress(BenchrigError):
             sim.close()
         raise
-    return RigSession(bench, operator_ask, sim)
+    return RigSession(bench, operator, sim, rehearsal=person is not None)

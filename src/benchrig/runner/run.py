@@ -34,7 +34,7 @@ from benchrig.record.recorder import Recorder
 from benchrig.runner.bench import Ask, Bench
 from benchrig.runner.executor import StepExecutor
 from benchrig.runner.programs import CurrentRamp, HoldPosition
-from benchrig.runner.rigs import RigSession, open_rig
+from benchrig.runner.rigs import RigSession, open_rig, rehearses
 from benchrig.runner.safe_state import SafeStateReport, signals_deferred
 from benchrig.runner.streamer import Streamer
 
@@ -56,6 +56,8 @@ class RunOptions:
     on_started: Callable[[Path, bool], None] | None = None
     on_session: Callable[[RigSession], None] | None = None
     extra_sinks: list[Any] = field(default_factory=list)
+    #: A person answers a simulated rig's prompts (``benchrig run --rehearse``).
+    rehearse: bool = False
 
 
 @dataclass
@@ -136,9 +138,10 @@ def _git_describe(folder: Path) -> str:
 
 
 def _metadata(
-    protocol: Loaded[Protocol], rig: Loaded[Rig], plan: Plan, operator: str | None
+    protocol: Loaded[Protocol], rig: Loaded[Rig], plan: Plan, operator: str | None, rehearsal: bool
 ) -> dict[str, dict[str, str]]:
-    who = operator or rig.model.operator or _user()
+    # A rehearsal is run by a person: the rig's operator (the twin's) did not run it.
+    who = operator or (None if rehearsal else rig.model.operator) or _user()
     return {
         "benchrig": {
             "version": __version__,
@@ -147,6 +150,7 @@ def _metadata(
             "operator": who,
             "rig_name": rig.model.rig,
             "simulated": "true" if rig.model.simulated else "false",
+            "rehearsal": "true" if rehearsal else "false",
             "start_time": datetime.now(UTC).isoformat(),
             "protocol_name": plan.protocol,
             "protocol_path": str(protocol.path),
@@ -224,8 +228,9 @@ def run_plan(
         ("rig.yaml", "application/yaml", rig.source.raw),
         ("plan.json", "application/json", plan.to_json()),
     ]
+    rehearsal = rehearses(rig.model, options.rehearse)
     recorder.start(
-        _metadata(protocol, rig, plan, options.operator),
+        _metadata(protocol, rig, plan, options.operator, rehearsal),
         attachments,
         protocol=plan.protocol,
         rig=rig.model.rig,
@@ -241,11 +246,23 @@ def run_plan(
     safe: SafeStateReport | None = None
     try:
         with _terminate_raises():
-            session = open_rig(rig, sink, ask, options.sim_faults)
+            session = open_rig(rig, sink, ask, options.sim_faults, options.rehearse)
             if options.on_session is not None:
                 options.on_session(session)
             if options.on_started is not None:
                 options.on_started(run_dir, rig.model.simulated)
+            if session.rehearsal:
+                sink.write(
+                    "/run/event",
+                    {
+                        "level": "info",
+                        "source": "rehearsal",
+                        "message": (
+                            "rehearsal on the twin: a person answers every prompt and types the "
+                            "readings; the twins do the physical part"
+                        ),
+                    },
+                )
             _execute(plan, session.bench, sink, session.ask, options, progress)
     except (KeyboardInterrupt, Exception) as err:
         ending = _ending_of(err, session)

@@ -52,6 +52,10 @@ class SimOperator:
     """Performs the physical actions a prompt asks for and answers like an operator."""
 
     ACTIONS: tuple[str, ...] = ("clamp", "release", "set_lengths", "read_scale")
+    #: A person reading the display watches it change this many times, then until it holds
+    #: still (at most ``READ_TIMEOUT_S``), before typing what it shows.
+    READ_UPDATES = 3
+    READ_TIMEOUT_S = 5.0
 
     def __init__(self, world: SimWorld, scale: ScaleTwin) -> None:
         self.world = world
@@ -63,8 +67,9 @@ class SimOperator:
         return answer
 
     def clamp(self) -> str:
-        """Clamp the foot to the rail where it is."""
+        """Clamp the foot to the rail where it is (and clear the scale's peak hold)."""
         x, y = self.world.clamp()
+        self.scale.reset_peak()
         return self._said("clamp", f"clamped: foot held at ({x:.4f}, {y:.4f}) m")
 
     def release(self) -> str:
@@ -81,9 +86,11 @@ class SimOperator:
         done = ", ".join(f"{k}={v:.3f} m" for k, v in metres.items())
         return self._said(f"set_lengths {done}", f"done: {done}")
 
-    def read_scale(self) -> str:
-        """What the scale display shows, as typed (``10.6 kg``)."""
-        return self._said("read_scale", self.scale.display_text())
+    def read_scale(self, peak: bool = False) -> str:
+        """What the scale display (or its peak-hold value) shows once it has settled, as typed
+        (``10.6 kg``): a person watches it for a few updates before reading it."""
+        self.scale.wait_settled(self.READ_UPDATES, self.READ_TIMEOUT_S)
+        return self._said("read_scale", self.scale.display_text(peak=peak))
 
     def ask(self, prompt: str) -> str:
         """Answer a prompt: a scale reading when one is asked for, else ``ok``."""
