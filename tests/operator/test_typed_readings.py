@@ -5,9 +5,11 @@ peak-hold readings against the largest prediction of the hold."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from benchrig.protocol import load_protocol, load_rig
@@ -94,3 +96,53 @@ def test_a_peak_reading_is_compared_with_the_largest_prediction_since_the_clamp(
     assert repeat["predicted_scale_n"] > 1.8 * float(np.nanmean(last_hold))
     # The twin's operator typed the peak-hold value, not what the display showed at 0.5 A.
     assert repeat["measured_n"] > 1.5 * float(np.nanmean(last_hold))
+
+
+HELD_PULL = """\
+protocol: held_pull
+configurations:
+  - {name: baseline, preset: baseline}
+steps:
+  - set_geometry: {}
+  - pose: {foot: [-2 cm, -20 cm], speed: 0.3 m/s}
+  - clamp: {}
+  - ramp_current: {to: 1 A, duration: 0.2 s}
+  - sample_scale: {samples: 3}
+  - ramp_current: {to: 0 A, duration: 0.1 s}
+  - release: {}
+"""
+
+
+def test_the_hold_limit_counts_the_time_waited_over_every_prompt_of_the_hold(tmp_path, rig_text):
+    """Each reading takes the person 0.6 s; with a 1 s limit the first fits, the second runs
+    the hold out after 0.4 s of its own, and the third is not asked."""
+    rig_path = tmp_path / "rig.yaml"
+    rig_path.write_text(rig_text(hold_s=1.0))
+    protocol_path = tmp_path / "held_pull.yaml"
+    protocol_path.write_text(HELD_PULL)
+    protocol, rig = load_protocol(protocol_path), load_rig(rig_path)
+
+    def person(text: str, action: str | None) -> str:
+        if action is None or not action.startswith("read_scale"):
+            return "y"
+        time.sleep(0.6)
+        return "1.0 kg"
+
+    sims: list = []
+    options = RunOptions(out_dir=tmp_path, rehearse=True, on_session=lambda s: sims.append(s.sim))
+    result = run_plan(make_plan(protocol, rig), protocol, rig, person, options)
+    assert result.outcome == "completed", result.reason
+    log = open_log(result.log_path)
+    assert log.metadata["benchrig"]["rehearsal"] == "true"
+    prompts = log.table("/protocol/prompt")
+    readings = prompts[prompts["expects"] == "reading"]
+    assert list(readings["outcome"]) == ["reading", "reading"]
+    first, second = readings.iloc[0], readings.iloc[1]
+    assert pd.isna(first["held_until_ns"])
+    waited_first_s = (first["answered_ns"] - first["asked_ns"]) / 1e9
+    held_second_s = (second["held_until_ns"] - second["asked_ns"]) / 1e9
+    assert waited_first_s + held_second_s == pytest.approx(1.0, abs=0.05)
+    assert second["held_until_ns"] < second["answered_ns"]
+    assert set(prompts["answered_by"]) == {"operator"}
+    # The twin did the physical part the person confirmed; the readings were the person's.
+    assert [asked for asked, _ in sims[0].operator.transcript] == ["clamp", "release"]

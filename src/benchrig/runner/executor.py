@@ -133,6 +133,8 @@ class StepExecutor:
         self.sample_index = 0
         self.desk = PromptDesk(self.ask, sink, streamer.check)
         self.repeats = _repeats_per_configuration(plan)
+        #: Time the present current has been held waiting for a person, over its prompts.
+        self.held_waiting_s = 0.0
 
     # -- helpers --------------------------------------------------------------------------------
 
@@ -194,12 +196,17 @@ class StepExecutor:
         self.streamer.check()
         return asked.answer.text
 
+    def holding(self) -> bool:
+        """Current flows (a clamped pull is held)."""
+        return any(abs(v) >= IDLE_CURRENT_A for v in self.motor_current_a.values())
+
     def hold_guard(self, *, reading_wanted: bool) -> HoldGuard | None:
-        """A guard bounding the hold by the rig's ``limits.hold_while_prompting`` while a
-        person is asked, if current flows (None otherwise)."""
-        held = dict(self.motor_current_a)
-        if all(abs(v) < IDLE_CURRENT_A for v in held.values()):
+        """A guard bounding the time the present current is held waiting for a person (over
+        all the prompts of this hold) by the rig's ``limits.hold_while_prompting``; None when
+        no current flows."""
+        if not self.holding():
             return None
+        held = dict(self.motor_current_a)
         limit_s = self.bench.rig.limits.hold_while_prompting
         _, kd = self.gains("hold")
         ramp = CurrentRamp(held, dict.fromkeys(MOTORS, 0.0), HOLD_LIMIT_RAMP_S, self.motors, kd)
@@ -210,11 +217,15 @@ class StepExecutor:
                 "/run/event", {"level": "warning", "source": "hold limit", "message": notice}
             )
 
-        return HoldGuard(self.streamer, ramp, limit_s, notice, expired)
+        left_s = max(0.0, limit_s - self.held_waiting_s)
+        return HoldGuard(self.streamer, ramp, left_s, notice, expired)
 
     def after_prompt(self, asked: Asked) -> None:
-        """Once answered: if the hold limit ramped the current down meanwhile, let the ramp
-        end and hold the pose at zero current, as a ramp to 0 A does."""
+        """Once answered: count the time the current was held waiting; if the hold limit
+        ramped it down meanwhile, let the ramp end and hold the pose at zero current, as a
+        ramp to 0 A does."""
+        if self.holding():
+            self.held_waiting_s += (asked.answered_ns - asked.asked_ns) / 1e9
         if asked.held_until_ns is None:
             return
         self.streamer.wait_program_done()
@@ -222,6 +233,7 @@ class StepExecutor:
 
     def _hold_at_zero_current(self) -> None:
         self.motor_current_a = dict.fromkeys(MOTORS, 0.0)
+        self.held_waiting_s = 0.0
         if self.pose is not None:
             kp, kd_pose = self.gains("pose")
             self.streamer.set_program(HoldPosition(dict(self.held_motor_position), kp, kd_pose))
@@ -490,6 +502,7 @@ class StepExecutor:
         self.streamer.set_program(ramp)
         self.streamer.wait_program_done()
         self.motor_current_a = dict(target)
+        self.held_waiting_s = 0.0  # a new hold
         if all(abs(v) < 1e-12 for v in target.values()):
             self._hold_at_zero_current()
         states = self.latest_states()

@@ -1,7 +1,8 @@
 """A bound on how long a current is held while a person is asked something (thermal).
 
-While a prompt waits with current flowing, a guard thread counts the rig's
-``limits.hold_while_prompting``; when it runs out the guard ramps the current down (the
+While a prompt waits with current flowing, a guard thread counts down what is left of the rig's
+``limits.hold_while_prompting`` for this hold (the time already spent waiting at its earlier
+prompts counts); when it runs out the guard ramps the current down (the
 command stream keeps streaming, only its program changes), tells the person, and logs it. The
 step thread, once answered, finds ``expired_ns`` set and carries on at zero current.
 """
