@@ -83,7 +83,13 @@ class TerminalOperator:
     def reader(self) -> LineReader:
         """The reader of standard input (opened on the first prompt)."""
         if self._reader is None:
-            self._reader = LineReader(sys.stdin.fileno() if self.fd is None else self.fd)
+            try:
+                fd = sys.stdin.fileno() if self.fd is None else self.fd
+            except (OSError, ValueError, AttributeError) as err:
+                raise RunInterrupted(
+                    f"nobody to answer a prompt: no standard input ({err})"
+                ) from err
+            self._reader = LineReader(fd)
         return self._reader
 
     def ask(self, prompt: Prompt) -> Answer:
