@@ -79,12 +79,15 @@ def test_remote_frames_are_shown_as_remote_never_decoded(
     assert records[2]["reason"] == "wrong_length"
     assert not COMMAND_FIELDS & set(records[2])
     assert records[3]["torque_nm"] == pytest.approx(0.0, abs=0.01)
-    # The table shows the same, with the DLC.
+    # The table shows the same, with the DLC (piped: TSV, a header line under the title).
     code, out, _ = invoke(capsys, "can", "decode", str(path), "--protocol", protocol)
     assert code in (0, None)
-    rows = [line for line in out.splitlines() if "│ remote " in line]
-    assert len(rows) == 2
-    assert all("│   8 │" in row for row in rows)  # the DLC column
+    lines = [line.split("\t") for line in out.splitlines() if not line.startswith("#")]
+    header, rows = lines[0], [dict(zip(lines[0], row, strict=True)) for row in lines[1:]]
+    assert "dlc" in header
+    remote = [row for row in rows if row["kind"] == "remote"]
+    assert len(remote) == 2
+    assert all(row["dlc"] == "8" for row in remote)
 
 
 @pytest.mark.parametrize(

@@ -7,13 +7,16 @@ code: 0 pass, 1 report failed, 2 bad input (nothing moved), 3 aborted by a fault
 
 from __future__ import annotations
 
+import logging
+import sys
 from collections.abc import Sequence
+from typing import Any
 
 import typer
 
 from benchrig import __version__
-from benchrig.cli import can_cmd, log_cmd, report_cmd, run_cmd, sim_cmd
-from benchrig.cli.output import fail
+from benchrig.cli import can_cmd, log_cmd, report_cmd, run_cmd, schema_cmd, sim_cmd
+from benchrig.cli.output import PipeSafeStream, fail, route_library_logs
 from benchrig.errors import BenchrigError
 
 app = typer.Typer(
@@ -41,19 +44,66 @@ def _root(
     """Test-bench orchestration and data logging for the five-bar robotic leg."""
 
 
-for _module in (run_cmd, log_cmd, report_cmd, sim_cmd, can_cmd):
+for _module in (run_cmd, log_cmd, report_cmd, sim_cmd, can_cmd, schema_cmd):
     _module.register(app)
+
+
+def _no_type(ctx: object) -> None:
+    return None
+
+
+def _tidy_help(command: Any) -> Any:
+    """Help in the words of the command line, not Python's (``<bool>``, ``<list[str]>``): a
+    flag shows no value, an option its value as one upper-case word unless it names its own
+    metavar (``FILE``, ``K=V`` ...), an argument its upper-case name and no type."""
+    for param in command.params:
+        if param.param_type_name == "argument":
+            param.display_type_rich = _no_type
+        if param.metavar is not None:
+            continue
+        if getattr(param, "is_flag", False):
+            param.metavar = ""
+        elif param.name:
+            param.metavar = param.name.upper()
+    help_option = command.get_help_option
+
+    def quiet_help_option(ctx: Any) -> Any:
+        option = help_option(ctx)
+        if option is not None:
+            option.metavar = ""
+        return option
+
+    command.get_help_option = quiet_help_option
+    for sub in getattr(command, "commands", {}).values():
+        _tidy_help(sub)
+    return command
+
+
+def command() -> Any:
+    """The click command of the app, its help tidied (also what the tests call)."""
+    return _tidy_help(typer.main.get_command(app))
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the console script: run the app and turn its outcome into an exit code.
 
     Commands end with ``typer.Exit(code)``; usage errors exit 2 (click's convention); a
-    ``BenchrigError`` becomes one ``error:`` line and its own exit code.
+    ``BenchrigError`` becomes one ``error:`` line and its own exit code. stdout survives a
+    reader that goes away (``| head``), and the library's warnings reach stderr as
+    ``warning:`` lines.
     """
+    stdout = sys.stdout
+    sys.stdout = PipeSafeStream(stdout)  # type: ignore[assignment]
+    handler = route_library_logs()
     try:
-        app(args=list(argv) if argv is not None else None, prog_name="benchrig")
+        command().main(
+            args=list(argv) if argv is not None else None, prog_name="benchrig"
+        )
     except BenchrigError as err:
         fail(str(err), err.exit_code)
     except KeyboardInterrupt:
         fail("interrupted", 130)
+    finally:
+        logging.getLogger("benchrig").removeHandler(handler)
+        sys.stdout.flush()
+        sys.stdout = stdout

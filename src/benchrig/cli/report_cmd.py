@@ -7,21 +7,35 @@ complete, 2 for a log that cannot be read (``LogError`` mapped by ``benchrig.cli
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
+from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from benchrig.cli.output import console
+from benchrig.cli.output import console, err_console, print_json, print_table, say, warn
 
 if TYPE_CHECKING:
     from benchrig.report import ReportResult, RunReport
 
-_LOGS_ARG = typer.Argument(..., help="Run logs (.mcap); several give a trend.", show_default=False)
+_LOGS_ARG = typer.Argument(
+    ..., help="Run logs (.mcap); several give a trend.", show_default=False, metavar="LOG..."
+)
 _OUT_OPT = typer.Option(
-    None, "--out", "-o", help="Folder for the report files; default: the first log's folder."
+    None,
+    "--out",
+    "-o",
+    help="Folder for the report files; default: the first log's folder.",
+    metavar="DIR",
+)
+_JSON_OPT = typer.Option(
+    False,
+    "--json",
+    help="Print the outcome, the files and the report (report.json) as JSON; the summary "
+    "goes to stderr.",
 )
 
 _COLOURS = {
@@ -68,37 +82,59 @@ def _summary_table(result: ReportResult, several: bool) -> Table:
     return table
 
 
-def _print_run_notes(run: RunReport, several: bool) -> None:
-    """How a run ended when it did not complete, and its warnings."""
-    if run.run_outcome != "completed":
+def _print_run_notes(run: RunReport, several: bool, out: Console, run_notes: bool) -> None:
+    """How a run ended when it did not complete (``run_notes``: not when ``benchrig run`` has
+    just said so), and its warnings (on stderr)."""
+    if run_notes and run.run_outcome != "completed":
         prefix = f"{escape(run.label)}: " if several else ""
-        console.print(
-            f"[magenta]{prefix}run {escape(run.run_outcome)}[/]: {escape(run.run_reason)}"
-        )
+        say(f"[magenta]{prefix}run {escape(run.run_outcome)}[/]: {escape(run.run_reason)}", to=out)
     for warning in (*run.integrity, *run.warnings):
-        console.print(f"[yellow]warning:[/] {escape(warning)}")
+        warn(warning)
 
 
-def print_summary(result: ReportResult) -> None:
+def print_summary(result: ReportResult, out: Console = console, run_notes: bool = True) -> None:
     """The console summary of a written report: one row per configuration, the outcome, the
-    files (also used by ``benchrig run`` after its report)."""
+    files (also used by ``benchrig run`` after its report, without repeating how the run
+    ended)."""
     several = len(result.report.runs) > 1
-    console.print(_summary_table(result, several))
+    print_table(_summary_table(result, several), to=out)
     for run in result.report.runs:
-        _print_run_notes(run, several)
+        _print_run_notes(run, several, out, run_notes)
     outcome = result.outcome.value
     line = f"[bold {_COLOURS[outcome]}]{outcome.upper()}[/]"
     failed = result.failed_configurations
     if failed:
         line += f": configurations failed: {escape(', '.join(dict.fromkeys(failed)))}"
-    console.print(line)
-    console.print(f"report: {escape(str(result.paths.html))}")
+    say(line, to=out)
+    say(f"report: {escape(str(result.paths.html))}", to=out)
 
 
-def report_cmd(logs: list[Path] = _LOGS_ARG, out: Path | None = _OUT_OPT) -> None:
+def report_json(result: ReportResult) -> dict[str, Any]:
+    """The outcome, exit code and files of a written report, and the report itself (the
+    document of its ``report.json``, read back: one source for both)."""
+    paths = result.paths
+    return {
+        "outcome": result.outcome.value,
+        "exit_code": result.exit_code,
+        "failed_configurations": list(dict.fromkeys(result.failed_configurations)),
+        "files": {
+            "html": str(paths.html),
+            "markdown": str(paths.markdown),
+            "json": str(paths.json),
+            "junit": str(paths.junit),
+        },
+        "report": json.loads(paths.json.read_text(encoding="utf-8")),
+    }
+
+
+def report_cmd(
+    logs: list[Path] = _LOGS_ARG, out: Path | None = _OUT_OPT, as_json: bool = _JSON_OPT
+) -> None:
     """Judge run logs against the model; write HTML, Markdown, JSON and JUnit XML."""
     from benchrig.report import report_logs
 
     result = report_logs(logs, out)
-    print_summary(result)
+    print_summary(result, out=err_console if as_json else console)
+    if as_json:
+        print_json(report_json(result))
     raise typer.Exit(result.exit_code)

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
 
 def validate_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
-    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP, metavar="FILE"),
     full: bool = typer.Option(False, "--full", help="List every step, repeats included."),
 ) -> None:
     """Load and plan a protocol on a rig, print the plan; nothing moves."""
@@ -38,20 +38,33 @@ def validate_cmd(
 
 def run_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
-    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
-    out: Path = typer.Option(Path("runs"), "--out", "-o", help="Folder for run directories."),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP, metavar="FILE"),
+    out: Path = typer.Option(
+        Path("runs"), "--out", "-o", help="Folder for run directories.", metavar="DIR"
+    ),
     yes: bool = typer.Option(False, "--yes", "-y", help="Answer operator prompts with yes."),
     sim_fault: list[str] = typer.Option(
-        None, "--sim-fault", help="Inject a twin fault, e.g. weak_motor=0.7 (repeatable)."
+        None,
+        "--sim-fault",
+        help="Inject a twin fault, e.g. weak_motor=0.7 (repeatable).",
+        metavar="K=V",
     ),
     dry_run: bool = typer.Option(False, "--dry-run", help="Plan and print; nothing moves."),
-    operator: str | None = typer.Option(None, "--operator", help="Operator name for the log."),
+    operator: str | None = typer.Option(
+        None, "--operator", help="Operator name for the log.", metavar="NAME"
+    ),
     view: bool = typer.Option(False, "--view", help="Show the run live in the Rerun viewer."),
     rerun_save: Path | None = typer.Option(
-        None, "--rerun-save", help="Write the live Rerun recording to FILE.rrd."
+        None, "--rerun-save", help="Write the live Rerun recording to FILE.rrd.", metavar="FILE"
     ),
     rerun_connect: str | None = typer.Option(
-        None, "--rerun-connect", help="Stream to a running Rerun viewer at this URL."
+        None, "--rerun-connect", help="Stream to a running Rerun viewer at URL.", metavar="URL"
+    ),
+    as_json: bool = typer.Option(
+        False,
+        "--json",
+        help="Print the final summary (outcome, files, report) as JSON on stdout; the rest "
+        "goes to stderr.",
     ),
 ) -> None:
     """Run a protocol on a rig (default: the built-in simulated rig), record it, report it."""
@@ -66,5 +79,6 @@ def run_cmd(
         dry_run=dry_run,
         operator=operator,
         view=ViewRequest(view, rerun_save, rerun_connect),
+        as_json=as_json,
     )
     raise typer.Exit(code)

@@ -2,22 +2,35 @@
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.console import Console
+from rich.markup import escape
 
-from benchrig.cli.output import console
+from benchrig.cli.output import (
+    console,
+    err_console,
+    plural,
+    print_json,
+    print_table,
+    say,
+    warn,
+)
 from benchrig.cli.plan_view import steps_table
+from benchrig.cli.progress import RunProgress, progress_for
 from benchrig.errors import RigError
 
 if TYPE_CHECKING:
     from benchrig.plan import Plan, PlanStep
     from benchrig.protocol import Loaded, Protocol, Rig
+    from benchrig.report import ReportResult
     from benchrig.runner import RunResult
     from benchrig.viz import RerunSink
+
+#: ``schema_version`` of ``benchrig run --json``.
+RUN_SUMMARY_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -34,18 +47,19 @@ class TerminalAsk:
 
     answered_by = "operator"
 
-    def __init__(self, progress: Progress | None) -> None:
+    def __init__(self, progress: RunProgress | None, out: Console = console) -> None:
         self.progress = progress
+        self.out = out
 
     def __call__(self, text: str, action: str | None) -> str:
         if self.progress is not None:
-            self.progress.stop()
+            self.progress.pause()
         try:
             hint = " (type the displayed value, e.g. 10.6 kg)" if action == "read_scale" else ""
-            return console.input(f"[bold yellow]operator:[/] {text}{hint} [Enter] ") or "ok"
+            return self.out.input(f"[bold yellow]operator:[/] {text}{hint} [Enter] ") or "ok"
         finally:
             if self.progress is not None:
-                self.progress.start()
+                self.progress.resume()
 
 
 class YesAsk:
@@ -53,36 +67,43 @@ class YesAsk:
 
     answered_by = "--yes"
 
+    def __init__(self, out: Console = console) -> None:
+        self.out = out
+
     def __call__(self, text: str, action: str | None) -> str:
-        console.print(f"[dim]operator (--yes): {text} -> yes[/]")
+        say(f"[dim]operator (--yes): {text} -> yes[/]", to=self.out)
         return "yes"
 
 
 def execute(
     protocol: Path,
     rig: Path | None,
-    out: Path,
+    out_dir: Path,
     *,
     yes: bool,
     sim_faults: list[str],
     dry_run: bool,
     operator: str | None,
     view: ViewRequest | None = None,
+    as_json: bool = False,
 ) -> int:
-    """Load, plan, (run), report; returns the exit code."""
+    """Load, plan, (run), report; returns the exit code. With ``as_json`` stdout holds only
+    the final summary as JSON, and what people read goes to stderr."""
     from benchrig.protocol import load_protocol, load_rig
     from benchrig.protocol.planner import make_plan
 
+    out = err_console if as_json else console
     loaded_rig = load_rig(rig)
     spec = loaded_rig.model
-    if spec.simulated:
-        console.print(
-            f"benchrig run: SIMULATED rig {spec.rig!r} ({loaded_rig.path}): twins, no hardware"
-        )
-    else:
-        console.print(f"benchrig run: HARDWARE rig {spec.rig!r} ({loaded_rig.path})")
     loaded = load_protocol(protocol)
     plan = make_plan(loaded, loaded_rig)
+    if spec.simulated:
+        say(
+            f"benchrig run: SIMULATED rig {spec.rig!r} ({loaded_rig.path}): twins, no hardware",
+            to=out,
+        )
+    else:
+        say(f"benchrig run: HARDWARE rig {spec.rig!r} ({loaded_rig.path})", to=out)
     if sim_faults:
         if not spec.simulated:
             raise RigError("--sim-fault is for the simulated rig; this rig is hardware")
@@ -91,22 +112,26 @@ def execute(
         parse_faults(sim_faults)  # refuse a bad spec before anything starts
     if not spec.simulated and spec.scale.kind == "manual" and yes:
         raise RigError("--yes cannot type the readings of a manual scale: run without --yes")
-    console.print(
-        f"plan: {len(plan.configurations)} configurations, {len(plan.steps)} steps, "
-        f"about {plan.duration_s:.0f} s"
+    say(
+        f"plan: {plural(len(plan.configurations), 'configuration')}, "
+        f"{plural(len(plan.steps), 'step')}, about {plan.duration_s:.0f} s",
+        to=out,
     )
     if dry_run:
-        console.print(steps_table(plan))
+        print_table(steps_table(plan), to=out)
+        if as_json:
+            print_json(_planned_summary(plan, loaded, loaded_rig))
         return 0
     return _run(
         plan,
         loaded,
         loaded_rig,
-        out,
+        out_dir,
         yes=yes,
         sim_faults=sim_faults,
         operator=operator,
         view=view or ViewRequest(),
+        as_json=as_json,
     )
 
 
@@ -114,42 +139,32 @@ def _run(
     plan: Plan,
     loaded: Loaded[Protocol],
     loaded_rig: Loaded[Rig],
-    out: Path,
+    out_dir: Path,
     *,
     yes: bool,
     sim_faults: list[str],
     operator: str | None,
     view: ViewRequest,
+    as_json: bool,
 ) -> int:
     from benchrig.runner import RunOptions, run_plan
     from benchrig.viz import RerunSink, ViewerTarget
 
+    out = err_console if as_json else console
     target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
     sinks = [RerunSink(target, plan=plan)] if target is not None else []
-
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-        disable=not sys.stdout.isatty(),
-    )
-    task = progress.add_task("starting", total=len(plan.steps))
+    progress = progress_for(plan, out, err_console)
 
     def on_step(step: PlanStep) -> None:
-        repeat = "" if step.repeat is None else f" #{step.repeat + 1}"
-        progress.update(
-            task, completed=step.index, description=f"{step.configuration}{repeat}: {step.kind}"
-        )
+        progress.step(step)
 
     def on_started(run_dir: Path, simulated: bool) -> None:
-        console.print(f"recording to {run_dir}/")
+        say(f"recording to {run_dir}/", to=out)
+        progress.started()
 
-    ask = YesAsk() if yes else TerminalAsk(progress)
+    ask = YesAsk(out) if yes else TerminalAsk(progress, out)
     options = RunOptions(
-        out_dir=out,
+        out_dir=out_dir,
         operator=operator,
         sim_faults=sim_faults,
         on_step=on_step,
@@ -159,14 +174,16 @@ def _run(
     try:
         with progress:
             result = run_plan(plan, loaded, loaded_rig, ask, options)
-            progress.update(task, completed=result.steps_done)
     finally:
         for sink in sinks:
             _close_view(sink)
-    _summary(result)
+    _summary(result, progress.clock.elapsed_s, plan, out)
     if view.save is not None:
-        console.print(f"Rerun recording: {view.save}")
-    return _report(result)
+        say(f"Rerun recording: {view.save}", to=out)
+    report, code = _report(result, out)
+    if as_json:
+        print_json(_run_summary(plan, loaded_rig, result, report, code, progress.clock.elapsed_s))
+    return code
 
 
 def _close_view(sink: RerunSink) -> None:
@@ -176,11 +193,12 @@ def _close_view(sink: RerunSink) -> None:
     try:
         sink.close()
     except InputError as err:
-        console.print(f"[yellow]warning:[/] the live view failed: {err}")
+        warn(f"the live view failed: {err}")
 
 
-def _report(result: RunResult) -> int:
-    """The report from the log just closed; the run's own exit code wins when it is not 0."""
+def _report(result: RunResult, out: Console) -> tuple[ReportResult | None, int]:
+    """The report from the log just closed, and the exit code (the run's own wins when it is
+    not 0)."""
     from benchrig.cli.report_cmd import print_summary
     from benchrig.errors import LogError
     from benchrig.report import report_for_run
@@ -188,15 +206,62 @@ def _report(result: RunResult) -> int:
     try:
         report = report_for_run(result.log_path, result.run_dir)
     except LogError as err:
-        console.print(f"[bold red]no report[/]: {err}")
-        return result.exit_code or 1
-    print_summary(report)
-    return result.exit_code or report.exit_code
+        err_console.print(f"[bold red]no report:[/] {err}", soft_wrap=True)
+        return None, result.exit_code or 1
+    print_summary(report, out=out, run_notes=False)
+    return report, result.exit_code or report.exit_code
 
 
-def _summary(result: RunResult) -> None:
+def _summary(result: RunResult, elapsed_s: float, plan: Plan, out: Console) -> None:
     colour = {"completed": "green", "aborted": "red", "interrupted": "yellow"}[result.outcome]
-    console.print(
-        f"[bold {colour}]{result.outcome}[/]: {result.reason} ({result.steps_done} steps done)"
+    say(
+        f"[bold {colour}]{result.outcome}[/]: {escape(result.reason)} "
+        f"({result.steps_done} of {plural(len(plan.steps), 'step')} done, {elapsed_s:.0f} s; "
+        f"planned about {plan.duration_s:.0f} s)",
+        to=out,
     )
-    console.print(f"log: {result.log_path}")
+    say(f"log: {result.log_path}", to=out)
+
+
+def _planned_summary(plan: Plan, loaded: Loaded[Protocol], loaded_rig: Loaded[Rig]) -> dict[str, Any]:
+    """``run --dry-run --json``: what would run."""
+    return {
+        "schema_version": RUN_SUMMARY_VERSION,
+        "protocol": str(loaded.path),
+        "rig": plan.rig,
+        "simulated": plan.simulated,
+        "outcome": "planned",
+        "steps_planned": len(plan.steps),
+        "estimated_duration_s": round(float(plan.duration_s), 3),
+    }
+
+
+def _run_summary(
+    plan: Plan,
+    loaded_rig: Loaded[Rig],
+    result: RunResult,
+    report: ReportResult | None,
+    exit_code: int,
+    elapsed_s: float,
+) -> dict[str, Any]:
+    """``run --json``: how the run ended, where its evidence is, and its report."""
+    from benchrig.cli.report_cmd import report_json
+
+    return {
+        "schema_version": RUN_SUMMARY_VERSION,
+        "protocol": plan.protocol,
+        "rig": plan.rig,
+        "simulated": result.simulated,
+        "outcome": result.outcome,
+        "reason": result.reason,
+        "exit_code": exit_code,
+        "run_exit_code": result.exit_code,
+        "steps_done": result.steps_done,
+        "steps_planned": len(plan.steps),
+        "estimated_duration_s": round(float(plan.duration_s), 3),
+        "duration_s": round(elapsed_s, 3),
+        "safe_state_verified": result.safe_state_verified,
+        "run_dir": str(result.run_dir),
+        "log": str(result.log_path),
+        "report": None if report is None else report_json(report),
+    }

@@ -145,7 +145,7 @@ class Streamer:
                 if isinstance(err, BenchrigError)
                 else DeviceError(f"command stream failed: {err!r}")
             )
-            log.error("command stream stopped: %s", self.fault)
+            log.info("command stream stopped: %s", self.fault)  # the run reports it once
             verified = self._make_safe()
             self._event(
                 "error",

@@ -674,7 +674,7 @@ class Ak60Motor:
         if self._fault is not None:
             return False
         self._fault = fault
-        log.error("%s", fault)
+        log.info("%s", fault)  # raised to the runner, which reports it once
         return True
 
     def _event(self, level: str, message: str) -> None:
