@@ -11,17 +11,18 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "benchrig"
 
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "files": set(),
     "units": {"errors"},
     "model": {"errors"},
     "plan": {"errors", "model"},
     "devices": {"errors", "units"},
     "sim": {"errors", "units", "model", "devices"},
     "protocol": {"errors", "units", "model", "plan"},
-    "record": {"errors"},
+    "record": {"errors", "files"},
     "runner": {"errors", "units", "model", "plan", "devices", "protocol", "record"},
-    "plots": {"errors", "model"},
+    "plots": {"errors", "files", "model"},
     "viz": {"errors", "model", "plan", "record", "plots"},
-    "report": {"errors", "units", "model", "plan", "record", "protocol", "plots"},
+    "report": {"errors", "files", "units", "model", "plan", "record", "protocol", "plots"},
     "design": {"errors", "units", "model"},
 }
 #: The one runtime module allowed to start the twins (the built-in simulated rig).

@@ -12,7 +12,7 @@ from benchrig.record import schemas
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORD = ROOT / "src" / "benchrig" / "record"
-ALLOWED_BENCHRIG = ("benchrig.errors", "benchrig.record")
+ALLOWED_BENCHRIG = ("benchrig.errors", "benchrig.files", "benchrig.record")
 ALLOWED_THIRD_PARTY = {"mcap", "numpy", "pandas", "pyarrow", "zstandard", "lz4"}
 
 

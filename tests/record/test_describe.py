@@ -100,4 +100,4 @@ def test_channels_have_counts_and_rates(story) -> None:
 
 def test_the_story_is_plain_json(story) -> None:
     text = json.dumps(story, allow_nan=False)
-    assert json.loads(text)["schema_version"] == 1
+    assert json.loads(text)["schema_version"] == 2

@@ -37,7 +37,8 @@ def test_every_channel_is_a_table(run_log: Truth, tmp_path, to: Literal["parquet
         path = tmp_path / entry["file"]
         back = pd.read_parquet(path) if to == "parquet" else pd.read_csv(path)
         assert len(back) == entry["rows"] == len(log.tables[entry["topic"]])
-        assert [c for c in back.columns if c != "log_time"] == entry["columns"]
+        assert list(back.columns) == entry["columns"]
+        assert entry["columns"][0] == "log_time"
     saved = json.loads((tmp_path / "manifest.json").read_text())
     assert saved["tables"] == manifest["tables"]
     assert "no frame decoder" in " ".join(saved["notes"])
@@ -45,14 +46,38 @@ def test_every_channel_is_a_table(run_log: Truth, tmp_path, to: Literal["parquet
         assert (tmp_path / "attachments" / name).read_bytes() == data
 
 
-def test_parquet_keeps_types_and_the_time_index(run_log: Truth, tmp_path) -> None:
+def test_parquet_keeps_types_and_log_time_is_a_plain_column(run_log: Truth, tmp_path) -> None:
+    import duckdb
+    import pyarrow.parquet as pq
+
     log = open_log(run_log.path)
     export(log, "parquet", tmp_path)
-    back = pd.read_parquet(tmp_path / "motor.A.state.parquet")
+    path = tmp_path / "motor.A.state.parquet"
+    back = pd.read_parquet(path)
     original = log.tables["/motor/A/state"]
-    assert back.index.equals(original.index)
+    # pandas, pyarrow and duckdb see the same columns: log_time first, no pandas index.
+    assert isinstance(back.index, pd.RangeIndex)
+    assert back["log_time"].tolist() == original.index.tolist()
+    assert str(back["log_time"].dtype) == "datetime64[ns, UTC]"
+    assert pq.read_schema(path).names == list(back.columns)
+    duck = duckdb.sql(f"SELECT * FROM read_parquet('{path}')").columns
+    assert duck == list(back.columns)
     assert back["error"].dtype == original["error"].dtype
-    pd.testing.assert_series_equal(back["position_rad"], original["position_rad"])
+    pd.testing.assert_series_equal(
+        back["position_rad"], original["position_rad"].reset_index(drop=True)
+    )
+
+
+def test_a_folder_with_files_is_kept_unless_forced(run_log: Truth, tmp_path) -> None:
+    log = open_log(run_log.path)
+    (tmp_path / "keep.txt").write_text("mine")
+    with pytest.raises(LogError, match="--force"):
+        export(log, "csv", tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]  # nothing written
+    manifest = export(log, "csv", tmp_path, overwrite=True)
+    assert (tmp_path / manifest["tables"][0]["file"]).is_file()
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+    export(log, "csv", tmp_path / "new" / "folder")  # a new or empty folder needs no --force
 
 
 def test_can_frames_get_decoded_columns(run_log: Truth, tmp_path) -> None:

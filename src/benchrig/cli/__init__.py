@@ -96,9 +96,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     sys.stdout = PipeSafeStream(stdout)  # type: ignore[assignment]
     handler = route_library_logs()
     try:
-        command().main(
-            args=list(argv) if argv is not None else None, prog_name="benchrig"
-        )
+        command().main(args=list(argv) if argv is not None else None, prog_name="benchrig")
     except BenchrigError as err:
         fail(str(err), err.exit_code)
     except KeyboardInterrupt:

@@ -15,7 +15,8 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from benchrig.cli.output import console, print_json
+from benchrig.cli import options
+from benchrig.cli.output import console, plural, print_json, warn
 
 _LOG_ARG = typer.Argument(..., help="The run log (.mcap).", show_default=False, metavar="LOG")
 
@@ -77,11 +78,30 @@ def _ok_text(ok: bool | None) -> str:
     return "[green]yes[/]" if ok else ("[red]no[/]" if ok is False else "-")
 
 
-def _steps_table(story: dict[str, Any]) -> Table:
+def _foldable(steps: list[dict[str, Any]]) -> list[bool]:
+    """Which steps a compact table leaves out: those of a later repeat that went well, in a
+    configuration whose first repeat is shown."""
+    first = {s["configuration"] for s in steps if s["repeat"] == 1}
+    return [
+        s["repeat"] is not None
+        and s["repeat"] > 1
+        and s["ok"] is True
+        and s["configuration"] in first
+        for s in steps
+    ]
+
+
+def _steps_table(story: dict[str, Any], full: bool) -> Table:
+    """One row per step; without ``full`` the later repeats' steps that went well are folded
+    (as ``benchrig validate`` folds them), every failed or unfinished step is shown."""
     steps = Table(title="steps", title_justify="left")
     for name in ("#", "kind", "label", "configuration", "repeat", "start s", "duration s", "ok"):
         steps.add_column(name)
-    for step in story["steps"]:
+    folded = 0
+    for step, foldable in zip(story["steps"], _foldable(story["steps"]), strict=True):
+        if foldable and not full:
+            folded += 1
+            continue
         steps.add_row(
             _fmt(step["index"]),
             escape(_fmt(step["kind"])),
@@ -92,17 +112,22 @@ def _steps_table(story: dict[str, Any]) -> Table:
             _fmt(step["duration_s"]),
             _ok_text(step["ok"]),
         )
+    if folded:
+        steps.caption = (
+            f"{plural(folded, 'step')} of later repeats not shown (all ok, as in repeat 1); "
+            "--full lists every step"
+        )
     return steps
 
 
-def _print_story(story: dict[str, Any]) -> None:
+def _print_story(story: dict[str, Any], full: bool) -> None:
     """The replay story as rich tables, for humans."""
     console.print(_summary_table(story))
     console.print(_channels_table(story))
     if story["steps"]:
-        console.print(_steps_table(story))
+        console.print(_steps_table(story, full))
     if story["problems"]:
-        console.print("[bold]problems[/]")
+        console.print(f"[bold]{plural(len(story['problems']), 'problem')}[/]")
         for problem in story["problems"]:
             console.print(f"  [yellow]{escape(problem['kind'])}[/]: {escape(problem['message'])}")
     else:
@@ -112,30 +137,38 @@ def _print_story(story: dict[str, Any]) -> None:
 def replay(
     log: Path = _LOG_ARG,
     as_json: bool = typer.Option(False, "--json", help="Print the story as JSON."),
-    rerun: bool = typer.Option(False, "--rerun", help="Rebuild the Rerun views from the log."),
-    save: Path | None = typer.Option(
-        None, "--save", help="With --rerun: write FILE.rrd instead of opening the viewer."
+    full: bool = typer.Option(False, "--full", help="List every step, repeats included."),
+    view: bool = typer.Option(
+        False, "--view", help="Rebuild the Rerun views from the log in a new viewer."
     ),
+    rerun_save: Path | None = options.rerun_save("Rebuild the Rerun views into FILE.rrd."),
+    rerun_connect: str | None = options.rerun_connect(
+        "Rebuild the Rerun views and stream them to a running viewer at URL."
+    ),
+    old_rerun: bool = options.hidden("--rerun", False),
+    old_save: Path | None = options.hidden("--save"),
 ) -> None:
     """Tell the story of a run from its log: what ran, how it ended, what went wrong."""
     from benchrig.record import describe, open_log
 
+    save = options.one_of(rerun_save, old_save, "--rerun-save", "--save")
+    if old_save is not None and not old_rerun:
+        from benchrig.errors import InputError
+
+        raise InputError("--save needs --rerun (or write --rerun-save FILE.rrd)")
+    spawn = view or (old_rerun and save is None and rerun_connect is None)
     opened = open_log(log)
     story = describe(opened)
     if as_json:
         print_json(story)
     else:
-        _print_story(story)
-    if rerun:
+        _print_story(story, full)
+    if spawn or save is not None or rerun_connect is not None:
         from benchrig.viz import rebuild_from_log
 
-        rebuild_from_log(opened, save=save, spawn=save is None)
+        rebuild_from_log(opened, save=save, spawn=spawn, connect=rerun_connect)
         if save is not None and not as_json:
             console.print(f"Rerun recording written to {save}")
-    elif save is not None:
-        from benchrig.errors import InputError
-
-        raise InputError("--save needs --rerun (it names the .rrd file to write)")
 
 
 _FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "dlc", "data_hex")
@@ -199,11 +232,11 @@ def export_cmd(
     out_dir: Path = typer.Argument(
         ..., help="Folder for the tables.", show_default=False, metavar="DIR"
     ),
-    can_protocol: str | None = typer.Option(
-        None,
-        "--can-protocol",
-        help="Decode CAN frames as mit-v3 or mit-legacy (default: as the log's rig.yaml says).",
+    can_protocol: str | None = options.can_protocol(
+        None, options.CAN_PROTOCOL_HELP + " Default: as the log's rig.yaml says."
     ),
+    old_can_protocol: str | None = options.hidden("--can-protocol"),
+    force: bool = typer.Option(False, "--force", help="Overwrite DIR if it holds files."),
     as_json: bool = typer.Option(False, "--json", help="Print the manifest as JSON."),
 ) -> None:
     """Write one table per channel (Parquet or CSV), the attachments and a manifest."""
@@ -212,9 +245,10 @@ def export_cmd(
 
     if to not in ("parquet", "csv"):
         raise InputError(f"--to must be parquet or csv, got {to!r}")
+    chosen = options.one_of(can_protocol, old_can_protocol, "--protocol", "--can-protocol")
     opened = open_log(log)
-    decoder, note = can_decoder(can_protocol or _rig_can_protocol(opened))
-    manifest = export(opened, to, out_dir, decode_can=decoder)  # type: ignore[arg-type]
+    decoder, note = can_decoder(chosen or _rig_can_protocol(opened))
+    manifest = export(opened, to, out_dir, decode_can=decoder, overwrite=force)  # type: ignore[arg-type]
     manifest["notes"] = [note, *[n for n in manifest["notes"] if "decoder" not in n]]
     if as_json:
         print_json(manifest)
@@ -225,13 +259,13 @@ def export_cmd(
 def _print_manifest(manifest: dict[str, Any], out_dir: Path, warnings: list[str]) -> None:
     """What an export wrote: rows and files of each table, the attachments, notes, warnings."""
     for table in manifest["tables"]:
-        console.print(f"{table['rows']:>9} rows  {out_dir / table['file']}")
+        console.print(f"{plural(table['rows'], 'row'):>14}  {escape(str(out_dir / table['file']))}")
     for attachment in manifest["attachments"]:
-        console.print(f"{'':>9}       {out_dir / attachment['file']}")
+        console.print(f"{'attachment':>14}  {escape(str(out_dir / attachment['file']))}")
     for line in manifest["notes"]:
-        console.print(f"note: {line}")
+        console.print(f"note: {escape(line)}")
     for line in warnings:
-        console.print(f"[yellow]warning:[/] {line}")
+        warn(line)
 
 
 def recover_cmd(
@@ -242,7 +276,8 @@ def recover_cmd(
     force: bool = typer.Option(False, "--force", help="Overwrite OUT if it exists."),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON."),
 ) -> None:
-    """Write a finished copy (summary and index) of a log that was cut short or damaged."""
+    """Write a finished copy (summary and index) of a log that was cut short or damaged;
+    an existing OUT is kept unless --force (as `export` keeps a folder with files)."""
     from benchrig.record import recover
 
     report = recover(log, out, overwrite=force)
@@ -250,8 +285,9 @@ def recover_cmd(
         print_json(report.to_dict())
         return
     console.print(
-        f"wrote {report.out}: {report.messages} messages on {report.channels} channels, "
-        f"{report.attachments} attachments, {report.metadata_records} metadata records"
+        f"wrote {escape(report.out)}: {plural(report.messages, 'message')} on "
+        f"{plural(report.channels, 'channel')}, {plural(report.attachments, 'attachment')}, "
+        f"{plural(report.metadata_records, 'metadata record')}"
     )
     if report.lossless:
         console.print("the source was complete: nothing was lost")
@@ -262,9 +298,9 @@ def recover_cmd(
                 "unreadable, and whatever its writer had not flushed is lost"
             )
         if report.damaged_chunks:
-            console.print(f"{report.damaged_chunks} damaged chunks were skipped")
+            console.print(f"{plural(report.damaged_chunks, 'damaged chunk')} skipped")
         for problem in report.problems:
-            console.print(f"  {problem}")
+            console.print(f"  {escape(problem)}")
 
 
 def info_cmd(
@@ -300,20 +336,22 @@ def info_cmd(
         return
     state = "finished" if opened.integrity.finished else "cut short"
     console.print(
-        f"{escape(str(opened.path))}: {state}, {opened.message_count} messages, "
+        f"{escape(str(opened.path))}: {state}, {plural(opened.message_count, 'message')}, "
         f"{opened.duration_s:.3f} s, written by {escape(opened.library)}"
     )
     for line in opened.integrity.describe():
-        console.print(f"[yellow]warning:[/] {escape(line)}")
+        warn(line)
     for topic, channel in info["channels"].items():
         console.print(
-            f"  {escape(topic)}: {channel['messages']} messages ({escape(channel['schema'])})"
+            f"  {escape(topic)}: {plural(channel['messages'], 'message')} "
+            f"({escape(channel['schema'])})"
         )
     for name, record in opened.metadata.items():
         _print_mapping(f"metadata {name}", record)
     for name, attachment in info["attachments"].items():
         console.print(
-            f"  attachment {escape(name)}: {attachment['bytes']} bytes, {attachment['media_type']}"
+            f"  attachment {escape(name)}: {plural(attachment['bytes'], 'byte')}, "
+            f"{escape(attachment['media_type'])}"
         )
 
 

@@ -20,7 +20,6 @@ from rich.table import Table
 from rich.text import Text
 
 
-
 class BenchConsole(Console):
     """A rich console that, when its stream is not a terminal, prints lines whole (no
     wrapping) and tables as TSV (:func:`table_lines`); in a terminal it is rich's."""

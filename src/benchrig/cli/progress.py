@@ -24,7 +24,7 @@ LINE_EVERY_S = 5.0
 
 
 def _clock(seconds: float) -> str:
-    whole = max(int(round(seconds)), 0)
+    whole = max(round(seconds), 0)
     return f"{whole // 60}:{whole % 60:02d}"
 
 
@@ -141,7 +141,9 @@ class BarProgress:
     def step(self, step: PlanStep) -> None:
         """Move the bar to the start of ``step``."""
         self.clock.at(step)
-        self._bar.update(self._task, completed=self.clock.planned_done_s, description=step_text(step))
+        self._bar.update(
+            self._task, completed=self.clock.planned_done_s, description=step_text(step)
+        )
 
     def pause(self) -> None:
         """Hide the bar while the operator is asked."""
@@ -178,7 +180,9 @@ class LineProgress:
         """The run's clock starts, and the heartbeat for long steps."""
         self.clock.start()
         if self._beat is None and self.every_s > 0:
-            self._beat = threading.Thread(target=self._heartbeat, name="progress-lines", daemon=True)
+            self._beat = threading.Thread(
+                target=self._heartbeat, name="progress-lines", daemon=True
+            )
             self._beat.start()
 
     def step(self, step: PlanStep) -> None:

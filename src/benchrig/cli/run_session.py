@@ -120,7 +120,7 @@ def execute(
     if dry_run:
         print_table(steps_table(plan), to=out)
         if as_json:
-            print_json(_planned_summary(plan, loaded, loaded_rig))
+            print_json(_planned_summary(plan, loaded))
         return 0
     return _run(
         plan,
@@ -223,7 +223,7 @@ def _summary(result: RunResult, elapsed_s: float, plan: Plan, out: Console) -> N
     say(f"log: {result.log_path}", to=out)
 
 
-def _planned_summary(plan: Plan, loaded: Loaded[Protocol], loaded_rig: Loaded[Rig]) -> dict[str, Any]:
+def _planned_summary(plan: Plan, loaded: Loaded[Protocol]) -> dict[str, Any]:
     """``run --dry-run --json``: what would run."""
     return {
         "schema_version": RUN_SUMMARY_VERSION,

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from benchrig.files import replacing
 from benchrig.model import LegState, LinkLengths, WorkspaceGrid
 
 if TYPE_CHECKING:
@@ -40,14 +39,8 @@ def _figure(ncols: int, width_in: float) -> tuple[Figure, list[Axes]]:
 def _save(fig: Figure, path: Path) -> None:
     """Write atomically: a temp file in the same folder, then ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
+    with replacing(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def draw_linkage(ax: Axes, lengths: LinkLengths, state: LegState, label: str | None = None) -> None:

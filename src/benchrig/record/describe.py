@@ -5,7 +5,9 @@ outcome and reason from ``/run/lifecycle``), channels with counts and rates, dur
 with timings (``/protocol/step`` start and end paired), and the problems found: truncation,
 messages dropped or missing, gaps in high-rate channels, a run that never ended, received CAN
 frames that were ignored (by reason, from the ``benchrig.can`` metadata) and a safe state that
-could not be verified (``benchrig.safe_state``).
+could not be verified (``benchrig.safe_state``), and every ``/run/event`` warning or error (a
+missed reply, an absorbed failure). Repeats count from 1, as in ``benchrig validate`` and the
+report (the log's ``repeat`` field is the 0-based index).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import pandas as pd
 from benchrig.record import schemas
 from benchrig.record.reader import BenchLog
 
-DESCRIBE_SCHEMA_VERSION = 1
+DESCRIBE_SCHEMA_VERSION = 2  # 2: repeats count from 1; warning events are problems
 HIGH_RATE_HZ = 50.0  # channels at least this fast are checked for gaps
 GAP_FACTOR = 10.0  # a gap is this many median intervals ...
 GAP_MIN_S = 0.25  # ... and at least this long
@@ -104,7 +106,7 @@ def _steps(
                 "kind": row.get("kind"),
                 "label": row.get("label"),
                 "configuration": row.get("configuration"),
-                "repeat": row.get("repeat"),
+                "repeat": None if row.get("repeat") is None else int(row["repeat"]) + 1,
                 "start_s": (stamp - origin_ns) / 1e9,
                 "end_s": None,
                 "duration_s": None,
@@ -228,7 +230,7 @@ def _bus_problems(metadata: dict[str, dict[str, str]]) -> list[dict[str, Any]]:
 
 
 def describe(log: BenchLog) -> dict[str, Any]:
-    """The run story as one JSON-ready dict (``schema_version`` 1)."""
+    """The run story as one JSON-ready dict (``schema_version`` 2)."""
     origin = log.start_ns or 0
     run = _run(log)
     steps, step_problems, intervals = _steps(log, origin)
@@ -265,11 +267,12 @@ def describe(log: BenchLog) -> dict[str, Any]:
     problems.extend(step_problems)
     problems.extend(_gaps(log, intervals, origin))
     for event in _rows(log, schemas.RUN_EVENT):
-        if event.get("level") == "error":
+        if event.get("level") in ("warning", "error"):
             problems.append(
                 _problem(
                     "event",
-                    f"{event.get('source')}: {event.get('message')}",
+                    f"{event.get('level')} from {event.get('source')}: {event.get('message')}",
+                    level=event.get("level"),
                     at_s=(event["log_time_ns"] - origin) / 1e9,
                 )
             )

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any, Literal
 import pandas as pd
 
 from benchrig.errors import LogError
+from benchrig.files import replacing, write_atomic
 from benchrig.record import schemas
 from benchrig.record.reader import BenchLog, open_log
 
@@ -42,6 +42,8 @@ class CanFrame:
 CanDecoder = Callable[[CanFrame], Mapping[str, Any] | None]
 ExportFormat = Literal["parquet", "csv"]
 MANIFEST = "manifest.json"
+#: The first column of every table: receipt time, UTC (``log_time_ns`` holds the same in ns).
+LOG_TIME = "log_time"
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
 
@@ -116,21 +118,8 @@ def decode_frames(frame: pd.DataFrame, direction: str, decode_can: CanDecoder) -
 
 
 def _write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(handle)
-    try:
-        write(Path(temp))
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-
-
-def _bytes_writer(data: bytes) -> Callable[[Path], None]:
-    def write(path: Path) -> None:
-        path.write_bytes(data)
-
-    return write
+    with replacing(path) as temp:
+        write(temp)
 
 
 def _as_text_columns(frame: pd.DataFrame) -> pd.DataFrame:
@@ -140,17 +129,29 @@ def _as_text_columns(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def _write_table(frame: pd.DataFrame, path: Path, to: ExportFormat) -> None:
+    """One table; ``log_time`` is a plain first column (pandas, pyarrow and duckdb agree)."""
+    frame = frame.rename_axis(LOG_TIME).reset_index()
     if to == "parquet":
         import pyarrow as pa
 
         try:
-            _write_atomically(path, lambda p: frame.to_parquet(p, engine="pyarrow", index=True))
+            _write_atomically(path, lambda p: frame.to_parquet(p, engine="pyarrow", index=False))
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             text = _as_text_columns(frame)
-            _write_atomically(path, lambda p: text.to_parquet(p, engine="pyarrow", index=True))
+            _write_atomically(path, lambda p: text.to_parquet(p, engine="pyarrow", index=False))
     else:
         _write_atomically(
-            path, lambda p: frame.to_csv(p, index=True, date_format="%Y-%m-%dT%H:%M:%S.%fZ")
+            path, lambda p: frame.to_csv(p, index=False, date_format="%Y-%m-%dT%H:%M:%S.%fZ")
+        )
+
+
+def _check_out_dir(folder: Path, overwrite: bool) -> None:
+    """An existing folder with files in it is kept unless ``overwrite`` (``--force``)."""
+    if folder.exists() and not folder.is_dir():
+        raise LogError(f"{folder}: exists and is not a folder")
+    if folder.is_dir() and any(folder.iterdir()) and not overwrite:
+        raise LogError(
+            f"{folder}: exists and holds files; choose another folder, or overwrite with --force"
         )
 
 
@@ -159,16 +160,19 @@ def export(
     to: ExportFormat,
     out_dir: str | os.PathLike[str],
     decode_can: CanDecoder | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Write every channel of ``log`` to ``out_dir`` as ``<stem>.parquet`` or ``<stem>.csv``.
 
     Also writes the attachments under ``attachments/`` and ``manifest.json`` (topic, file, rows,
-    columns of each table, the metadata and the log's integrity). Returns the manifest.
+    columns of each table, ``log_time`` first, the metadata and the log's integrity). Returns the
+    manifest. A folder that already holds files is refused unless ``overwrite``.
     """
     if to not in ("parquet", "csv"):
         raise LogError(f"export format must be parquet or csv, got {to!r}")
-    opened = log if isinstance(log, BenchLog) else open_log(log)
     folder = Path(out_dir)
+    _check_out_dir(folder, overwrite)
+    opened = log if isinstance(log, BenchLog) else open_log(log)
     folder.mkdir(parents=True, exist_ok=True)
     tables: list[dict[str, Any]] = []
     notes: list[str] = []
@@ -193,7 +197,7 @@ def export(
                 "topic": topic,
                 "file": path.name,
                 "rows": len(frame),
-                "columns": [str(c) for c in frame.columns],
+                "columns": [LOG_TIME, *(str(c) for c in frame.columns)],
                 "can_decoded": decoded,
             }
         )
@@ -206,7 +210,7 @@ def export(
         while safe in used:
             safe = f"_{safe}"
         used.add(safe)
-        _write_atomically(folder / "attachments" / safe, _bytes_writer(attachment.data))
+        write_atomic(folder / "attachments" / safe, attachment.data)
         attachments.append(
             {"name": name, "file": f"attachments/{safe}", "media_type": attachment.media_type}
         )
@@ -221,5 +225,5 @@ def export(
         "notes": notes,
     }
     text = json.dumps(manifest, indent=2, allow_nan=False) + "\n"
-    _write_atomically(folder / MANIFEST, _bytes_writer(text.encode("utf-8")))
+    write_atomic(folder / MANIFEST, text.encode("utf-8"))
     return manifest

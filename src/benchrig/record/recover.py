@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from benchrig.errors import LogError
+from benchrig.files import temporary_beside
 from benchrig.record.reader import BenchLog, open_log
 
 
@@ -54,7 +54,9 @@ def recover(
     source = Path(path)
     target = Path(out)
     if target.exists() and not overwrite:
-        raise LogError(f"{target}: exists already; choose another output path")
+        raise LogError(
+            f"{target}: exists already; choose another output path, or overwrite with --force"
+        )
     if target.exists() and target.resolve() == source.resolve():
         raise LogError(f"{target}: the output must not be the log being recovered")
     log = open_log(source, salvage=True)
@@ -64,11 +66,10 @@ def recover(
     if scan.orphan_messages:
         problems.append(f"{scan.orphan_messages} messages without a channel record were left out")
 
-    folder = target.parent if str(target.parent) else Path()
-    handle, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    temp_name = temporary_beside(target)
     written = 0
     try:
-        with os.fdopen(handle, "wb") as stream:
+        with temp_name.open("wb") as stream:
             writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
             writer.start(
                 profile=scan.profile, library=f"benchrig log recover (from: {scan.library})"

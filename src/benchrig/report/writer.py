@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from benchrig.errors import InputError
+from benchrig.files import write_atomic
 from benchrig.report.figures import FigureMaker
 from benchrig.report.render_html import render_html
 from benchrig.report.render_json import render_json
@@ -34,21 +34,6 @@ class ReportPaths:
     def all(self) -> tuple[Path, ...]:
         """Every file, HTML first."""
         return (self.html, self.markdown, self.json, self.junit)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """``data`` to ``path`` via a temp file in the same folder: readers see old or new, whole."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths:
