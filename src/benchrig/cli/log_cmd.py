@@ -6,7 +6,6 @@ They are thin: the work is in ``benchrig.record``, imported inside each command 
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -174,38 +173,28 @@ def replay(
 _FRAME_IDENTITY = ("timestamp", "arbitration_id", "is_extended_id", "dlc", "data_hex")
 
 
-def _rig_can_protocol(log: Any) -> str | None:
-    """The motors' CAN protocol named in the log's ``rig.yaml`` attachment (if one, and one)."""
-    import yaml
+def _rig_of_log(log: Any) -> Any:
+    """The rig file the log was recorded with (its ``rig.yaml`` attachment), if it loads."""
+    from benchrig.errors import BenchrigError
+    from benchrig.protocol import load_rig
 
     attachment = log.attachments.get("rig.yaml")
     if attachment is None:
         return None
     try:
-        rig = yaml.safe_load(attachment.data)
-    except yaml.YAMLError:
+        return load_rig(Path(f"{log.path} (rig.yaml)"), raw=attachment.data)
+    except BenchrigError as err:
+        warn(f"the log's rig.yaml does not load ({err}): CAN frames decoded with the table ranges")
         return None
-    motors = rig.get("motors") if isinstance(rig, dict) else None
-    if not isinstance(motors, dict):
-        return None
-    found = {m.get("protocol", "mit-v3") for m in motors.values() if isinstance(m, dict)}
-    return str(found.pop()) if len(found) == 1 else None
 
 
-def can_decoder(protocol: str | None) -> tuple[Callable[[Any], Any] | None, str]:
-    """The AK60 frame decoder of ``benchrig.devices``, if it is there, and a note saying so."""
-    try:
-        ak60 = importlib.import_module("benchrig.devices.ak60")
-    except ModuleNotFoundError as err:
-        if err.name not in ("benchrig.devices", "benchrig.devices.ak60"):
-            raise
-        return None, "no CAN decoder available (benchrig.devices.ak60): frames exported raw"
-    decode = getattr(ak60, "decode_frame", None)
-    if not callable(decode):
-        return None, "benchrig.devices.ak60 has no decode_frame: CAN frames exported raw"
+def can_decoder(protocol: str | None, rig: Any = None) -> tuple[Callable[[Any], Any], str]:
+    """A decoder of the log's CAN frames (each motor with the ranges of ``rig``), and a note."""
     import can
 
-    chosen = protocol or getattr(ak60, "DEFAULT_PROTOCOL", "mit-v3")
+    from benchrig.cli.can_cmd import motor_codecs
+
+    chosen, codecs = motor_codecs(protocol, rig, [])
 
     def decode_can(frame: Any) -> dict[str, Any]:
         msg = can.Message(
@@ -217,11 +206,11 @@ def can_decoder(protocol: str | None) -> tuple[Callable[[Any], Any] | None, str]
             is_remote_frame=frame.is_remote_frame,
             timestamp=frame.timestamp,
         )
-        decoded = decode(msg, chosen)
-        fields = decoded.as_dict() if hasattr(decoded, "as_dict") else dict(decoded)
+        fields = codecs.decode(msg).as_dict()
         return {k: v for k, v in fields.items() if k not in _FRAME_IDENTITY}
 
-    return decode_can, f"CAN frames decoded as {chosen} (benchrig.devices.ak60.decode_frame)"
+    ranges = "the rig file's ranges" if rig is not None else "the table's ranges"
+    return decode_can, f"CAN frames decoded as {chosen} with {ranges} (benchrig.devices)"
 
 
 def export_cmd(
@@ -247,7 +236,7 @@ def export_cmd(
         raise InputError(f"--to must be parquet or csv, got {to!r}")
     chosen = options.one_of(can_protocol, old_can_protocol, "--protocol", "--can-protocol")
     opened = open_log(log)
-    decoder, note = can_decoder(chosen or _rig_can_protocol(opened))
+    decoder, note = can_decoder(chosen, _rig_of_log(opened))
     manifest = export(opened, to, out_dir, decode_can=decoder, overwrite=force)  # type: ignore[arg-type]
     manifest["notes"] = [note, *[n for n in manifest["notes"] if "decoder" not in n]]
     if as_json:

@@ -16,6 +16,21 @@ from benchrig.errors import InputError
 
 T = TypeVar("T")
 
+#: The paper's nine presets (``benchrig.model.PRESET_ORDER``, written out so that ``--help``
+#: does not import NumPy; a test holds the two equal).
+PRESET_NAMES = (
+    "baseline",
+    "retracted-AD",
+    "elongated-AD",
+    "retracted-BC",
+    "elongated-BC",
+    "retracted-E",
+    "elongated-E",
+    "retracted-N",
+    "elongated-N",
+)
+CONFIG_HELP = f"A preset of the paper: {', '.join(PRESET_NAMES)}."
+
 CAN_PROTOCOL_METAVAR = "mit-v3|mit-legacy"
 CAN_PROTOCOL_HELP = "CAN protocol of the motors: mit-v3 (AK60-6 V3.0) or mit-legacy (V1/V2)."
 

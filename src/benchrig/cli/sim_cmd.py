@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from benchrig.cli import options
 from benchrig.cli.output import console, print_json
 from benchrig.errors import InputError
 
@@ -17,8 +18,10 @@ sim_app = typer.Typer(help="Explore the five-bar leg model (no hardware).", no_a
 
 #: --direction: where the stance goes (the planner's -1 / +1).
 DIRECTIONS = {"-x": -1, "+x": 1}
-CONFIG_HELP = "A preset: baseline, retracted-AD, elongated-AD, ... elongated-N."
+CONFIG_HELP = options.CONFIG_HELP
 LENGTHS_HELP = "Override single lengths, e.g. 'A=0.12,N=5 cm' (metres unless a unit is given)."
+#: Digits of lengths printed in metres (0.1 µm) and of angles in radians.
+M_DIGITS = 4
 
 
 def register(app: typer.Typer) -> None:
@@ -44,10 +47,16 @@ def _lengths_dict(lengths: LinkLengths) -> dict[str, float]:
 
 @sim_app.command("workspace")
 def workspace_cmd(
-    config: list[str] = typer.Option(None, "--config", "-c", help=CONFIG_HELP + " Repeatable."),
-    resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05, help="Grid step."),
+    config: list[str] = typer.Option(
+        None, "--config", "-c", help=CONFIG_HELP + " Repeatable; default: all.", metavar="NAME"
+    ),
+    resolution_mm: float = typer.Option(
+        1.0, "--resolution-mm", min=0.05, help="Grid step, mm.", metavar="MM"
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
-    plot_dir: Path | None = typer.Option(None, "--plot-dir", help="Write one PNG per preset."),
+    plot_dir: Path | None = typer.Option(
+        None, "--plot-dir", help="Write one PNG per preset.", metavar="DIR"
+    ),
 ) -> None:
     """Usable workspace area of the presets beside the paper's table, with max-|F_x| maps."""
     import numpy as np
@@ -107,12 +116,50 @@ def workspace_cmd(
         console.print(f"plots written to {plot_dir}/")
 
 
+def _foot_coordinate(text: str, name: str) -> float:
+    """``--x 3cm`` / ``--x 0.03`` -> metres (the units of ``--lengths``)."""
+    from benchrig.units import UnitError, parse_quantity
+
+    try:
+        return parse_quantity(text, "length")
+    except UnitError as err:
+        raise InputError(f"--{name}: {err}") from None
+
+
+def _point_lines(result: dict[str, Any], where: str) -> list[str]:
+    """``sim point`` for people: angles, elbows, Jacobian, condition number, forces."""
+    q = result["q_rad"]
+    b, c = result["elbows_m"]["B"], result["elbows_m"]["C"]
+    forces, signs = result["max_force_per_nm"], result["torque_signs"]
+    kappa = result["condition_number"]
+    rows = result["jacobian"]
+    return [
+        f"{where}: reachable, "
+        + ("usable" if result["usable"] else "NOT usable (an elbow is below the foot)"),
+        "q (rad): " + ", ".join(f"{k} {v:+.{M_DIGITS}f}" for k, v in q.items()),
+        f"elbows (m): B_o ({b[0]:.{M_DIGITS}f}, {b[1]:.{M_DIGITS}f}), "
+        f"C_o ({c[0]:.{M_DIGITS}f}, {c[1]:.{M_DIGITS}f})",
+        "Jacobian d(x, y)/d(q_A, q_D) (m/rad): "
+        + "; ".join("[" + ", ".join(f"{v:+.{M_DIGITS}f}" for v in row) + "]" for row in rows),
+        "condition number " + ("inf (singular)" if kappa is None else f"{kappa:.3f}"),
+        f"max |F_x| {forces['x']:.2f} N per N·m with torque signs {signs['x']}; "
+        f"max |F_y| {forces['y']:.2f} N per N·m with {signs['y']}",
+    ]
+
+
 @sim_app.command("point")
 def point_cmd(
-    x: float = typer.Option(..., "--x", help="Foot x in metres."),
-    y: float = typer.Option(..., "--y", help="Foot y in metres (below the motors: y < 0)."),
-    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
-    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
+    x: str = typer.Option(
+        ..., "--x", help="Foot x: metres, or with a unit (3cm, 30 mm).", metavar="X"
+    ),
+    y: str = typer.Option(
+        ...,
+        "--y",
+        help="Foot y: metres, or with a unit (below the motors: y < 0, e.g. -14cm).",
+        metavar="Y",
+    ),
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP, metavar="NAME"),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP, metavar="L=V,..."),
     mode: str = typer.Option("-+", "--mode", help="Working mode: signs of the q_A, q_D branches."),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
@@ -124,8 +171,9 @@ def point_cmd(
         max_force_per_nm,
     )
 
+    x_m, y_m = _foot_coordinate(x, "x"), _foot_coordinate(y, "y")
     geometry = _lengths(config, lengths)
-    state = inverse_kinematics(geometry, x, y, mode)
+    state = inverse_kinematics(geometry, x_m, y_m, mode)
     jac = jacobian(geometry, state)
     forces = max_force_per_nm(jac)
     kappa = float(condition_number(jac))
@@ -148,29 +196,27 @@ def point_cmd(
     if json_out:
         print_json(result)
         return
-    console.print(
-        f"foot ({x:g}, {y:g}) m, {config}, mode {mode}: reachable, "
-        f"{'usable' if result['usable'] else 'NOT usable (an elbow is below the foot)'}"
-    )
-    q = result["q_rad"]
-    console.print("q (rad): " + ", ".join(f"{k} {v:+.4f}" for k, v in q.items()))
-    console.print(f"elbows B_o {result['elbows_m']['B']}, C_o {result['elbows_m']['C']} m")
-    console.print(f"condition number {kappa:.3f}")
-    console.print(
-        f"max |F_x| {result['max_force_per_nm']['x']:.2f} N per N·m with torque signs "
-        f"{result['torque_signs']['x']}; max |F_y| {result['max_force_per_nm']['y']:.2f} "
-        f"N per N·m with {result['torque_signs']['y']}"
-    )
+    for line in _point_lines(result, f"foot ({x_m:g}, {y_m:g}) m, {config}, mode {mode}"):
+        console.print(line, markup=False)
 
 
 @sim_app.command("forces")
 def forces_cmd(
-    plot: Path = typer.Option(..., "--plot", help="PNG file to write."),
-    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
-    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
-    resolution_mm: float = typer.Option(1.0, "--resolution-mm", min=0.05),
-    stride_mm: float = typer.Option(80.0, "--stride-mm", help="Draw the leg at this stance start."),
-    kappa_max: float = typer.Option(10.0, "--kappa-max", help="Condition ceiling of the stance."),
+    plot: Path = typer.Option(..., "--plot", help="PNG file to write.", metavar="FILE"),
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP, metavar="NAME"),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP, metavar="L=V,..."),
+    resolution_mm: float = typer.Option(
+        1.0, "--resolution-mm", min=0.05, help="Grid step, mm.", metavar="MM"
+    ),
+    stride_mm: float = typer.Option(
+        80.0, "--stride-mm", help="Draw the leg at this stance start.", metavar="MM"
+    ),
+    kappa_max: float = typer.Option(
+        10.0, "--kappa-max", help="Condition ceiling of the stance.", metavar="KAPPA"
+    ),
+    json_out: bool = typer.Option(
+        False, "--json", help="Print what the maps show (ranges, colour caps, the pose) as JSON."
+    ),
 ) -> None:
     """Heat maps of max |F_x|, max |F_y| and condition number, the leg at its best stance start."""
     from benchrig.model import best_stance, workspace
@@ -179,15 +225,80 @@ def forces_cmd(
     geometry = _lengths(config, lengths)
     grid = workspace(geometry, resolution_mm / 1000.0)
     stance = best_stance(geometry, stride_mm / 1000.0, kappa_max=kappa_max, grid=grid)
-    save_force_maps(grid, config, stance.start, plot)
+    scales = save_force_maps(grid, config, stance.start, plot)
+    summary = _forces_summary(config, geometry, grid, stance, scales, plot)
+    if json_out:
+        print_json(summary)
+        return
     console.print(f"wrote {plot}")
+    for name, scale in summary["maps"].items():
+        capped = (
+            f"; colours capped at {scale['colour_max']:.3g} (97th percentile), "
+            f"{scale['above_cap_fraction'] * 100:.1f} % of the workspace above"
+            if scale["capped"]
+            else ""
+        )
+        console.print(
+            f"  {name}: {scale['min']:.3g} to {scale['max']:.3g} over the usable workspace"
+            f"{capped}; at the stance start {scale['at_pose']:.3g}",
+            markup=False,
+        )
+
+
+def _forces_summary(
+    config: str, geometry: LinkLengths, grid: Any, stance: Any, scales: Any, plot: Path
+) -> dict[str, Any]:
+    """``sim forces --json``: each map's range over the usable workspace, where its colours are
+    capped, and its value at the stance start drawn."""
+    import numpy as np
+
+    from benchrig.model import condition_number, jacobian, max_force_per_nm
+
+    jac = jacobian(geometry, stance.start)
+    force = max_force_per_nm(jac)
+    at_pose = {
+        "max_fx_per_nm": float(force.fx_per_nm),
+        "max_fy_per_nm": float(force.fy_per_nm),
+        "condition_number": float(condition_number(jac)),
+    }
+    maps: dict[str, Any] = {}
+    for name, values in (
+        ("max_fx_per_nm", grid.max_fx_per_nm),
+        ("max_fy_per_nm", grid.max_fy_per_nm),
+        ("condition_number", grid.condition),
+    ):
+        usable = values[grid.usable & np.isfinite(values)]
+        scale = scales[name]
+        maps[name] = {
+            "min": float(usable.min()) if usable.size else None,
+            "max": float(usable.max()) if usable.size else None,
+            "colour_min": scale.vmin,
+            "colour_max": scale.vmax,
+            "capped": scale.capped,
+            "above_cap_fraction": float(np.mean(usable > scale.vmax)) if usable.size else 0.0,
+            "at_pose": at_pose[name],
+        }
+    return {
+        "configuration": config,
+        "lengths_m": _lengths_dict(geometry),
+        "resolution_m": grid.resolution_m,
+        "usable_area_m2": grid.area_m2,
+        "plot": str(plot),
+        "stance_start": {
+            "foot_m": [stance.x_start_m, stance.y_m],
+            "q_rad": {k: float(getattr(stance.start, f"q_{k.lower()}")) for k in "ABCD"},
+        },
+        "maps": maps,
+    }
 
 
 @sim_app.command("stance")
 def stance_cmd(
-    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP),
-    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP),
-    stride_mm: float = typer.Option(80.0, "--stride-mm", help="Length of the flat stance."),
+    config: str = typer.Option("baseline", "--config", "-c", help=CONFIG_HELP, metavar="NAME"),
+    lengths: str | None = typer.Option(None, "--lengths", help=LENGTHS_HELP, metavar="L=V,..."),
+    stride_mm: float = typer.Option(
+        80.0, "--stride-mm", help="Length of the flat stance, mm.", metavar="MM"
+    ),
     kappa_max: float | None = typer.Option(
         10.0, "--kappa-max", help="Keep the stance at condition number <= this (0: no ceiling)."
     ),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -64,11 +65,28 @@ def draw_linkage(ax: Axes, lengths: LinkLengths, state: LegState, label: str | N
     ax.plot([foot[0]], [foot[1]], "*", color="black", ms=10, label=label)
 
 
-def draw_map(ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit: str) -> None:
+@dataclass(frozen=True)
+class ColourScale:
+    """The value range a map's colours span; ``capped`` when some values lie above it."""
+
+    vmin: float
+    vmax: float
+    capped: bool
+
+
+#: Colours span these percentiles of a map (the singular edges would swamp the scale).
+COLOUR_PERCENTILES = (1.0, 97.0)
+
+
+def draw_map(
+    ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit: str
+) -> ColourScale:
     """A map over the grid with a colour bar (1st-97th percentile: the singular edges would
-    swamp the scale) and the usable-workspace outline in black."""
+    swamp the scale; a capped bar says so and ends in an arrow) and the usable-workspace
+    outline in black."""
     finite = values[np.isfinite(values)]
-    vmin, vmax = np.percentile(finite, [1, 97]) if finite.size else (0.0, 1.0)
+    vmin, vmax = np.percentile(finite, COLOUR_PERCENTILES) if finite.size else (0.0, 1.0)
+    capped = bool(finite.size and float(finite.max()) > float(vmax))
     image = ax.imshow(
         values,
         origin="lower",
@@ -78,7 +96,14 @@ def draw_map(ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit:
         vmax=float(vmax),
         interpolation="nearest",
     )
-    ax.figure.colorbar(image, ax=ax, shrink=0.85).set_label(unit)
+    label = unit
+    if capped:
+        label += (
+            f"\ncolours capped at {float(vmax):.3g} ({COLOUR_PERCENTILES[1]:g}th percentile; "
+            f"max {float(finite.max()):.3g})"
+        )
+    bar = ax.figure.colorbar(image, ax=ax, shrink=0.85, extend="max" if capped else "neither")
+    bar.set_label(label)
     if grid.usable.any():
         ax.contour(
             grid.xs,
@@ -88,16 +113,18 @@ def draw_map(ax: Axes, grid: WorkspaceGrid, values: np.ndarray, cmap: str, unit:
             colors="black",
             linewidths=0.8,
         )
+    return ColourScale(float(vmin), float(vmax), capped)
 
 
 def _masked_map(
     ax: Axes, grid: WorkspaceGrid, values: np.ndarray, title: str, unit: str, cmap: str
-) -> None:
-    draw_map(ax, grid, values, cmap, unit)
+) -> ColourScale:
+    scale = draw_map(ax, grid, values, cmap, unit)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal")
+    return scale
 
 
 def save_workspace_plot(grid: WorkspaceGrid, name: str, path: Path) -> None:
@@ -114,16 +141,22 @@ def save_workspace_plot(grid: WorkspaceGrid, name: str, path: Path) -> None:
     _save(fig, path)
 
 
-def save_force_maps(grid: WorkspaceGrid, name: str, pose: LegState | None, path: Path) -> None:
-    """Max |F_x|, max |F_y| and condition-number maps side by side, the leg drawn at ``pose``."""
+def save_force_maps(
+    grid: WorkspaceGrid, name: str, pose: LegState | None, path: Path
+) -> dict[str, ColourScale]:
+    """Max |F_x|, max |F_y| and condition-number maps side by side, the leg drawn at ``pose``;
+    returns each map's colour scale (``max_fx_per_nm``, ``max_fy_per_nm``,
+    ``condition_number``)."""
     fig, axes = _figure(3, 16.0)
     panels = (
-        (grid.max_fx_per_nm, "max |F_x| per N·m", "N/(N·m)", "viridis"),
-        (grid.max_fy_per_nm, "max |F_y| per N·m", "N/(N·m)", "viridis"),
-        (grid.condition, "condition number κ(J)", "κ (1)", "magma_r"),
+        ("max_fx_per_nm", grid.max_fx_per_nm, "max |F_x| per N·m", "N/(N·m)", "viridis"),
+        ("max_fy_per_nm", grid.max_fy_per_nm, "max |F_y| per N·m", "N/(N·m)", "viridis"),
+        ("condition_number", grid.condition, "condition number κ(J)", "κ (1)", "magma_r"),
     )
-    for ax, (values, title, unit, cmap) in zip(axes, panels, strict=True):
-        _masked_map(ax, grid, values, f"{name}: {title}", unit, cmap)
+    scales: dict[str, ColourScale] = {}
+    for ax, (key, values, title, unit, cmap) in zip(axes, panels, strict=True):
+        scales[key] = _masked_map(ax, grid, values, f"{name}: {title}", unit, cmap)
         if pose is not None:
             draw_linkage(ax, grid.lengths, pose)
     _save(fig, path)
+    return scales

@@ -215,13 +215,17 @@ class RampPanel:
 
 
 def _ramp(ax: Axes, panel: RampPanel) -> tuple[list[Any], list[str]]:
-    for motor in sorted(panel.current_a):
+    # The later motors' lines are drawn wider and under the earlier ones: where the currents
+    # coincide (both at 1 A) motor A's thin line stays visible on D's wide one.
+    motors = sorted(panel.current_a)
+    for rank, motor in enumerate(motors):
         colour = MOTOR_COLOURS.get(motor, "#444444")
         ax.plot(
             panel.motor_t_s[motor],
             panel.current_a[motor],
             color=colour,
-            lw=1.2,
+            lw=1.2 + 1.6 * rank,
+            zorder=3 + len(motors) - rank,
             label=f"motor {plot_text(motor)} current (reported)",
         )
         if motor in panel.command_current_a and len(panel.command_current_a[motor]):
@@ -330,9 +334,10 @@ def force_map_svg(
                 [measured_foot_m[1]],
                 "o",
                 mfc="none",
-                mec="white",
-                mew=1.5,
-                ms=9,
+                mec="#ff00ff",  # magenta: seen on every viridis colour and on white
+                mew=2.0,
+                ms=10,
+                zorder=5,
                 label="foot from reported angles",
             )
         ax.set_title(plot_text(title), fontsize=9)

@@ -51,12 +51,13 @@ def load_protocol(path: Path) -> Loaded[Protocol]:
     return _load(path, Protocol, ProtocolError, "protocol")
 
 
-def load_rig(path: Path | None) -> Loaded[Rig]:
-    """Parse and validate a rig file (``None``: the built-in simulated rig)."""
+def load_rig(path: Path | None, raw: bytes | None = None) -> Loaded[Rig]:
+    """Parse and validate a rig file (``None``: the built-in simulated rig; ``raw``: the file's
+    bytes as kept elsewhere, e.g. a log's ``rig.yaml`` attachment, named ``path``)."""
     if path is None:
         raw = resources.files("benchrig.data").joinpath(SIM_RIG_RESOURCE).read_bytes()
         return _load(Path(f"<built-in {SIM_RIG_RESOURCE}>"), Rig, RigError, "rig", raw)
-    return _load(path, Rig, RigError, "rig")
+    return _load(path, Rig, RigError, "rig", raw)
 
 
 def _load(

@@ -7,7 +7,7 @@ rig file too (``benchrig/data/sim-rig.yaml``), used when no rig is named.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -67,6 +67,33 @@ class MotorLimitsSpec(StrictModel):
         return self
 
 
+class MitRangesSpec(StrictModel):
+    """The MIT packing ranges of this motor's firmware, where they differ from benchrig's table
+    for its model and protocol (``benchrig.devices.MOTOR_RANGES``: AK60-6 V3 P ±12.56 rad,
+    V ±60 rad/s, T ±12 N·m; legacy P ±12.5 rad, V ±45 rad/s, T ±15 N·m; Kp 0-500, Kd 0-5).
+    Host and firmware must agree or every value is scaled wrong. P, V and T are symmetric."""
+
+    p_max: Angle | None = Field(None, gt=0.0, description="Position range ±p_max, rad.")
+    v_max: AngularVelocity | None = Field(None, gt=0.0, description="Velocity range ±v_max, rad/s.")
+    t_max: Torque | None = Field(None, gt=0.0, description="Torque range ±t_max, N·m.")
+    kp_max: float | None = Field(None, gt=0.0, description="Kp range 0 to kp_max, N·m/rad.")
+    kd_max: float | None = Field(None, gt=0.0, description="Kd range 0 to kd_max, N·m·s/rad.")
+
+    #: Field here -> field of ``benchrig.devices.MitRanges``.
+    RANGE_FIELDS: ClassVar[dict[str, str]] = {
+        "p_max": "p_max_rad",
+        "v_max": "v_max_rad_s",
+        "t_max": "t_max_nm",
+        "kp_max": "kp_max",
+        "kd_max": "kd_max",
+    }
+
+    def overrides(self) -> dict[str, float]:
+        """The ranges given, by ``MitRanges`` field name (for ``ranges_for(**overrides)``)."""
+        given = self.model_dump(exclude_none=True)
+        return {self.RANGE_FIELDS[name]: float(value) for name, value in given.items()}
+
+
 class MotorSpec(StrictModel):
     """One AK60-6 on the bus."""
 
@@ -78,6 +105,10 @@ class MotorSpec(StrictModel):
     )
     calibration: CalibrationSpec = Field(default_factory=CalibrationSpec)
     limits: MotorLimitsSpec = Field(default_factory=MotorLimitsSpec)
+    ranges: MitRangesSpec = Field(
+        default_factory=MitRangesSpec,
+        description="MIT packing ranges where this firmware differs from the model's table.",
+    )
     reply_timeout: Duration = Field(0.05, gt=0.0, description="Wait this long for each reply.")
     missed_replies_max: int = Field(
         5, ge=1, le=100, description="This many commands in a row unanswered: the motor is lost."

@@ -30,6 +30,7 @@ from benchrig.devices import (
     TappedBus,
     describe_frame,
     open_bus,
+    ranges_for,
 )
 from benchrig.errors import BenchrigError
 from benchrig.model import Calibration
@@ -188,6 +189,7 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
                 name=name,
                 protocol=spec.protocol,
                 model=spec.model,
+                ranges=ranges_for(spec.model, spec.protocol, **spec.ranges.overrides()),
                 limits=MotorLimits(
                     spec.limits.current,
                     spec.limits.torque,

@@ -21,7 +21,7 @@ from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.bench import Ask, Bench, Sink, build_bench
 
 if TYPE_CHECKING:
-    from benchrig.devices import AxisConfig
+    from benchrig.devices import AxisConfig, MitRanges
     from benchrig.sim import SimOperator, SimulatedBench, WorldParams
 
 log = logging.getLogger(__name__)
@@ -121,6 +121,19 @@ def _sim_protocol(spec: Rig) -> str:
     return protocols.pop()
 
 
+def _sim_ranges(spec: Rig) -> MitRanges | None:
+    """The twins' MIT ranges: the rig file's overrides (the twins play one firmware)."""
+    from benchrig.devices import ranges_for
+
+    overrides = {name: m.ranges.overrides() for name, m in spec.motors.items()}
+    if not any(overrides.values()):
+        return None
+    ranges = {ranges_for(m.model, m.protocol, **overrides[n]) for n, m in spec.motors.items()}
+    if len(ranges) != 1:
+        raise RigError("the simulated rig runs both motors on the same MIT ranges")
+    return ranges.pop()
+
+
 def _sim_axes(spec: Rig) -> dict[str, AxisConfig]:
     from benchrig.devices import AxisConfig
 
@@ -140,6 +153,7 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
     models = spec.motor_models()
     sim = SimulatedBench(
         protocol=_sim_protocol(spec),
+        ranges=_sim_ranges(spec),
         lengths=LinkLengths(**spec.geometry),
         motor_ids={name: m.id for name, m in spec.motors.items()},
         faults=sim_faults,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any, ClassVar
@@ -551,6 +552,30 @@ def codec_for(protocol: str, ranges: MitRanges | None = None) -> MitCodec:
     check_protocol(protocol)
     cls: type[MitCodec] = V3MitCodec if protocol == MIT_V3 else LegacyMitCodec
     return cls(ranges)
+
+
+class MotorCodecs:
+    """Decode a bus of several motors, each with its firmware's own ranges: a frame is
+    classified (by id, flags and length: the ranges play no part), then decoded by the codec of
+    the motor it names; other frames, and motors without ranges of their own, by ``default``."""
+
+    def __init__(
+        self,
+        protocol: str,
+        by_motor: Mapping[int, MitRanges] | None = None,
+        default: MitRanges | None = None,
+    ) -> None:
+        self.default = codec_for(protocol, default)
+        self._by_motor = {motor: codec_for(protocol, r) for motor, r in (by_motor or {}).items()}
+
+    def codec(self, motor_id: int | None) -> MitCodec:
+        """The codec of one motor (the default one for None or a motor not named)."""
+        return self._by_motor.get(motor_id, self.default) if motor_id is not None else self.default
+
+    def decode(self, msg: can.Message) -> DecodedFrame:
+        """What ``msg`` means, its fields scaled by its motor's ranges."""
+        frame = self.default.classify(msg)
+        return self.codec(frame.motor_id).decode(msg, frame)
 
 
 def decode_frame(
