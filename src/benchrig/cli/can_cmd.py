@@ -7,7 +7,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any
 
 import typer
 
@@ -41,91 +41,6 @@ _COLUMNS = ("position_rad", "velocity_rad_s", "torque_nm", "current_a", "kp", "k
 def register(app: typer.Typer) -> None:
     """Add the `can` group to the root app."""
     app.add_typer(can_app, name="can")
-
-
-class NumberedLines:
-    """A text file that knows which line was read last, so that a parse error names it."""
-
-    def __init__(self, file: TextIO) -> None:
-        self._file = file
-        self.line_number = 0
-        self.line = ""
-
-    def __iter__(self) -> NumberedLines:
-        return self
-
-    def __next__(self) -> str:
-        self.line_number += 1
-        try:
-            self.line = next(self._file)
-        except StopIteration:
-            self.line_number -= 1
-            raise
-        return self.line
-
-    def readline(self) -> str:
-        """The next line, or "" at the end (as a text file)."""
-        try:
-            return next(self)
-        except StopIteration:
-            return ""
-
-    @property
-    def closed(self) -> bool:
-        """True once closed."""
-        return self._file.closed
-
-    def close(self) -> None:
-        """Close the file."""
-        self._file.close()
-
-
-def _reader(path: Path, suffix: str) -> tuple[Any, NumberedLines | None]:
-    """python-can's reader of a file, and the numbered lines it reads (text formats)."""
-    import can
-
-    if suffix == ".blf":
-        return can.BLFReader(path), None
-    lines = NumberedLines(path.open(encoding="utf-8", errors="strict"))
-    reader_class = can.ASCReader if suffix == ".asc" else can.CanutilsLogReader
-    try:
-        return reader_class(lines), lines  # type: ignore[arg-type]
-    except BaseException:
-        lines.close()
-        raise
-
-
-def read_log(path: Path) -> Iterator[can.Message]:
-    """Frames of a candump ``-l`` (.log), ASC or BLF file; an unreadable file, or a line that
-    does not parse, is an ``InputError`` naming the file and the line number."""
-
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix not in (".log", ".asc", ".blf"):
-        raise InputError(
-            f"{path}: unknown log format {suffix!r}; use .log (candump -l), .asc, .blf"
-        )
-    lines: NumberedLines | None = None
-    try:
-        reader, lines = _reader(path, suffix)
-    except Exception as err:  # python-can raises assorted types for bad files
-        raise InputError(f"{path}: cannot read as {suffix} log: {err}") from err
-    with reader:
-        frames = iter(reader)
-        while True:
-            try:
-                msg = next(frames)
-            except StopIteration:
-                return
-            except Exception as err:  # the parsers raise ValueError, IndexError, their own
-                if lines is not None and lines.line_number > 0:
-                    text = lines.line.rstrip("\r\n")
-                    raise InputError(
-                        f"{path}:{lines.line_number}: malformed {suffix} line {text!r}: {err}"
-                    ) from err
-                raise InputError(f"{path}: malformed {suffix} log: {err}") from err
-            yield msg
 
 
 def _parse_range(text: str) -> tuple[int | None, str, str]:
@@ -242,7 +157,10 @@ def _table(rows: list[dict[str, Any]], title: str) -> Any:
 @can_app.command("decode")
 def decode_cmd(
     file: Path = typer.Argument(
-        ..., help="candump -l/-L (.log, .txt), ASC, BLF or TRC file.", metavar="FILE"
+        ...,
+        help="A CAN log: candump -l/-L (.log), Vector ASC or BLF, PEAK TRC, python-can CSV or "
+        "SQLite (.db).",
+        metavar="FILE",
     ),
     protocol: str | None = options.can_protocol(None, PROTOCOL_HELP),
     rig: Path | None = typer.Option(None, "--rig", "-r", help=CAN_RIG_HELP, metavar="FILE"),
@@ -255,7 +173,9 @@ def decode_cmd(
 
     loaded_rig = load_rig(rig) if rig is not None else None
     protocol, codecs = motor_codecs(protocol, loaded_rig, list(ranges or []))
-    records = decoded_records(read_log(file), codecs)
+    from benchrig.devices import read_can_log
+
+    records = decoded_records(read_can_log(file), codecs)
     if json_out:
         for _, record in records:
             sys.stdout.write(json.dumps(record, allow_nan=False) + "\n")

@@ -41,6 +41,8 @@ from benchrig.devices.ak60 import (
     make_safe_together,
     ranges_for,
 )
+from benchrig.devices.can_logs import FORMATS as CAN_LOG_FORMATS
+from benchrig.devices.can_logs import read_can_log
 from benchrig.devices.canbus import BusCounters, CanDispatcher, FrameTap, TappedBus, open_bus
 from benchrig.devices.esp32_protocol import AxisStatusLine, Esp32ErrorCode
 from benchrig.devices.scale import ManualScale, Scale, SerialScale
@@ -61,6 +63,7 @@ from benchrig.devices.stage import (
 from benchrig.devices.timing import sleep_until
 
 __all__ = [
+    "CAN_LOG_FORMATS",
     "COMMAND_KINDS",
     "DEFAULT_AXES",
     "DEFAULT_MODEL",
@@ -116,5 +119,6 @@ __all__ = [
     "open_bus",
     "parse_scale_line",
     "ranges_for",
+    "read_can_log",
     "sleep_until",
 ]
