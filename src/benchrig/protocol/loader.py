@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import types
 import typing
@@ -259,5 +260,19 @@ def _step_into(annotation: Any, part: str | int) -> Any:
     if len(models) > 1:
         return _as_model(annotation, part)  # a tagged union: pydantic puts the tag in the loc
     if models and isinstance(part, str) and part in models[0].model_fields:
-        return models[0].model_fields[part].annotation
+        return _field_annotation(models[0], part)
     return None
+
+
+@functools.cache
+def _field_annotations(model: type[BaseModel]) -> dict[str, Any]:
+    """The model's field types with forward references resolved (``RepeatStep.steps`` is
+    ``list[Step]``, a name defined after the class)."""
+    return typing.get_type_hints(model, include_extras=True)
+
+
+def _field_annotation(model: type[BaseModel], name: str) -> Any:
+    annotation = model.model_fields[name].annotation
+    if isinstance(annotation, typing.ForwardRef | str):
+        return _field_annotations(model).get(name, annotation)
+    return annotation
