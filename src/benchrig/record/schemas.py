@@ -2,7 +2,9 @@
 
 Each topic of ``docs/architecture.md`` ("Log topics") has one schema here; ``/motor/<name>/...``
 and ``/stage/<axis>/...`` are patterns. Foxglove plots any field of a JSON-schema channel, and
-the reader turns each schema into typed table columns. Fields may be added, never removed.
+the reader turns each schema into typed table columns. Every schema is exact: it lists every
+field the messages carry and refuses any other (``additionalProperties: false``; a test checks
+every message of a twin run). Fields may be added, never removed.
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ def _object(
         "type": "object",
         "properties": properties,
         "required": required,
+        "additionalProperties": False,
     }
 
 
@@ -160,6 +163,10 @@ MOTOR_COMMAND = _object(
     "A command sent to a motor (MIT mode).",
     {
         "motor_id": _int("CAN id of the motor's driver"),
+        "kind": _str(
+            "What the command is for: mit, torque, current, hold, track, limp, enable, disable, "
+            "zero"
+        ),
         "position_rad": _num("Position target, rad"),
         "velocity_rad_s": _num("Velocity target, rad/s"),
         "kp": _num("Position gain, N·m/rad"),
@@ -207,7 +214,9 @@ PROTOCOL_STEP_SCHEMA = _object(
         "kind": _str("Step kind (ramp, hold, prompt, move_stage, ...)"),
         "label": _str("Human label of the step"),
         "configuration": _str("Leg configuration the step runs in", nullable=True),
-        "repeat": _int("Repeat number", nullable=True),
+        "repeat": _int(
+            "Repeat index, 0 for the first (commands show it counted from 1)", nullable=True
+        ),
         "ok": _bool("The step succeeded (on end)", nullable=True),
         "detail": _str("What happened (on end)", nullable=True),
     },
@@ -240,6 +249,7 @@ PROTOCOL_GEOMETRY_SCHEMA = _object(
             "description": "Link lengths, m",
             "properties": {link: _num(f"Length of link {link}, m") for link in _LINKS},
             "required": _LINKS,
+            "additionalProperties": False,
         },
     },
     ["configuration", "lengths_m"],
@@ -250,7 +260,9 @@ MODEL_PREDICTION_SCHEMA = _object(
     "The model's prediction for one sample, from measured joint angles and torques.",
     {
         "configuration": _str("Configuration name"),
-        "repeat": _int("Repeat number", nullable=True),
+        "repeat": _int(
+            "Repeat index, 0 for the first (commands show it counted from 1)", nullable=True
+        ),
         "sample_index": _int("Index of the sample in its step"),
         "fx_n": _num("Predicted foot force along x, N"),
         "fy_n": _num("Predicted foot force along y, N"),
@@ -260,6 +272,7 @@ MODEL_PREDICTION_SCHEMA = _object(
         "tau_a_nm": _num("Measured torque on link A, N·m"),
         "tau_d_nm": _num("Measured torque on link D, N·m"),
         "condition_number": _num("Condition number of the Jacobian", nullable=True),
+        "measured_n": _num("The scale reading this prediction is for, N", nullable=True),
     },
     ["configuration", "sample_index", "fx_n", "fy_n", "scale_force_n"],
 )
