@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/protocol.schema.json
 # The paper's static pull test: for each configuration, pose the foot at the start of that
 # configuration's best 80 mm stance, clamp it to the rail, ramp both motors to 1 A in the
 # direction that tensions the crane scale, hold, sample the scale, ramp down, release; 5 repeats.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/protocol.schema.json
 # Walk the foot around a stance-and-swing path, a few cycles in the "search" geometry (long
 # passive links, no ground link: the largest workspace) and in the "rescue" geometry of the
 # paper's biped (B and C retracted to 18 cm, ground link extended to 13 cm: more pulling force).

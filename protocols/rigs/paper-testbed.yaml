@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/rig.schema.json
 # The paper's plywood testbed: two AK60-6 V3.0 on a USB-CAN adapter, links changed by moving
 # bolts between holes (operator prompts), the foot clamped to the rail by hand, and an ASANI mini
 # crane scale (300 kg) with no data port, read off its display by the operator.

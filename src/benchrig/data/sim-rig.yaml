@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../../schemas/rig.schema.json
 # The built-in simulated bench: twins of two AK60-6 V3.0 (MIT mode, CAN ids 104 and 105) on a
 # python-can virtual bus, a crane scale and an ESP32 (stage N, capstans B and C) on ptys.
 # `port: auto` and `channel: auto` are filled in by the simulated bench when it starts.

@@ -9,13 +9,23 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict
 from benchrig.units import parse_quantity, parse_weight
 
 
-def _quantity(dimension: str) -> BeforeValidator:
-    def parse(value: Any) -> Any:
+class QuantityParser:
+    """Parses a quantity of one ``dimension`` (a unit of ``benchrig.units``, or a bare SI
+    number); other types are left for pydantic to report. The file schema reads ``dimension``."""
+
+    def __init__(self, dimension: str) -> None:
+        self.dimension = dimension
+
+    def __call__(self, value: Any) -> Any:
         if isinstance(value, str | int | float):
-            return parse_quantity(value, dimension)
+            if self.dimension == "weight":
+                return parse_weight(value)
+            return parse_quantity(value, self.dimension)
         return value  # let pydantic report the wrong type
 
-    return BeforeValidator(parse)
+
+def _quantity(dimension: str) -> BeforeValidator:
+    return BeforeValidator(QuantityParser(dimension))
 
 
 Length = Annotated[float, _quantity("length")]
@@ -34,12 +44,8 @@ Stiffness = Annotated[float, _quantity("stiffness")]
 Mass = Annotated[float, _quantity("mass")]
 
 
-def _weight(value: Any) -> Any:
-    return parse_weight(value) if isinstance(value, str | int | float) else value
-
-
 #: A force that may be written as a scale reading in mass units (``0.1 kg`` -> 0.98 N).
-Weight = Annotated[float, BeforeValidator(_weight)]
+Weight = Annotated[float, _quantity("weight")]
 
 
 class StrictModel(BaseModel):

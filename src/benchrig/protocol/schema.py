@@ -13,7 +13,15 @@ from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, PRESETS, WORKING_MODES
 from benchrig.model.kinematics import WorkingMode
-from benchrig.protocol.quantities import Duration, Force, Length, Ratio, StrictModel, Velocity
+from benchrig.protocol.quantities import (
+    Current,
+    Duration,
+    Force,
+    Length,
+    Ratio,
+    StrictModel,
+    Velocity,
+)
 from benchrig.units import parse_quantity
 
 # --- configurations ---------------------------------------------------------------------------
@@ -172,8 +180,19 @@ def _ramp_direction(value: Any) -> str | tuple[int, int]:
     raise ValueError(f"direction is 'max_fx' or torque signs [sA, sD] of +1/-1, got {value!r}")
 
 
-CurrentTarget = Annotated[float | dict[str, float], BeforeValidator(_current_target)]
-RampDirection = Annotated[str | tuple[int, int], BeforeValidator(_ramp_direction)]
+CurrentTarget = Annotated[
+    float | dict[str, float],
+    BeforeValidator(
+        _current_target, json_schema_input_type=Current | dict[Literal["A", "D"], Current]
+    ),
+]
+RampDirection = Annotated[
+    str | tuple[int, int],
+    BeforeValidator(
+        _ramp_direction,
+        json_schema_input_type=Literal["max_fx"] | tuple[Literal[-1, 1], Literal[-1, 1]],
+    ),
+]
 
 
 class RampCurrentStep(StrictModel):
