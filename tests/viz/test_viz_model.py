@@ -72,7 +72,9 @@ def test_the_summary_lists_areas_beside_the_paper(model_rrd):
 
 def test_sim_view_saves_headlessly(run_cli, tmp_path):
     out = tmp_path / "m.rrd"
-    result = run_cli("sim", "view", "-c", "retracted-E", "--rerun-save", str(out), "--resolution-mm", "2")
+    result = run_cli(
+        "sim", "view", "-c", "retracted-E", "--rerun-save", str(out), "--resolution-mm", "2"
+    )
     assert result.exit_code == 0, result.stderr
     assert "retracted-E: usable area 0.067" in result.stdout
     assert f"file {out}" in result.stdout

@@ -291,3 +291,30 @@ def monitor_cmd(
         bus.shutdown()
     if not json_out and count >= 0:
         console.print(plural(count, "frame"))
+
+
+@can_app.command("dbc")
+def dbc_cmd(
+    motor_id: int = typer.Option(
+        ..., "--motor-id", help="CAN id of the motor's driver (1-255), e.g. 104.", metavar="ID"
+    ),
+    protocol: str = options.can_protocol("mit-v3"),
+    ranges: list[str] = typer.Option(None, "--range", help=RANGE_HELP, metavar="[ID:]NAME=VALUE"),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write the DBC to FILE instead of stdout.", metavar="FILE"
+    ),
+) -> None:
+    """Write a DBC file of one motor's MIT frames (command, status reply, set origin) for CAN
+    tools such as cantools or SavvyCAN; they decode them as `can decode` does."""
+    from benchrig.devices.ak60.dbc import dbc_text
+
+    _, codecs = motor_codecs(protocol, None, list(ranges or []))
+    text = dbc_text(protocol, motor_id, codecs.codec(motor_id).ranges)
+    if out is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    from benchrig.files import write_atomic
+
+    write_atomic(out, text.encode("ascii"))
+    console.print(f"wrote {out}")
