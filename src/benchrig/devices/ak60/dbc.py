@@ -134,7 +134,8 @@ def _v3_messages(motor_id: int, r: MitRanges, node: str) -> list[Message]:
             f"AK60_{motor_id}_MIT_COMMAND",
             HOST,
             command,
-            "V3 force control (MIT), mode 8. Zero torque (the safe state): 00 00 00 7F FF 7F F7 FF.",
+            "V3 force control (MIT), mode 8. Zero torque (the safe state): "
+            "00 00 00 7F FF 7F F7 FF.",
         ),
         Message(
             (V3_MODE_REPLY << 8) | motor_id,
@@ -181,7 +182,8 @@ def _legacy_messages(motor_id: int, r: MitRanges, node: str) -> list[Message]:
             HOST,
             command,
             "Legacy MIT command. FF FF FF FF FF FF FF FC / FD / FE on this id are enter motor "
-            "mode / exit motor mode / set zero, not commands. Zero command: 7F FF 7F F0 00 00 07 FF.",
+            "mode / exit motor mode / set zero, not commands. Zero command: "
+            "7F FF 7F F0 00 00 07 FF.",
         ),
         Message(
             LEGACY_REPLY_ID,
@@ -213,7 +215,8 @@ def dbc_text(protocol: str, motor_id: int, ranges: MitRanges) -> str:
     lines.append(
         f'CM_ "CubeMars AK60-6 {variant}, motor CAN id {motor_id}, written by benchrig can dbc. '
         f"MIT ranges: P +-{_num(ranges.p_max_rad)} rad, V +-{_num(ranges.v_max_rad_s)} rad/s, "
-        f'T +-{_num(ranges.t_max_nm)} N.m, Kp 0-{_num(ranges.kp_max)}, Kd 0-{_num(ranges.kd_max)}.";'
+        f"T +-{_num(ranges.t_max_nm)} N.m, Kp 0-{_num(ranges.kp_max)}, "
+        f'Kd 0-{_num(ranges.kd_max)}.";'
     )
     lines += [f'CM_ BO_ {msg.dbc_id} "{msg.comment}";' for msg in messages]
     for msg in messages:
