@@ -93,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     ``warning:`` lines.
     """
     stdout = sys.stdout
-    sys.stdout = PipeSafeStream(stdout)  # type: ignore[assignment]
+    sys.stdout = PipeSafeStream(stdout)
     handler = route_library_logs()
     try:
         command().main(args=list(argv) if argv is not None else None, prog_name="benchrig")

@@ -124,8 +124,11 @@ def _open(path: Path, suffix: str) -> tuple[Any, NumberedLines | None, AscHeader
     try:
         if header is not None:
             return can.ASCReader(lines, relative_timestamp=not header.dated), lines, header  # type: ignore[arg-type]
-        reader_class = {".log": can.CanutilsLogReader, ".trc": can.TRCReader, ".csv": can.CSVReader}
-        return reader_class[suffix](lines), lines, None  # type: ignore[arg-type]
+        if suffix == ".trc":
+            return can.TRCReader(lines), lines, None  # type: ignore[arg-type]
+        if suffix == ".csv":
+            return can.CSVReader(lines), lines, None  # type: ignore[arg-type]
+        return can.CanutilsLogReader(lines), lines, None  # type: ignore[arg-type]
     except BaseException:
         lines.close()
         raise
