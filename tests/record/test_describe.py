@@ -101,3 +101,31 @@ def test_channels_have_counts_and_rates(story) -> None:
 def test_the_story_is_plain_json(story) -> None:
     text = json.dumps(story, allow_nan=False)
     assert json.loads(text)["schema_version"] == 2
+
+
+def test_repeats_count_from_1_as_in_validate_and_the_report(story) -> None:
+    # The log's repeat is the 0-based index (1 here): the story shows the second repeat as 2.
+    assert {s["repeat"] for s in story["steps"]} == {2}
+
+
+def test_a_warning_event_is_a_problem_and_replay_says_so(tmp_path, run_cli) -> None:
+    path = tmp_path / "warned.mcap"
+    t0 = time.time_ns()
+    rec = Recorder(path)
+    rec.start(METADATA, [])
+    rec.write("/protocol/step", _step("start", 0, "hold", repeat=0), t0 + 10 * MS)
+    rec.write(
+        "/run/event",
+        {"level": "warning", "source": "motor A", "message": "missed a reply (1 in a row)"},
+        t0 + 20 * MS,
+    )
+    rec.write("/run/event", {"level": "info", "source": "runner", "message": "fine"}, t0 + 25 * MS)
+    rec.write("/protocol/step", _step("end", 0, "hold", repeat=0, ok=True), t0 + 30 * MS)
+    rec.close("completed", "all steps done", None, 0)
+    problems = describe(open_log(path))["problems"]
+    assert [(p["kind"], p["level"]) for p in problems] == [("event", "warning")]
+    assert "motor A: missed a reply" in problems[0]["message"]
+    result = run_cli("replay", str(path))
+    assert result.exit_code == 0
+    assert "no problems found" not in result.stdout
+    assert "missed a reply (1 in a row)" in result.stdout
