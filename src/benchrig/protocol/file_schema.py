@@ -49,12 +49,16 @@ def _units(dimension: str) -> tuple[list[str], str]:
 
 
 def quantity_schema(dimension: str, number: JsonSchemaValue) -> JsonSchemaValue:
-    """A number (``number``: its schema with the model's bounds) or a string with a unit."""
+    """A number (``number``: its schema with the model's bounds) or a string with a unit (no
+    minus sign where the bounds refuse negative numbers: the other bounds are the loader's)."""
     units, si = _units(dimension)
     alternatives = "|".join(re.escape(u) for u in sorted(units, key=len, reverse=True))
+    lower = number.get("minimum", number.get("exclusiveMinimum"))
+    digits = _NUMBER.removeprefix("[-+]?") if lower is not None and lower >= 0 else _NUMBER
+    sign = r"\+?" if digits != _NUMBER else ""
     text = {
         "type": "string",
-        "pattern": rf"^\s*{_NUMBER}\s*(?:{alternatives})?\s*$",
+        "pattern": rf"^\s*{sign}{digits}\s*(?:{alternatives})?\s*$",
         "description": f"a number and a unit: {', '.join(units)} (a bare number is in {si})",
     }
     return {"anyOf": [{**number, "description": f"in {si}"}, text]}
