@@ -114,7 +114,7 @@ def execute(
         raise RigError("--yes cannot type the readings of a manual scale: run without --yes")
     say(
         f"plan: {plural(len(plan.configurations), 'configuration')}, "
-        f"{plural(len(plan.steps), 'step')}, about {plan.duration_s:.0f} s",
+        f"{plural(len(plan.steps), 'step')}, about {plan.duration_s:.0f} s of steps",
         to=out,
     )
     if dry_run:
@@ -174,15 +174,16 @@ def _run(
     try:
         with progress:
             result = run_plan(plan, loaded, loaded_rig, ask, options)
+            elapsed_s = progress.clock.elapsed_s
     finally:
         for sink in sinks:
             _close_view(sink)
-    _summary(result, progress.clock.elapsed_s, plan, out)
+    _summary(result, elapsed_s, plan, out)
     if view.save is not None:
         say(f"Rerun recording: {view.save}", to=out)
     report, code = _report(result, out)
     if as_json:
-        print_json(_run_summary(plan, loaded_rig, result, report, code, progress.clock.elapsed_s))
+        print_json(_run_summary(plan, loaded_rig, result, report, code, elapsed_s))
     return code
 
 
