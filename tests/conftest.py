@@ -139,3 +139,46 @@ def quick_pull_run(tmp_path_factory: pytest.TempPathFactory) -> TwinRun:
 def one_pull_run(tmp_path_factory: pytest.TempPathFactory) -> TwinRun:
     """One run of one_pull.yaml shared by the tests of a module."""
     return twin_runner(tmp_path_factory.mktemp("one"))("one_pull.yaml")
+
+
+@dataclass
+class CliRun:
+    """One `benchrig run ... --json` in this process: exit code, summary, stderr, log path."""
+
+    exit_code: int
+    summary: dict[str, Any]
+    stderr: str
+    log_path: Path
+
+
+@pytest.fixture(scope="session")
+def cli_twin_run(tmp_path_factory: pytest.TempPathFactory) -> CliRun:
+    """`benchrig run one_pull.yaml --json` on the simulated rig with MIT range overrides on both
+    motors (V ±50 rad/s, T ±15 N·m: drivers and twins must agree) and a burst of 3 CAN error
+    frames (warnings, not an abort), under umask 027; shared by the CLI, range and schema tests."""
+    import contextlib
+    import io
+    import json
+    from importlib import resources
+
+    out = tmp_path_factory.mktemp("cli-run")
+    rig_text = resources.files("benchrig.data").joinpath("sim-rig.yaml").read_text()
+    ranges = "    ranges: {v_max: 50 rad/s, t_max: 15 N·m}\n"
+    for motor_id in ("104", "105"):
+        rig_text = rig_text.replace(f"    id: {motor_id}\n", f"    id: {motor_id}\n{ranges}", 1)
+    rig = out / "rig.yaml"
+    rig.write_text(rig_text)
+    stdout, stderr = io.StringIO(), io.StringIO()
+    old_umask = os.umask(0o027)
+    try:
+        with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+            args = ["run", str(FIXTURES / "one_pull.yaml"), "--rig", str(rig), "--out", str(out)]
+            try:
+                main([*args, "--sim-fault", "bus_errors=3@0.3", "--json"])
+                code = 0
+            except SystemExit as done:
+                code = done.code if isinstance(done.code, int) else 1
+    finally:
+        os.umask(old_umask)
+    summary = json.loads(stdout.getvalue())
+    return CliRun(code, summary, stderr.getvalue(), Path(summary["log"]))

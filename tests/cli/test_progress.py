@@ -4,16 +4,15 @@ at the run's pace, and lines on stderr without a terminal, repeats counted from 
 from __future__ import annotations
 
 import io
+import time
 from pathlib import Path
 
 import pytest
 from rich.console import Console
 
-from benchrig.cli import progress as progress_module
 from benchrig.cli.progress import LineProgress, PlanClock, progress_for, step_text
 from benchrig.protocol import load_protocol, load_rig
 from benchrig.protocol.planner import make_plan
-
 
 ONE_PULL = Path(__file__).resolve().parents[2] / "fixtures" / "protocols" / "one_pull.yaml"
 
@@ -34,7 +33,7 @@ class Clock:
 @pytest.fixture
 def clock(monkeypatch):
     fake = Clock()
-    monkeypatch.setattr(progress_module.time, "monotonic", fake)
+    monkeypatch.setattr(time, "monotonic", fake)
     return fake
 
 
@@ -78,8 +77,6 @@ def test_without_a_terminal_progress_is_lines_naming_the_repeat_from_1(plan, clo
 def test_a_long_step_gets_a_line_every_few_seconds(plan):
     out = io.StringIO()
     lines = LineProgress(plan, Console(file=out, force_terminal=False, width=300), every_s=0.05)
-    import time
-
     with lines:
         lines.started()
         lines.step(plan.steps[0])

@@ -4,7 +4,6 @@ refused when the rig opens, before anything moves; an unknown range name is refu
 
 from __future__ import annotations
 
-import json
 from importlib import resources
 from pathlib import Path
 
@@ -21,12 +20,15 @@ def _rig(tmp_path: Path, a: str, d: str) -> Path:
     return path
 
 
-def test_a_rig_with_other_ranges_runs_on_twins_that_share_them(run_cli, tmp_path):
-    rig = _rig(tmp_path, "{v_max: 50 rad/s, t_max: 15 N·m}", "{v_max: 50 rad/s, t_max: 15 N·m}")
-    result = run_cli("run", str(ONE_PULL), "--rig", str(rig), "--out", str(tmp_path), "--json")
-    summary = json.loads(result.stdout)
-    assert summary["outcome"] == "completed", summary["reason"]
-    assert summary["report"]["outcome"] == "pass"
+def test_a_rig_with_other_ranges_runs_on_twins_that_share_them(cli_twin_run):
+    # The shared run: V ±50 rad/s and T ±15 N·m on both motors (conftest.cli_twin_run).
+    assert cli_twin_run.exit_code == 0, cli_twin_run.stderr
+    assert cli_twin_run.summary["outcome"] == "completed", cli_twin_run.summary["reason"]
+    assert cli_twin_run.summary["report"]["outcome"] == "pass"
+    from benchrig.record import open_log
+
+    rig = open_log(cli_twin_run.log_path).attachments["rig.yaml"].data.decode()
+    assert rig.count("ranges: {v_max: 50 rad/s, t_max: 15 N·m}") == 2
 
 
 def test_motors_with_different_ranges_are_refused_on_the_simulated_rig(run_cli, tmp_path):

@@ -144,10 +144,9 @@ def test_an_abort_reason_is_printed_once(run_cli, tmp_path):
 # -- --json --------------------------------------------------------------------------------------
 
 
-def test_run_json_is_the_only_stdout_and_holds_the_summary(run_cli, tmp_path, umask_027):
-    result = run_cli("run", str(ONE_PULL), "--out", str(tmp_path), "--json")
-    assert result.exit_code == 0, result.stderr
-    summary = json.loads(result.stdout)  # nothing else on stdout
+def test_run_json_is_the_only_stdout_and_holds_the_summary(cli_twin_run):
+    assert cli_twin_run.exit_code == 0, cli_twin_run.stderr
+    summary = cli_twin_run.summary  # parsed from the whole of stdout: nothing else is there
     assert summary["outcome"] == "completed"
     assert summary["steps_done"] == summary["steps_planned"] == 8
     assert summary["exit_code"] == 0 and summary["simulated"] is True
@@ -155,12 +154,12 @@ def test_run_json_is_the_only_stdout_and_holds_the_summary(run_cli, tmp_path, um
     report = summary["report"]
     assert report["outcome"] == "pass"
     assert report["report"] == json.loads(Path(report["files"]["json"]).read_text())
-    assert Path(summary["log"]).is_file()
-    assert "SIMULATED rig" in result.stderr and "progress:" in result.stderr
+    assert cli_twin_run.log_path.is_file()
+    assert "SIMULATED rig" in cli_twin_run.stderr and "progress:" in cli_twin_run.stderr
     # The report files follow the umask (0640 under umask 027), not 0600 or 0644.
     modes = _modes(Path(summary["run_dir"]))
     for name in ("report.html", "report.json", "report.md", "report.junit.xml"):
-        assert modes[name] == umask_027, (name, oct(modes[name]))
+        assert modes[name] == 0o640, (name, oct(modes[name]))
 
 
 def test_report_json_matches_the_files(run_cli, tmp_path):
@@ -176,7 +175,7 @@ def test_report_json_matches_the_files(run_cli, tmp_path):
 def test_sim_forces_json_states_the_colour_caps(run_cli, tmp_path, umask_027):
     plot = tmp_path / "maps.png"
     result = run_cli(
-        "sim", "forces", "-c", "baseline", "--plot", str(plot), "--resolution-mm", "4", "--json"
+        "sim", "forces", "-c", "baseline", "--plot", str(plot), "--resolution-mm", "8", "--json"
     )
     assert result.exit_code == 0, result.stderr
     summary = json.loads(result.stdout)
@@ -288,3 +287,19 @@ def test_quick_pull_replay_folds_later_repeats(run_cli):
     assert {row["repeat"] for row in few_rows} - {"-"} == {"1"}
     hidden = len(all_rows) - len(few_rows)
     assert hidden > 0 and f"{hidden} steps of later repeats not shown" in folded.stdout
+
+
+def test_library_warnings_reach_stderr_as_warning_lines(capsys):
+    import logging
+
+    from benchrig.cli.output import route_library_logs
+
+    handler = route_library_logs()
+    try:
+        logging.getLogger("benchrig.devices.scale").warning("scale on %s: skipped %r", "pty", "x")
+        logging.getLogger("benchrig.runner").info("not shown")
+    finally:
+        logging.getLogger("benchrig").removeHandler(handler)
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert out.err == "warning: scale on pty: skipped 'x'\n"

@@ -30,14 +30,13 @@ def test_every_schema_is_a_valid_exact_json_schema():
         assert schema.schema["additionalProperties"] is False, topic
 
 
-def test_every_logged_message_validates_against_its_schema(run_on_twin):
-    # one_pull.yaml on the twin with error frames on the bus (warnings, not an abort).
-    faulty_run = run_on_twin("one_pull.yaml", ["bus_errors=3@0.3"])
-    assert faulty_run.result.outcome == "completed", faulty_run.result.reason
+def test_every_logged_message_validates_against_its_schema(cli_twin_run):
+    # one_pull.yaml on the twin (other MIT ranges), error frames on the bus: warnings, no abort.
+    assert cli_twin_run.summary["outcome"] == "completed", cli_twin_run.summary["reason"]
     seen: Counter[str] = Counter()
     failures: list[str] = []
     validators: dict[str, jsonschema.Draft202012Validator] = {}
-    for stored, topic, message in _messages(faulty_run.result.log_path):
+    for stored, topic, message in _messages(cli_twin_run.log_path):
         ours = schema_for(topic)
         assert ours is not None, f"{topic} has no schema"
         assert stored is not None and json.loads(stored.data) == ours.schema, topic
@@ -54,7 +53,7 @@ def test_every_logged_message_validates_against_its_schema(run_on_twin):
         assert seen[topic] > 0, f"no {topic} message in the run"
     # Exact: a field the schema does not list, or a required one missing, is refused.
     stored, topic, message = next(
-        m for m in _messages(faulty_run.result.log_path) if m[1] == "/model/prediction"
+        m for m in _messages(cli_twin_run.log_path) if m[1] == "/model/prediction"
     )
     validator = jsonschema.Draft202012Validator(schema_for(topic).schema)
     assert validator.is_valid(message)

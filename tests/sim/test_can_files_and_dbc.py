@@ -22,9 +22,9 @@ T0 = 1_700_000_000.125
 
 def invoke(capsys, *args):
     capsys.readouterr()
+    code: object = 0
     try:
         main(list(args))
-        code = 0
     except SystemExit as done:
         code = done.code
     out = capsys.readouterr()
@@ -67,7 +67,7 @@ def test_every_python_can_writer_decodes_with_absolute_times(tmp_path, capsys, s
     assert got[0]["torque_nm"] == pytest.approx(-1.5, abs=0.006)
 
 
-def test_candump_minus_L_forms_all_decode(tmp_path, capsys):
+def test_candump_dash_l_upper_forms_all_decode(tmp_path, capsys):
     path = tmp_path / "candump.log"
     path.write_text(
         "(1700000000.000001) can0 00002968#0000007FFF7FF7FF\n"  # a V3 reply
@@ -209,11 +209,11 @@ def test_cantools_decodes_a_reply_and_the_zero_command_as_can_decode_does(
         MotorReply(104, -2.2, 7.5, current_a=-3.25, torque_nm=-3.25, temperature_c=41, error=1)
     )
     _same(
-        db.decode_message(reply.arbitration_id, reply.data, decode_choices=False),
+        db.decode_message(reply.arbitration_id, bytes(reply.data), decode_choices=False),
         _decode_file(capsys, tmp_path, protocol, reply),
     )
     zero = codec.disable_frames(104)[0]
-    decoded = db.decode_message(zero.arbitration_id, zero.data)
+    decoded = db.decode_message(zero.arbitration_id, bytes(zero.data))
     _same(decoded, _decode_file(capsys, tmp_path, protocol, zero))
     assert decoded["kp"] == 0 and decoded["kd"] == 0
     assert abs(decoded["torque_nm"]) < codec.quanta()["torque_nm"]  # zero torque, not -12 N·m
@@ -236,7 +236,8 @@ def test_dbc_and_codec_agree_on_every_command(p, v, kp, kd, t, protocol):
     codec = codec_for(protocol)
     msg = codec.encode_command(104, MitCommand(p, v, kp, kd, t))
     ours = codec.decode(msg).fields
-    theirs = db.decode_message(msg.arbitration_id, msg.data)
+    theirs = db.decode_message(msg.arbitration_id, bytes(msg.data))
+    assert isinstance(theirs, dict)
     for key in ("position_rad", "velocity_rad_s", "kp", "kd", "torque_nm"):
         assert theirs[key] == pytest.approx(ours[key], rel=1e-12, abs=1e-12), key
     # And back: cantools packs the decoded values into the very same payload.
