@@ -7,6 +7,7 @@ code: 0 pass, 1 report failed, 2 bad input (nothing moved), 3 aborted by a fault
 
 from __future__ import annotations
 
+import inspect
 import logging
 import sys
 from collections.abc import Sequence
@@ -53,9 +54,13 @@ def _no_type(ctx: object) -> None:
 
 
 def _tidy_help(command: Any) -> Any:
-    """Help in the words of the command line, not Python's (``<bool>``, ``<list[str]>``): a
-    flag shows no value, an option its value as one upper-case word unless it names its own
+    """Help in the words of the command line, not Python's (``<bool>``, ``<list[str]>``), and
+    docstrings as paragraphs (their line breaks joined): a flag shows no value, an option its value as one upper-case word unless it names its own
     metavar (``FILE``, ``K=V`` ...), an argument its upper-case name and no type."""
+    if command.help:
+        # A docstring's line breaks are not the help's: paragraphs stay, lines join.
+        text = inspect.cleandoc(command.help)
+        command.help = "\n\n".join(" ".join(p.split()) for p in text.split("\n\n"))
     for param in command.params:
         if param.param_type_name == "argument":
             param.display_type_rich = _no_type

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
 
 def validate_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
-    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP, metavar="FILE"),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
     full: bool = typer.Option(False, "--full", help="List every step, repeats included."),
 ) -> None:
     """Load and plan a protocol on a rig, print the plan; nothing moves."""
@@ -38,7 +38,7 @@ def validate_cmd(
 
 def run_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
-    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP, metavar="FILE"),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
     out: Path = typer.Option(
         Path("runs"), "--out", "-o", help="Folder for run directories.", metavar="DIR"
     ),
