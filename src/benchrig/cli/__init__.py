@@ -55,8 +55,9 @@ def _no_type(ctx: object) -> None:
 
 def _tidy_help(command: Any) -> Any:
     """Help in the words of the command line, not Python's (``<bool>``, ``<list[str]>``), and
-    docstrings as paragraphs (their line breaks joined): a flag shows no value, an option its value as one upper-case word unless it names its own
-    metavar (``FILE``, ``K=V`` ...), an argument its upper-case name and no type."""
+    docstrings as paragraphs (their line breaks joined): a flag shows no value, an option its
+    value as one upper-case word unless it names its own metavar (``FILE``, ``K=V`` ...), an
+    argument its upper-case name and no type."""
     if command.help:
         # A docstring's line breaks are not the help's: paragraphs stay, lines join.
         text = inspect.cleandoc(command.help)
