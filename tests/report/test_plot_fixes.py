@@ -9,29 +9,28 @@ from matplotlib.figure import Figure
 
 from benchrig.model import preset, workspace
 from benchrig.plots.model_plots import draw_map
-from benchrig.plots.report_plots import RampPanel, _ramp, force_map_svg
+from benchrig.plots.ramps import RampCanvas, RampRepeat
+from benchrig.plots.report_plots import ForceMapCanvas
 
 
 def test_motor_a_current_is_drawn_over_motor_d():
     t = np.linspace(0.0, 1.0, 50)
     same = np.clip(t * 2, 0, 1)  # both motors at the same current
-    panel = RampPanel(
-        title="baseline #1",
-        motor_t_s={"A": t, "D": t},
-        current_a={"A": same, "D": same},
+    canvas = RampCanvas()
+    canvas.draw(
+        "baseline",
+        [RampRepeat("#1", 0.0, {"A": t, "D": t}, {"A": same, "D": same})],
+        "svg",
     )
-    ax = Figure().add_subplot()
-    _ramp(ax, panel)
-    lines = {line.get_label(): line for line in ax.get_lines()}
-    a, d = lines["motor A current (reported)"], lines["motor D current (reported)"]
+    (a, _), (d, _) = canvas.motor_lines["A"], canvas.motor_lines["D"]
     assert a.get_zorder() > d.get_zorder()  # on top
     assert d.get_linewidth() > a.get_linewidth()  # D shows around A where they coincide
 
 
 def test_the_reported_foot_ring_is_not_white():
     grid = workspace(preset("baseline"), 0.004)
-    without = force_map_svg(grid, "baseline", None, None)
-    with_foot = force_map_svg(grid, "baseline", None, (0.03, -0.14))
+    without = ForceMapCanvas().draw(grid, "baseline", None, None, "svg")
+    with_foot = ForceMapCanvas().draw(grid, "baseline", None, (0.03, -0.14), "svg")
     assert b"#ff00ff" not in without
     assert b"stroke: #ff00ff" in with_foot  # the ring: magenta, seen on viridis and on white
 
