@@ -7,21 +7,34 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import TYPE_CHECKING, Any
 
 import typer
 
-from benchrig.cli.output import console
+from benchrig.cli import options
+from benchrig.cli.output import console, plural
 from benchrig.errors import InputError
 
 if TYPE_CHECKING:
     import can
 
-    from benchrig.devices import DecodedFrame
+    from benchrig.devices import DecodedFrame, MotorCodecs
+    from benchrig.protocol import Loaded, Rig
 
-can_app = typer.Typer(help="Decode and watch AK60-6 MIT frames on CAN.", no_args_is_help=True)
+can_app = typer.Typer(
+    help="Decode and watch AK60-6 MIT frames on CAN; write their DBC.", no_args_is_help=True
+)
 
-PROTOCOL_HELP = "MIT variant: mit-v3 (AK60-6 V3.0, default) or mit-legacy (V1/V2 firmware)."
+PROTOCOL_HELP = (
+    "CAN protocol of the motors: mit-v3 (AK60-6 V3.0; the default) or mit-legacy (V1/V2 "
+    "firmware); with --rig, the rig file's."
+)
+RANGE_HELP = (
+    "Override a MIT packing range, [MOTOR_ID:]NAME=VALUE with NAME p_max, v_max, t_max, kp_max "
+    "or kd_max and a unit where it has one, e.g. v_max=50rad/s or 104:t_max=15N·m (repeatable; "
+    "no MOTOR_ID: every motor)."
+)
+CAN_RIG_HELP = "Take the protocol and each motor's MIT ranges from a rig file."
 _COLUMNS = ("position_rad", "velocity_rad_s", "torque_nm", "current_a", "kp", "kd")
 
 
@@ -30,100 +43,85 @@ def register(app: typer.Typer) -> None:
     app.add_typer(can_app, name="can")
 
 
-class NumberedLines:
-    """A text file that knows which line was read last, so that a parse error names it."""
+def _parse_range(text: str) -> tuple[int | None, str, str]:
+    """``[ID:]NAME=VALUE`` -> (motor id or None, name, value text)."""
+    import difflib
 
-    def __init__(self, file: TextIO) -> None:
-        self._file = file
-        self.line_number = 0
-        self.line = ""
+    from benchrig.protocol.rig_schema import MitRangesSpec
 
-    def __iter__(self) -> NumberedLines:
-        return self
-
-    def __next__(self) -> str:
-        self.line_number += 1
-        try:
-            self.line = next(self._file)
-        except StopIteration:
-            self.line_number -= 1
-            raise
-        return self.line
-
-    def readline(self) -> str:
-        """The next line, or "" at the end (as a text file)."""
-        try:
-            return next(self)
-        except StopIteration:
-            return ""
-
-    @property
-    def closed(self) -> bool:
-        """True once closed."""
-        return self._file.closed
-
-    def close(self) -> None:
-        """Close the file."""
-        self._file.close()
-
-
-def _reader(path: Path, suffix: str) -> tuple[Any, NumberedLines | None]:
-    """python-can's reader of a file, and the numbered lines it reads (text formats)."""
-    import can
-
-    if suffix == ".blf":
-        return can.BLFReader(path), None
-    lines = NumberedLines(path.open(encoding="utf-8", errors="strict"))
-    reader_class = can.ASCReader if suffix == ".asc" else can.CanutilsLogReader
-    try:
-        return reader_class(lines), lines  # type: ignore[arg-type]
-    except BaseException:
-        lines.close()
-        raise
-
-
-def read_log(path: Path) -> Iterator[can.Message]:
-    """Frames of a candump ``-l`` (.log), ASC or BLF file; an unreadable file, or a line that
-    does not parse, is an ``InputError`` naming the file and the line number."""
-
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix not in (".log", ".asc", ".blf"):
+    left, sep, value = text.partition("=")
+    motor, colon, name = left.rpartition(":")
+    name = name.strip()
+    if not sep or not value.strip() or not name:
+        raise InputError(f"--range {text!r}: write [MOTOR_ID:]NAME=VALUE, e.g. v_max=50rad/s")
+    names = list(MitRangesSpec.RANGE_FIELDS)
+    if name not in names:
+        hint = difflib.get_close_matches(name, names, n=1)
+        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
         raise InputError(
-            f"{path}: unknown log format {suffix!r}; use .log (candump -l), .asc, .blf"
+            f"--range {text!r}: unknown range {name!r}{tip}; ranges: {', '.join(names)}"
         )
-    lines: NumberedLines | None = None
+    if not colon:
+        return None, name, value.strip()
     try:
-        reader, lines = _reader(path, suffix)
-    except Exception as err:  # python-can raises assorted types for bad files
-        raise InputError(f"{path}: cannot read as {suffix} log: {err}") from err
-    with reader:
-        frames = iter(reader)
-        while True:
-            try:
-                msg = next(frames)
-            except StopIteration:
-                return
-            except Exception as err:  # the parsers raise ValueError, IndexError, their own
-                if lines is not None and lines.line_number > 0:
-                    text = lines.line.rstrip("\r\n")
-                    raise InputError(
-                        f"{path}:{lines.line_number}: malformed {suffix} line {text!r}: {err}"
-                    ) from err
-                raise InputError(f"{path}: malformed {suffix} log: {err}") from err
-            yield msg
+        return int(motor, 0), name, value.strip()
+    except ValueError:
+        raise InputError(f"--range {text!r}: {motor!r} is not a motor CAN id") from None
+
+
+def _range_overrides(given: dict[str, str], what: str) -> dict[str, float]:
+    """``{name: "50 rad/s"}`` -> ``MitRanges`` overrides, through the rig file's own schema."""
+    from pydantic import ValidationError
+
+    from benchrig.protocol.rig_schema import MitRangesSpec
+
+    try:
+        return MitRangesSpec.model_validate(given).overrides()
+    except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        field = ".".join(str(part) for part in first["loc"])
+        raise InputError(f"--range {what} {field}: {first['msg']}") from None
+
+
+def motor_codecs(
+    protocol: str | None, rig: Loaded[Rig] | None, ranges: list[str]
+) -> tuple[str, MotorCodecs]:
+    """The protocol and one codec per motor: the table's ranges for the motor model, then the
+    rig file's overrides, then ``--range`` for every motor, then ``--range ID:...``."""
+    from benchrig.devices import DEFAULT_MODEL, MotorCodecs, check_protocol, ranges_for
+
+    motors = {m.id: m for m in rig.model.motors.values()} if rig is not None else {}
+    rig_protocols = {m.protocol for m in motors.values()}
+    if protocol is None:
+        protocol = rig_protocols.pop() if len(rig_protocols) == 1 else "mit-v3"
+    elif rig_protocols and rig_protocols != {protocol}:
+        raise InputError(
+            f"--protocol {protocol} but the rig's motors use {', '.join(rig_protocols)}"
+        )
+    check_protocol(protocol)
+    every: dict[str, str] = {}
+    per_motor: dict[int, dict[str, str]] = {}
+    for text in ranges:
+        motor_id, name, value = _parse_range(text)
+        (every if motor_id is None else per_motor.setdefault(motor_id, {}))[name] = value
+    common = _range_overrides(every, "(every motor)")
+    by_motor = {}
+    for motor_id in sorted(set(motors) | set(per_motor)):
+        spec = motors.get(motor_id)
+        overrides = spec.ranges.overrides() if spec is not None else {}
+        overrides |= common | _range_overrides(per_motor.get(motor_id, {}), f"of motor {motor_id}")
+        model = spec.model if spec is not None else DEFAULT_MODEL
+        by_motor[motor_id] = ranges_for(model, protocol, **overrides)
+    default = ranges_for(DEFAULT_MODEL, protocol, **common)
+    return protocol, MotorCodecs(protocol, by_motor, default)
 
 
 def decoded_records(
-    messages: Iterable[can.Message], protocol: str
+    messages: Iterable[can.Message], codecs: MotorCodecs
 ) -> Iterator[tuple[DecodedFrame, dict[str, Any]]]:
     """Each frame decoded, with its JSON record (the fields it carries)."""
-    from benchrig.devices import codec_for
-
-    codec = codec_for(protocol)
     for msg in messages:
-        frame = codec.decode(msg)
+        frame = codecs.decode(msg)
         record = frame.as_dict()
         yield frame, {k: v for k, v in record.items() if v is not None or k == "motor_id"}
 
@@ -158,23 +156,33 @@ def _table(rows: list[dict[str, Any]], title: str) -> Any:
 
 @can_app.command("decode")
 def decode_cmd(
-    file: Path = typer.Argument(..., help="candump -l (.log), ASC or BLF file."),
-    protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
+    file: Path = typer.Argument(
+        ...,
+        help="A CAN log: candump -l/-L (.log), Vector ASC or BLF, PEAK TRC, python-can CSV or "
+        "SQLite (.db).",
+        metavar="FILE",
+    ),
+    protocol: str | None = options.can_protocol(None, PROTOCOL_HELP),
+    rig: Path | None = typer.Option(None, "--rig", "-r", help=CAN_RIG_HELP, metavar="FILE"),
+    ranges: list[str] = typer.Option(None, "--range", help=RANGE_HELP, metavar="[ID:]NAME=VALUE"),
     json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
 ) -> None:
-    """Decode a CAN log into MIT commands, replies and special frames; remote, error,
-    malformed and unknown frames are shown as such (with their DLC), never decoded."""
-    from benchrig.devices import check_protocol
+    """Decode a CAN log into MIT commands, replies and special frames; remote, error, malformed
+    and unknown frames are shown as such (with their DLC), never decoded."""
+    from benchrig.protocol import load_rig
 
-    check_protocol(protocol)
-    records = decoded_records(read_log(file), protocol)
+    loaded_rig = load_rig(rig) if rig is not None else None
+    protocol, codecs = motor_codecs(protocol, loaded_rig, list(ranges or []))
+    from benchrig.devices import read_can_log
+
+    records = decoded_records(read_can_log(file), codecs)
     if json_out:
         for _, record in records:
             sys.stdout.write(json.dumps(record, allow_nan=False) + "\n")
         sys.stdout.flush()
         return
     rows = [record for _, record in records]
-    console.print(_table(rows, f"{file} ({protocol}, {len(rows)} frames)"))
+    console.print(_table(rows, f"{file} ({protocol}, {plural(len(rows), 'frame')})"))
 
 
 def monitor(
@@ -185,12 +193,14 @@ def monitor(
     max_frames: int | None = None,
     emit: Callable[[dict[str, Any]], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    codecs: MotorCodecs | None = None,
 ) -> int:
-    """Decode frames from ``bus`` until ``duration_s``, ``max_frames`` or ``stop()``; each
-    record goes to ``emit``. Returns the number of frames seen. The bus stays open."""
-    from benchrig.devices import codec_for
+    """Decode frames from ``bus`` (with ``codecs``: each motor's own ranges) until
+    ``duration_s``, ``max_frames`` or ``stop()``; each record goes to ``emit``. Returns the
+    number of frames seen. The bus stays open."""
+    from benchrig.devices import MotorCodecs
 
-    codec = codec_for(protocol)
+    codec = codecs if codecs is not None else MotorCodecs(protocol)
     deadline = None if duration_s is None else time.monotonic() + duration_s
     count = 0
     while (deadline is None or time.monotonic() < deadline) and not (stop and stop()):
@@ -226,41 +236,85 @@ def _print_json(record: dict[str, Any]) -> None:
 
 @can_app.command("monitor")
 def monitor_cmd(
-    interface: str = typer.Option("socketcan", "--interface", "-i", help="python-can interface."),
-    channel: str = typer.Option("can0", "--channel", "-c", help="Interface channel."),
-    bitrate: int | None = typer.Option(1_000_000, "--bitrate", help="Bit/s (where it applies)."),
-    protocol: str = typer.Option("mit-v3", "--protocol", "-p", help=PROTOCOL_HELP),
-    duration_s: float | None = typer.Option(None, "--duration", help="Stop after this many s."),
+    interface: str = typer.Option(
+        "socketcan", "--interface", "-i", help="python-can interface.", metavar="NAME"
+    ),
+    channel: str = typer.Option("can0", "--channel", help="Interface channel.", metavar="NAME"),
+    bitrate: int | None = typer.Option(
+        1_000_000, "--bitrate", help="Bit/s (where it applies).", metavar="BIT/S"
+    ),
+    protocol: str = options.can_protocol("mit-v3"),
+    duration_s: float | None = typer.Option(
+        None, "--duration", help="Stop after this many seconds.", metavar="S"
+    ),
     json_out: bool = typer.Option(False, "--json", help="One JSON object per frame."),
     rig: Path | None = typer.Option(
-        None, "--rig", "-r", help="Take interface, channel, bitrate and protocol from a rig file."
+        None,
+        "--rig",
+        "-r",
+        help="Take interface, channel, bitrate, protocol and MIT ranges from a rig file.",
+        metavar="FILE",
     ),
+    ranges: list[str] = typer.Option(None, "--range", help=RANGE_HELP, metavar="[ID:]NAME=VALUE"),
 ) -> None:
     """Show the live bus decoded (Ctrl-C to stop)."""
-    from benchrig.devices import check_protocol, open_bus
+    from benchrig.devices import open_bus
+    from benchrig.protocol import load_rig
 
     kwargs: dict[str, Any] = {}
-    if rig is not None:
+    loaded = load_rig(rig) if rig is not None else None
+    if loaded is not None:
         from benchrig.errors import RigError
-        from benchrig.protocol import load_rig
 
-        spec = load_rig(rig).model
+        spec = loaded.model
         if spec.simulated:
             raise RigError(
                 f"{rig}: the simulated rig's bus lives inside a run; monitor a hardware rig"
             )
         interface, channel, bitrate = spec.can.interface, str(spec.can.channel), spec.can.bitrate
         kwargs = dict(spec.can.options)
-        protocol = next(iter(spec.motors.values())).protocol
-    check_protocol(protocol)
+    protocol, codecs = motor_codecs(
+        None if loaded is not None else protocol, loaded, list(ranges or [])
+    )
     bus = open_bus(interface, channel, bitrate if interface != "virtual" else None, **kwargs)
     try:
         count = monitor(
-            bus, protocol, duration_s=duration_s, emit=_print_json if json_out else _print_line
+            bus,
+            protocol,
+            duration_s=duration_s,
+            emit=_print_json if json_out else _print_line,
+            codecs=codecs,
         )
     except KeyboardInterrupt:
         count = -1
     finally:
         bus.shutdown()
     if not json_out and count >= 0:
-        console.print(f"{count} frames")
+        console.print(plural(count, "frame"))
+
+
+@can_app.command("dbc")
+def dbc_cmd(
+    motor_id: int = typer.Option(
+        ..., "--motor-id", help="CAN id of the motor's driver (1-255), e.g. 104.", metavar="ID"
+    ),
+    protocol: str = options.can_protocol("mit-v3"),
+    ranges: list[str] = typer.Option(None, "--range", help=RANGE_HELP, metavar="[ID:]NAME=VALUE"),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write the DBC to FILE instead of stdout.", metavar="FILE"
+    ),
+) -> None:
+    """Write a DBC file of one motor's MIT frames (command, status reply, set origin) for CAN
+    tools such as cantools or SavvyCAN; they decode them as `can decode` does."""
+    from benchrig.devices.ak60.dbc import dbc_text
+
+    _, codecs = motor_codecs(protocol, None, list(ranges or []))
+    text = dbc_text(protocol, motor_id, codecs.codec(motor_id).ranges)
+    if out is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    from benchrig.files import write_atomic
+
+    write_atomic(out, text.encode("ascii"))
+    console.print(f"wrote {out}")

@@ -16,9 +16,9 @@ import sys
 from dataclasses import dataclass, field
 
 from rich.console import Console
-from rich.progress import Progress
 from rich.text import Text
 
+from benchrig.cli.progress import RunProgress
 from benchrig.errors import RunInterrupted
 from benchrig.runner.operator import Answer, Operator, Prompt
 
@@ -72,7 +72,7 @@ class TerminalOperator:
     answered_by = "operator"
 
     def __init__(
-        self, console: Console, progress: Progress | None = None, fd: int | None = None
+        self, console: Console, progress: RunProgress | None = None, fd: int | None = None
     ) -> None:
         self.console = console
         self.progress = progress
@@ -95,13 +95,13 @@ class TerminalOperator:
     def ask(self, prompt: Prompt) -> Answer:
         """Show ``prompt`` and wait for an answer that fits what it expects."""
         if self.progress is not None:
-            self.progress.stop()
+            self.progress.pause()
         try:
             self._show(prompt)
             return Answer(self._wait(prompt), self.answered_by)
         finally:
             if self.progress is not None:
-                self.progress.start()
+                self.progress.resume()
 
     def _show(self, prompt: Prompt) -> None:
         first, _, rest = prompt.text.partition("\n")

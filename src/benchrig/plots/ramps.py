@@ -156,7 +156,10 @@ class RampCanvas:
         lines = self.motor_lines.get(motor)
         if lines is None:
             colour = MOTOR_COLOURS.get(motor, _OTHER_MOTOR_COLOUR)
-            reported = self.ax.plot([], [], color=colour, lw=1.2)[0]
+            # Later motors wider and lower: where the currents coincide (both at 1 A) motor
+            # A's thin line stays visible on D's wide one.
+            rank = sorted(MOTOR_COLOURS).index(motor) if motor in MOTOR_COLOURS else 2
+            reported = self.ax.plot([], [], color=colour, lw=1.2 + 1.6 * rank, zorder=5 - rank)[0]
             commanded = self.ax.plot([], [], color=colour, lw=0.9, ls="--", alpha=0.7)[0]
             lines = self.motor_lines[motor] = (reported, commanded)
         return lines

@@ -183,9 +183,10 @@ class ForceMapCanvas:
                 [],
                 "o",
                 mfc="none",
-                mec="white",
-                mew=1.5,
-                ms=9,
+                mec="#ff00ff",  # magenta: seen on every viridis colour and on white
+                mew=2.0,
+                ms=10,
+                zorder=5,
                 label="foot from reported angles",
             )[0]
             self.ax.set_xlabel("x (m)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import types
 import typing
@@ -51,12 +52,13 @@ def load_protocol(path: Path) -> Loaded[Protocol]:
     return _load(path, Protocol, ProtocolError, "protocol")
 
 
-def load_rig(path: Path | None) -> Loaded[Rig]:
-    """Parse and validate a rig file (``None``: the built-in simulated rig)."""
+def load_rig(path: Path | None, raw: bytes | None = None) -> Loaded[Rig]:
+    """Parse and validate a rig file (``None``: the built-in simulated rig; ``raw``: the file's
+    bytes as kept elsewhere, e.g. a log's ``rig.yaml`` attachment, named ``path``)."""
     if path is None:
         raw = resources.files("benchrig.data").joinpath(SIM_RIG_RESOURCE).read_bytes()
         return _load(Path(f"<built-in {SIM_RIG_RESOURCE}>"), Rig, RigError, "rig", raw)
-    return _load(path, Rig, RigError, "rig")
+    return _load(path, Rig, RigError, "rig", raw)
 
 
 def _load(
@@ -258,5 +260,19 @@ def _step_into(annotation: Any, part: str | int) -> Any:
     if len(models) > 1:
         return _as_model(annotation, part)  # a tagged union: pydantic puts the tag in the loc
     if models and isinstance(part, str) and part in models[0].model_fields:
-        return models[0].model_fields[part].annotation
+        return _field_annotation(models[0], part)
     return None
+
+
+@functools.cache
+def _field_annotations(model: type[BaseModel]) -> dict[str, Any]:
+    """The model's field types with forward references resolved (``RepeatStep.steps`` is
+    ``list[Step]``, a name defined after the class)."""
+    return typing.get_type_hints(model, include_extras=True)
+
+
+def _field_annotation(model: type[BaseModel], name: str) -> Any:
+    annotation = model.model_fields[name].annotation
+    if isinstance(annotation, typing.ForwardRef | str):
+        return _field_annotations(model).get(name, annotation)
+    return annotation
