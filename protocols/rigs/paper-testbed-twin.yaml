@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schemas/rig.schema.json
 # The paper's plywood testbed as a twin, to rehearse a protocol before touching the bench: the
 # same motors, limits, manual crane scale (read off its display and typed), hand clamp and
 # links moved by hand between bolt holes, on the simulated rig. `operator: null`: nobody
