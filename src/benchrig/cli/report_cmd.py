@@ -33,6 +33,7 @@ _COLOURS = {
     "pass": "green",
     "fail": "red",
     "aborted": "magenta",
+    "not_judged": "dim",
 }
 
 
@@ -68,6 +69,27 @@ def _summary_table(result: ReportResult, several: bool) -> Table:
     return table
 
 
+def _checks_table(result: ReportResult, several: bool) -> Table | None:
+    """One row per walking check (the pull test's ``force`` is the summary's row)."""
+    rows = result.check_rows
+    if not rows:
+        return None
+    table = Table(title="checks", title_justify="left")
+    names = ("run",) * several + ("configuration", "check", "verdict", "measured", "limit")
+    for name in names:
+        table.add_column(name, justify="right" if name in ("measured", "limit") else "left")
+    for row in rows:
+        cells = [
+            escape(row.configuration),
+            escape(row.check),
+            f"[{_COLOURS.get(row.verdict, 'white')}]{row.verdict}[/]",
+            escape(row.measured),
+            escape(row.limit),
+        ]
+        table.add_row(*([escape(row.run)] if several else []), *cells)
+    return table
+
+
 def _print_run_notes(run: RunReport, several: bool) -> None:
     """How a run ended when it did not complete, and its warnings."""
     if run.run_outcome != "completed":
@@ -84,10 +106,13 @@ def print_summary(result: ReportResult) -> None:
     files (also used by ``benchrig run`` after its report)."""
     several = len(result.report.runs) > 1
     console.print(_summary_table(result, several))
+    checks = _checks_table(result, several)
+    if checks is not None:
+        console.print(checks)
     for run in result.report.runs:
         _print_run_notes(run, several)
-    outcome = result.outcome.value
-    line = f"[bold {_COLOURS[outcome]}]{outcome.upper()}[/]"
+    outcome = result.outcome
+    line = f"[bold {_COLOURS[outcome.value]}]{outcome.word}[/]"
     failed = result.failed_configurations
     if failed:
         line += f": configurations failed: {escape(', '.join(dict.fromkeys(failed)))}"

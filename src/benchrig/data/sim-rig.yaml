@@ -18,6 +18,8 @@ motors:
     calibration: {offset: -90 deg, direction: 1}
     limits: {current: 4 A, torque: 3.5 N·m, position: [-4.0 rad, 4.0 rad], temperature: 70 °C}
     reply_timeout: 50 ms
+    walk_kp: 160
+    walk_kd: 1.2
   D:
     id: 105
     protocol: mit-v3
@@ -25,6 +27,8 @@ motors:
     calibration: {offset: -90 deg, direction: -1}
     limits: {current: 4 A, torque: 3.5 N·m, position: [-4.0 rad, 4.0 rad], temperature: 70 °C}
     reply_timeout: 50 ms
+    walk_kp: 160
+    walk_kd: 1.2
 scale:
   kind: serial
   port: auto
@@ -43,6 +47,18 @@ limits:
   foot_force_max: 250 N
 # Twin physics (benchrig.sim.WorldParams): gearbox Coulomb friction and viscous damping of a
 # real AK60-6; the twin's true torque constant and calibration are the rig's own by default.
+# ground (benchrig.sim.GroundParams): the horizontal rail a walking foot drags its load on. The
+# leg (1.2 kg) hangs on its vertical rail with a 20 N preload: 31.8 N of normal force in the
+# stance. Rubber foot on the carriage's rubber tread (static 1.2, kinetic 1.1, the textbook
+# rubber on rubber); the carriage rolls on a one-way linear bearing.
 sim:
+  ground:
+    leg_mass_kg: 1.2
+    preload_n: 20
+    foot_static_friction: 1.2
+    foot_kinetic_friction: 1.1
+    carriage_mass_kg: 0.4
+    carriage_friction: 0.005
+    engagement_m: 0.003
   friction_nm: 0.02
   damping_nm_s_per_rad: 0.05

@@ -43,6 +43,7 @@ from benchrig.model.statics import (
     foot_force,
     foot_force_at_joints,
     force_map_matrix,
+    fx_without_slip_per_nm,
     joint_torques,
     max_force_per_nm,
 )
@@ -101,6 +102,7 @@ __all__ = [
     "force_gradient",
     "force_map_matrix",
     "forward_kinematics",
+    "fx_without_slip_per_nm",
     "inverse",
     "inverse_kinematics",
     "is_singular",

@@ -14,10 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchrig.errors import UnreachablePose
+from benchrig.model.jacobian import jacobian
 from benchrig.model.kinematics import DEFAULT_MODE, FloatArray, LegState, inverse_kinematics
 from benchrig.model.lengths import LinkLengths
 from benchrig.model.sensitivity import max_fx_at, relative_sensitivity_per_m
 from benchrig.model.stance_refine import Candidate, StanceProblem, refine
+from benchrig.model.statics import fx_without_slip_per_nm
 from benchrig.model.workspace import DEFAULT_RESOLUTION_M, WorkspaceGrid, workspace
 
 #: At most this many grid rows are refined (best upper bound first).
@@ -84,7 +86,11 @@ def _allowed(grid: WorkspaceGrid, kappa_max: float | None, clearance_m: float) -
 
 
 def _grid_search(
-    grid: WorkspaceGrid, stride_m: float, kappa_max: float | None, clearance_m: float
+    grid: WorkspaceGrid,
+    stride_m: float,
+    kappa_max: float | None,
+    clearance_m: float,
+    force: FloatArray,
 ) -> _GridResult:
     res = grid.resolution_m
     span = round(stride_m / res)
@@ -95,7 +101,7 @@ def _grid_search(
     if window > n_cols:
         raise UnreachablePose(f"stride {stride_m:g} m is wider than the whole workspace")
     allowed = _allowed(grid, kappa_max, clearance_m)
-    fx = np.where(allowed, grid.max_fx_per_nm, 0.0)
+    fx = np.where(allowed, force, 0.0)
     zero = np.zeros((n_rows, 1))
     csum_in = np.concatenate((zero, np.cumsum(allowed.astype(np.int64), axis=1)), axis=1)
     csum_fx = np.concatenate((zero, np.cumsum(fx, axis=1)), axis=1)
@@ -111,7 +117,7 @@ def _grid_search(
     return _GridResult(mean, span, window)
 
 
-def _candidates(grid: WorkspaceGrid, found: _GridResult) -> list[Candidate]:
+def _candidates(grid: WorkspaceGrid, found: _GridResult, force: FloatArray) -> list[Candidate]:
     """Grid rows whose mean could still beat the best row once the ends are exact: moving an end
     by one grid step changes the mean by at most step * max(F_end) / stride."""
     res, span = grid.resolution_m, found.span
@@ -120,7 +126,7 @@ def _candidates(grid: WorkspaceGrid, found: _GridResult) -> list[Candidate]:
     best = found.mean[rows, cols]
     feasible = np.isfinite(best)
     rows, cols, best = rows[feasible], cols[feasible], best[feasible]
-    f_ends = np.maximum(grid.max_fx_per_nm[rows, cols], grid.max_fx_per_nm[rows, cols + span])
+    f_ends = np.maximum(force[rows, cols], force[rows, cols + span])
     upper = best + 2.0 * res * f_ends / (span * res) + 1e-3 * best
     keep = upper >= best.max()
     order = np.argsort(-upper[keep], kind="stable")[:MAX_CANDIDATE_ROWS]
@@ -140,6 +146,7 @@ def best_stance(
     grid: WorkspaceGrid | None = None,
     clearance_m: float = 0.0,
     refine_result: bool = True,
+    friction: float | None = None,
 ) -> Stance:
     """The flat stance of length ``stride_m`` inside the usable workspace with the greatest mean
     max-|F_x| (per N·m), and its start pose; ``direction`` -1 sweeps the foot towards -x.
@@ -150,31 +157,59 @@ def best_stance(
     With a ceiling and ``refine_result`` the grid's best rows are refined in continuous
     coordinates (resolution-converged); without a ceiling the mean force diverges at the
     singular edge, the continuous problem has no maximum, and the grid result is returned.
+    ``friction`` (mu of the foot on the ground) asks for the stance of a drag instead: the
+    greatest mean F_x the foot can push without slipping, its force on the friction cone's edge
+    (F_y = -F_N, F_x = mu F_N: ``benchrig.model.fx_without_slip_per_nm``), where the normal force
+    the grip needs is paid for in torque too; ``mean_fx_per_nm`` is then that force.
 
     Raises ``UnreachablePose`` if no segment of that stride fits in the usable workspace.
     """
     if direction not in (-1, 1):
         raise ValueError(f"direction must be -1 or +1, got {direction!r}")
     grid = grid or workspace(lengths, resolution_m, mode)
-    found = _grid_search(grid, stride_m, kappa_max, clearance_m)
+    force = grid.max_fx_per_nm if friction is None else _cone_map(grid, friction, direction)
+    found = _grid_search(grid, stride_m, kappa_max, clearance_m, force)
     row, col = np.unravel_index(int(np.argmax(found.mean)), found.mean.shape)
     x_left, y = float(grid.xs[col]), float(grid.ys[row])
     stride = found.span * grid.resolution_m
     refined = None
     if refine_result and kappa_max is not None:
-        problem = StanceProblem(lengths, stride, grid.mode, kappa_max, clearance_m)
-        refined = refine(problem, _candidates(grid, found))
+        problem = StanceProblem(
+            lengths, stride, grid.mode, kappa_max, clearance_m, friction, direction
+        )
+        refined = refine(problem, _candidates(grid, found, force))
     if refined is not None:
         x_left, y, _ = refined
-        problem = StanceProblem(lengths, stride, grid.mode, kappa_max or math.inf, clearance_m)
+        problem = StanceProblem(
+            lengths, stride, grid.mode, kappa_max or math.inf, clearance_m, friction, direction
+        )
         xs = problem.nodes(np.array(x_left))
         _, fx, kappa = problem.evaluate(xs, np.full_like(xs, y))
+        if friction is not None:
+            fx = _cone_force(lengths, grid.mode, xs, np.full_like(xs, y), friction, direction)
         mean = float(problem.mean_fx(np.array([x_left]), y)[0])
     else:
-        fx = grid.max_fx_per_nm[row, col : col + found.window]
+        fx = force[row, col : col + found.window]
         kappa = grid.condition[row, col : col + found.window]
         mean = float(found.mean[row, col])
     return _stance(lengths, grid.mode, direction, y, x_left, stride, mean, fx, kappa, refined)
+
+
+def _cone_force(
+    lengths: LinkLengths, mode: str, x: FloatArray, y: FloatArray, friction: float, direction: int
+) -> FloatArray:
+    """F_x without slipping per N·m with the foot at (x, y)."""
+    state = inverse_kinematics(lengths, x, y, mode)
+    return fx_without_slip_per_nm(jacobian(lengths, state), friction, direction)
+
+
+def _cone_map(grid: WorkspaceGrid, friction: float, direction: int) -> FloatArray:
+    """``fx_without_slip_per_nm`` over the grid (NaN outside the usable workspace)."""
+    gx, gy = np.meshgrid(grid.xs, grid.ys)
+    out = np.full(grid.usable.shape, np.nan)
+    inside = grid.usable
+    out[inside] = _cone_force(grid.lengths, grid.mode, gx[inside], gy[inside], friction, direction)
+    return out
 
 
 def _stance(

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from benchrig.model.jacobian import condition_number, jacobian
 from benchrig.model.kinematics import FloatArray, inverse_kinematics
 from benchrig.model.lengths import LinkLengths
-from benchrig.model.statics import force_map_matrix, max_force_per_nm
+from benchrig.model.statics import force_map_matrix, fx_without_slip_per_nm, max_force_per_nm
 
 #: Sampling step of the band rows and along them when looking for the allowed run.
 ROW_STEP_M = 5e-4
@@ -47,6 +47,10 @@ class StanceProblem:
     mode: str
     kappa_max: float
     clearance_m: float = 0.0
+    friction: float | None = None
+    """With a friction coefficient the force is F_x without slipping (the friction cone's edge,
+    ``fx_without_slip_per_nm``) instead of the unconstrained max-|F_x|."""
+    direction: int = -1
 
     def evaluate(
         self, x: ArrayLike, y: ArrayLike
@@ -76,7 +80,10 @@ class StanceProblem:
         """
         xs = self.nodes(x_left)
         state = inverse_kinematics(self.lengths, xs, np.full_like(xs, y), self.mode)
-        row = force_map_matrix(jacobian(self.lengths, state))[..., 0, :]
+        jac = jacobian(self.lengths, state)
+        if self.friction is not None:
+            return simpson_mean(fx_without_slip_per_nm(jac, self.friction, self.direction))
+        row = force_map_matrix(jac)[..., 0, :]
         total = abs_simpson(row[..., 0]) + abs_simpson(row[..., 1])
         return np.asarray(total / (QUAD_NODES - 1), dtype=np.float64)
 
@@ -140,6 +147,16 @@ class StanceProblem:
         if lo > hi:
             return math.nan, -math.inf
         return multisection_max(lambda x: self.mean_fx(x, y), lo, hi)
+
+
+def simpson_mean(g: FloatArray) -> FloatArray:
+    """Mean of ``g`` over its last axis (an odd number of equally spaced nodes), Simpson's rule.
+
+    The friction-limited force has kinks where the motor at its limit changes; they cost the
+    rule an order of accuracy there, far below what the height and end searches resolve."""
+    weights = np.ones(g.shape[-1])
+    weights[1:-1:2], weights[2:-1:2] = 4.0, 2.0
+    return np.asarray((g @ weights) / (3.0 * (g.shape[-1] - 1)), dtype=np.float64)
 
 
 def abs_simpson(g: FloatArray) -> FloatArray:

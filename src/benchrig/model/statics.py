@@ -35,6 +35,18 @@ def joint_torques(jac: FloatArray, force: ArrayLike) -> FloatArray:
     return torques
 
 
+def fx_without_slip_per_nm(jac: FloatArray, friction: float, direction: int = -1) -> FloatArray:
+    """The largest |F_x| per N·m (each |tau| <= 1 N·m) that a foot pressing on the ground can push
+    without slipping: the force on the edge of its friction cone, F = F_N (direction mu, -1)
+    (F_y = -F_N, F_x = mu F_N towards ``direction``), the paper's criterion for dragging. The
+    normal force that friction needs costs torque too, so this is below the unconstrained
+    max |F_x| wherever pressing down is not free."""
+    cone = np.array([direction * friction, -1.0])
+    per_newton = np.abs(joint_torques(jac, cone))  # |tau| per newton of normal force
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(friction / per_newton.max(axis=-1), dtype=np.float64)
+
+
 @dataclass(frozen=True)
 class MaxForce:
     """Largest |F_x| and |F_y| per N·m with each |tau| <= 1 N·m, and the torque signs reaching them.

@@ -6,6 +6,7 @@ it; the log keeps it as ``plan.json``; ``read_plan`` gives it back to ``benchrig
 """
 
 from benchrig.plan.document import Plan, PlannedConfiguration
+from benchrig.plan.expectations import WalkingLimits
 from benchrig.plan.reader import (
     MODEL_RECORD,
     PLAN_ATTACHMENT,
@@ -21,6 +22,7 @@ from benchrig.plan.steps import (
     FollowPathParams,
     FollowPathStep,
     HoldStep,
+    LoadParams,
     PerMotor,
     PlannedPose,
     PlanStep,
@@ -51,6 +53,7 @@ __all__ = [
     "FollowPathParams",
     "FollowPathStep",
     "HoldStep",
+    "LoadParams",
     "ModelRecord",
     "PerMotor",
     "Plan",
@@ -72,6 +75,7 @@ __all__ = [
     "StanceInfo",
     "StepHeader",
     "WaitStep",
+    "WalkingLimits",
     "read_model_record",
     "read_plan",
 ]

@@ -8,16 +8,19 @@ run can be re-analysed from the log alone; ``benchrig.plan.reader`` reads it bac
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Field, model_validator
 
 from benchrig.model import Calibration, LinkLengths, MotorModel
-from benchrig.plan.steps import Frozen, PlanStep
+from benchrig.plan.expectations import WalkingLimits
+from benchrig.plan.steps import Frozen, PlanStep, WithOptional
 
 
-class PlannedConfiguration(Frozen):
+class PlannedConfiguration(WithOptional):
     """A geometry to test, how to get there, and how its measurements are judged."""
+
+    omitted_when_none: ClassVar[tuple[str, ...]] = ("walking",)
 
     name: str
     preset: str
@@ -29,6 +32,7 @@ class PlannedConfiguration(Frozen):
     tolerance_rel: float
     published_force_n: float | None = None
     published_uncertainty_n: float | None = None
+    walking: WalkingLimits | None = None  # the walking checks asked for (None: none)
 
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]

@@ -8,9 +8,9 @@ views read them back, all as this one shape. The JSON is the shape plan.json has
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from benchrig.model import LinkLengths
 from benchrig.model.kinematics import AssemblyBranch, WorkingMode
@@ -29,6 +29,22 @@ class Frozen(BaseModel):
     numbers finite."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class WithOptional(Frozen):
+    """Plan data with fields added after logs were written: left out of the JSON while None, so
+    a plan without them writes back the JSON it was read from."""
+
+    omitted_when_none: ClassVar[tuple[str, ...]] = ()
+
+    @model_serializer(mode="wrap")
+    def _leave_out_none(self, handler: SerializerFunctionWrapHandler) -> Any:
+        data = handler(self)
+        if isinstance(data, dict):
+            for key in self.omitted_when_none:
+                if data.get(key, ...) is None:
+                    del data[key]
+        return data
 
 
 class StanceInfo(Frozen):
@@ -131,8 +147,20 @@ class SampleScaleParams(Frozen):
     timeout_s: float
 
 
-class FollowPathParams(Frozen):
-    """A stance-and-swing walk from the best stance's start."""
+class LoadParams(Frozen):
+    """The load the carriage drags through the scale, and how the operator sets the walk up."""
+
+    mass_kg: float
+    static_friction: float
+    kinetic_friction: float
+    setup_prompt: str  # lower the leg onto the carriage, hook the load
+    teardown_prompt: str  # lift the leg off, unhook the load
+
+
+class FollowPathParams(WithOptional):
+    """A stance-and-swing walk from the best stance's start (on the carriage with a load)."""
+
+    omitted_when_none: ClassVar[tuple[str, ...]] = ("load",)
 
     stance_start_m: Point
     stance_end_m: Point
@@ -142,6 +170,7 @@ class FollowPathParams(Frozen):
     cycles: int
     mode: WorkingMode
     start_pose: PlannedPose
+    load: LoadParams | None = None  # None: the foot walks in the air
 
 
 # -- the steps -------------------------------------------------------------------------------

@@ -39,6 +39,7 @@ from benchrig.plan import (
     FollowPathParams,
     FollowPathStep,
     HoldStep,
+    LoadParams,
     Plan,
     PlannedConfiguration,
     PlannedPose,
@@ -57,8 +58,10 @@ from benchrig.plan import (
     SetGeometryStep,
     StanceInfo,
     WaitStep,
+    WalkingLimits,
 )
 from benchrig.protocol import schema as spec
+from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
@@ -247,6 +250,7 @@ class Planner:
             tolerance_rel=tol.rel,
             published_force_n=published.force if published else None,
             published_uncertainty_n=published.uncertainty if published else None,
+            walking=walking_limits(config.expect_walking, self.protocol.expectations.walking),
         )
 
     def _geometry_changes(
@@ -319,6 +323,7 @@ class Planner:
                 target.direction,
                 kappa_max=ceiling,
                 clearance_m=clearance_m,
+                friction=target.friction,
             )
         return self._stance_cache[key]
 
@@ -672,10 +677,53 @@ class Planner:
             cycles=step.cycles,
             mode=step.mode,
             start_pose=pose,
+            load=_load(step.load, start),
         )
+        if step.load is not None:
+            label += f", dragging {step.load.mass:.3g} kg"
         header = self._header(at, label, approach + step.cycles * period)
         self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
+
+
+def _load(load: spec.LoadSpec | None, start: Point) -> LoadParams | None:
+    """The load of a walk on the carriage and what the operator is asked around it."""
+    if load is None:
+        return None
+    hooked = (
+        f"hook the {load.mass:.3g} kg load to the crane scale's cable"
+        if load.mass > 0
+        else ("leave the scale's cable unhooked")
+    )
+    return LoadParams(
+        mass_kg=load.mass,
+        static_friction=load.static_friction,
+        kinetic_friction=load.kinetic_friction,
+        setup_prompt=(
+            f"Unlock the leg's vertical rail and lower it onto the rail's carriage: foot at "
+            f"({start[0] * 1000:.1f}, {start[1] * 1000:.1f}) mm on the carriage, the rail stop "
+            f"set just below so the swing clears it; {hooked}"
+        ),
+        teardown_prompt="Lift the leg off the carriage onto its stop and unhook the load",
+    )
+
+
+def walking_limits(
+    own: WalkingExpectations | None, default: WalkingExpectations | None
+) -> WalkingLimits | None:
+    """A configuration's walking checks (its own over the protocol's default), SI; None if none."""
+    chosen = own.over(default) if own is not None else default
+    if chosen is None or chosen.empty:
+        return None
+    return WalkingLimits(
+        tracking_rms_m=chosen.tracking.rms if chosen.tracking else None,
+        tracking_max_m=chosen.tracking.max if chosen.tracking else None,
+        flatness_rms_m_s=chosen.stance_flatness.rms if chosen.stance_flatness else None,
+        speed_band=chosen.stance_speed.band if chosen.stance_speed else None,
+        alignment_min=chosen.work_alignment.min if chosen.work_alignment else None,
+        no_slip_mu=chosen.no_slip.mu if chosen.no_slip else None,
+        drag_force_min_n=chosen.drag_force.min if chosen.drag_force else None,
+    )
 
 
 def _carries_current(state: _State) -> bool:

@@ -86,6 +86,10 @@ class MotorSpec(StrictModel):
     pose_kd: float = Field(0.4, ge=0.0, le=5.0, description="MIT kd while posing, N·m·s/rad.")
     hold_kp: float = Field(30.0, ge=0.0, le=500.0, description="MIT kp while clamped, N·m/rad.")
     hold_kd: float = Field(0.8, ge=0.0, le=5.0, description="MIT kd while clamped.")
+    walk_kp: float = Field(
+        60.0, ge=0.0, le=500.0, description="MIT kp while walking (the stance carries loads)."
+    )
+    walk_kd: float = Field(1.0, ge=0.0, le=5.0, description="MIT kd while walking.")
 
     def motor_model(self) -> MotorModel:
         """The motor as the model sees it: its calibration and torque constant."""

@@ -13,7 +13,16 @@ from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, PRESETS, WORKING_MODES
 from benchrig.model.kinematics import WorkingMode
-from benchrig.protocol.quantities import Duration, Force, Length, Ratio, StrictModel, Velocity
+from benchrig.protocol.expectations import WalkingExpectations
+from benchrig.protocol.quantities import (
+    Duration,
+    Force,
+    Length,
+    Mass,
+    Ratio,
+    StrictModel,
+    Velocity,
+)
 from benchrig.units import parse_quantity
 
 # --- configurations ---------------------------------------------------------------------------
@@ -58,6 +67,9 @@ class Configuration(StrictModel):
     )
     setup: Setup = Field(default_factory=SetupAuto, description="How the bench gets there.")
     expect: Tolerance | None = Field(None, description="Overrides the default tolerance.")
+    expect_walking: WalkingExpectations | None = Field(
+        None, description="Walking expectations of this configuration, each over the default's."
+    )
 
     @field_validator("preset")
     @classmethod
@@ -103,6 +115,14 @@ class StanceStart(StrictModel):
     )
     direction: Literal[-1, 1] = Field(-1, description="-1: the foot sweeps towards -x.")
     resolution: Length = Field(0.001, gt=0.0, description="Grid step of the search.")
+    friction: float | None = Field(
+        None,
+        gt=0.0,
+        le=3.0,
+        description="A stance for dragging: the greatest mean F_x the foot pushes without "
+        "slipping at F_x = friction x F_N (the paper's criterion); default: the greatest "
+        "unconstrained max-|F_x|.",
+    )
 
 
 class SetGeometryStep(StrictModel):
@@ -230,10 +250,29 @@ class WaitStep(StrictModel):
     duration: Duration = Field(gt=0.0)
 
 
+class LoadSpec(StrictModel):
+    """What the carriage drags through the crane scale: a mass on its surface."""
+
+    mass: Mass = Field(ge=0.0, description="The load, e.g. 5 lb (0: the carriage alone).")
+    static_friction: float = Field(0.0, ge=0.0, le=3.0, description="Of the load on its surface.")
+    kinetic_friction: float = Field(0.0, ge=0.0, le=3.0, description="While it slides.")
+
+    @model_validator(mode="after")
+    def _kinetic_below_static(self) -> LoadSpec:
+        if self.kinetic_friction > self.static_friction:
+            raise ValueError(
+                f"kinetic_friction {self.kinetic_friction:g} is above static_friction "
+                f"{self.static_friction:g}"
+            )
+        return self
+
+
 class FollowPathStep(StrictModel):
     """Walk the foot around a stance-and-swing path: flat constant-velocity stance, then a swing.
 
-    Positions come from IK, velocities from J^-1 times the foot velocity.
+    Positions come from IK, velocities from J^-1 times the foot velocity. With a ``load`` the
+    foot walks on the rail's carriage and drags the load through the crane scale (the operator
+    lowers the leg onto the carriage and hooks the load first); without, it walks in the air.
     """
 
     kind: Literal["follow_path"] = "follow_path"
@@ -243,6 +282,7 @@ class FollowPathStep(StrictModel):
     swing_height: Length = Field(0.03, gt=0.0)
     cycles: int = Field(3, ge=1, le=1000)
     mode: Mode = "-+"
+    load: LoadSpec | None = Field(None, description="Walk on the carriage, dragging this load.")
 
 
 class RepeatStep(StrictModel):
@@ -319,9 +359,12 @@ class PublishedResult(StrictModel):
 
 
 class Expectations(StrictModel):
-    """How measured F_x is judged against the model's prediction."""
+    """How measured F_x is judged against the model's prediction, and how walks are judged."""
 
     default: Tolerance = Field(default_factory=Tolerance)
+    walking: WalkingExpectations | None = Field(
+        None, description="Walking expectations of every configuration that walks."
+    )
     marginal_band: Ratio = Field(
         0.2,
         ge=0.0,

@@ -25,6 +25,7 @@ PROTOCOL_STEP = "/protocol/step"
 PROTOCOL_PROMPT = "/protocol/prompt"
 PROTOCOL_GEOMETRY = "/protocol/geometry"
 MODEL_PREDICTION = "/model/prediction"
+SIM_GROUND = "/sim/ground"
 
 
 def motor_state_topic(name: str) -> str:
@@ -264,6 +265,28 @@ MODEL_PREDICTION_SCHEMA = _object(
     ["configuration", "sample_index", "fx_n", "fy_n", "scale_force_n"],
 )
 
+SIM_GROUND_SCHEMA = _object(
+    "benchrig.SimGround",
+    "The simulated rail under a walking foot (twin ground truth, no sensor of the real bench):"
+    " contact, slip, the carriage, the crane scale's cable and the dragged load.",
+    {
+        "time_s": _num("Time since the foot was put on the carriage, s"),
+        "contact": _bool("The foot presses on the carriage"),
+        "slipping": _bool("The foot slides on the carriage"),
+        "normal_force_n": _num("Normal force of the foot on the carriage, N"),
+        "foot_fx_n": _num("Force of the foot on the carriage along x, N"),
+        "cable_tension_n": _num("Tension of the scale's cable to the load, N"),
+        "carriage_position_m": _num("Carriage position along the rail from its start, m"),
+        "carriage_velocity_m_s": _num("Carriage velocity, m/s"),
+        "load_position_m": _num("Load position along the rail from its start, m"),
+        "load_velocity_m_s": _num("Load velocity, m/s"),
+        "load_sliding": _bool("The load slides on its surface"),
+        "slips": _int("Slips of the foot since it was put on the carriage (a count)"),
+        "slip_distance_m": _num("Distance the foot slid on the carriage so far, m"),
+    },
+    ["time_s", "contact", "slipping", "normal_force_n", "cable_tension_n", "slips"],
+)
+
 UNTYPED = _object("benchrig.Untyped", "A topic with no schema of its own.", {}, [])
 
 # Exact topics first, then patterns; ``[^/]+`` is one path segment (a motor or axis name).
@@ -277,6 +300,7 @@ _EXACT: dict[str, dict[str, Any]] = {
     PROTOCOL_PROMPT: PROTOCOL_PROMPT_SCHEMA,
     PROTOCOL_GEOMETRY: PROTOCOL_GEOMETRY_SCHEMA,
     MODEL_PREDICTION: MODEL_PREDICTION_SCHEMA,
+    SIM_GROUND: SIM_GROUND_SCHEMA,
 }
 _PATTERNS: list[tuple[str, re.Pattern[str], dict[str, Any]]] = [
     ("/motor/<name>/state", re.compile(r"/motor/[^/]+/state"), MOTOR_STATE),

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -29,7 +29,9 @@ from benchrig.plan import (
     RampCurrentStep,
     SampleScaleStep,
 )
+from benchrig.report.checks import Check, worst
 from benchrig.report.gather import (
+    Span,
     Tables,
     latest_before,
     live_predictions,
@@ -42,6 +44,7 @@ from benchrig.report.judge import (
     config_warnings,
     cross_check,
     finding,
+    force_check,
     ratios,
     run_outcome,
     verdict,
@@ -60,6 +63,8 @@ from benchrig.report.source import RunSource
 from benchrig.report.stats import Summary, summarise
 from benchrig.report.traces import repeat_trace
 from benchrig.report.verdict import Tolerance, Verdict
+from benchrig.report.walk_gather import WalkSeries, walk_series
+from benchrig.report.walking import WalkContext, walking_checks
 
 #: The steps whose planned pose a later sample is taken at.
 POSING: tuple[type[PlanStep], ...] = (PoseStep, FollowPathStep)
@@ -205,7 +210,64 @@ class _RunAnalyser:
             duration_s=ran.duration_s,
             start_ns=ran.first_start_ns,
         )
-        return result, repeats
+        return self._judged(config, steps, ran, result), repeats
+
+    # -- walks and every check of a configuration -------------------------------------------------
+
+    def _walks(self, config: PlannedConfiguration, steps: Sequence[PlanStep]) -> list[WalkSeries]:
+        """The evidence of each walk of the configuration that started."""
+        out = []
+        for step in steps:
+            event = self.source.events.get(step.index)
+            if not isinstance(step, FollowPathStep) or event is None or event.start_ns is None:
+                continue
+            end = event.end_ns or self.source.end_ns or event.start_ns
+            found = walk_series(
+                self.source, self.tables, config.lengths, step, (event.start_ns, end)
+            )
+            if found is not None:
+                out.append(found)
+        return out
+
+    def _judged(
+        self,
+        config: PlannedConfiguration,
+        steps: Sequence[PlanStep],
+        ran: Span,
+        result: ConfigurationResult,
+    ) -> ConfigurationResult:
+        """The configuration with its checks: the pull test's where it samples the scale, the
+        walking checks where the plan asks for them; its verdict the worst of them."""
+        checks: list[Check] = []
+        if any(isinstance(s, SampleScaleStep) for s in steps):
+            checks.append(force_check(result))
+        walks = self._walks(config, steps)
+        finished = bool(steps) and ran.ok
+        ctx = WalkContext(
+            motors=tuple(self.source.motors),
+            marginal_band=self.source.marginal_band,
+            walked=any(isinstance(s, FollowPathStep) for s in steps),
+            finished=finished,
+            why_unfinished="" if finished else _why_unfinished(self.source, ran),
+        )
+        walking = walking_checks(walks, config.walking, ctx)
+        if not walking:
+            return replace(result, checks=tuple(checks))
+        checks += walking
+        judgement = worst(c.verdict for c in checks)
+        if not any(isinstance(s, SampleScaleStep) for s in steps):
+            counts = ", ".join(
+                f"{sum(c.verdict is v for c in walking)} {v.value}"
+                for v in Verdict
+                if any(c.verdict is v for c in walking)
+            )
+            result = replace(
+                result,
+                reason="",
+                expectation=f"walking: {len(walking)} checks",
+                finding=counts,
+            )
+        return replace(result, verdict=judgement, checks=tuple(checks), walks=tuple(walks))
 
 
 @dataclass(frozen=True)
@@ -330,23 +392,28 @@ def _planned_pose(steps: Sequence[PlanStep]) -> PlannedPose | None:
 
 
 def _outcome(configs: Sequence[ConfigurationResult], run: str) -> Outcome:
-    """fail if a configuration failed, else aborted unless the run completed, else pass."""
+    """fail if a configuration failed, else aborted unless the run completed, else not judged
+    when no check said anything (none asked, or all SKIPPED), else pass."""
     if any(c.verdict is Verdict.FAIL for c in configs):
         return Outcome.FAIL
-    return Outcome.PASS if run == "completed" else Outcome.ABORTED
+    if run != "completed":
+        return Outcome.ABORTED
+    if not any(check.judged for c in configs for check in c.checks):
+        return Outcome.NOT_JUDGED
+    return Outcome.PASS
+
+
+def _why_unfinished(source: RunSource, ran: Span) -> str:
+    """Why a configuration did not finish, in words."""
+    outcome, reason = run_outcome(source.lifecycle)
+    if not ran.started:
+        return f"not reached: the run {outcome} before it started"
+    return f"the run {outcome} before the configuration finished ({reason})"
 
 
 def _baseline(configs: Sequence[ConfigurationResult]) -> ConfigurationResult | None:
     """The configuration named ``baseline``, else the first."""
     return next((c for c in configs if c.name == "baseline"), configs[0] if configs else None)
-
-
-def _nothing_judged(configs: Sequence[ConfigurationResult], outcome: str) -> bool:
-    return (
-        outcome == "completed"
-        and bool(configs)
-        and all(c.verdict is Verdict.SKIPPED for c in configs)
-    )
 
 
 def _traces(
@@ -370,8 +437,11 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
         warnings.extend(config_warnings(source.steps, result))
     baseline = _baseline(configs)
     outcome, reason = run_outcome(source.lifecycle)
-    if _nothing_judged(configs, outcome):
-        warnings.append("no expectation was judged: no configuration has scale samples")
+    if _outcome(configs, outcome) is Outcome.NOT_JUDGED:
+        warnings.append(
+            "nothing was judged: the protocol asks for no expectation this log can answer "
+            "(no scale samples to compare, no walking expectations)"
+        )
     return RunReport(
         label=label or source.path.name,
         log_name=source.path.name,

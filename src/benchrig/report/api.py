@@ -12,7 +12,7 @@ from benchrig.errors import InputError
 from benchrig.report.analysis import analyse_run
 from benchrig.report.results import Outcome, Report
 from benchrig.report.source import read_run
-from benchrig.report.text import force, percent
+from benchrig.report.text import check_value, force, percent
 from benchrig.report.trend import trends
 from benchrig.report.writer import ReportPaths, write_report
 
@@ -55,6 +55,36 @@ class SummaryRow:
 
 
 @dataclass(frozen=True)
+class CheckRow:
+    """One walking check of the console summary."""
+
+    run: str
+    configuration: str
+    check: str
+    verdict: str
+    measured: str
+    limit: str
+
+
+def check_rows(report: Report) -> tuple[CheckRow, ...]:
+    """The checks beside the pull test's comparison (which has a row of its own), as text."""
+    return tuple(
+        CheckRow(
+            run.label,
+            c.name,
+            check.name,
+            check.verdict.value,
+            check_value(check.measured, check.unit),
+            check_value(check.limit, check.unit, check.bound),
+        )
+        for run in report.runs
+        for c in run.configurations
+        for check in c.checks
+        if check.name != "force"
+    )
+
+
+@dataclass(frozen=True)
 class ReportResult:
     """What a caller needs after writing a report: outcome, exit code, files, console rows."""
 
@@ -63,6 +93,11 @@ class ReportResult:
     paths: ReportPaths
     rows: tuple[SummaryRow, ...]
     report: Report
+
+    @property
+    def check_rows(self) -> tuple[CheckRow, ...]:
+        """The walking checks, one row each."""
+        return check_rows(self.report)
 
     @property
     def failed_configurations(self) -> tuple[str, ...]:

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from benchrig.plan import PlanStep, SampleScaleStep
+from benchrig.report.checks import Check
 from benchrig.report.results import ConfigurationResult, CrossCheck, RatioRow
 from benchrig.report.source import Lifecycle
 from benchrig.report.stats import Ratio, Summary, ratio
@@ -39,6 +40,21 @@ def verdict(
     if predicted.mean is None:
         return Verdict.FAIL, "no prediction: no motor states were reported in the windows"
     return tolerance.judge(measured.mean, predicted.mean), ""
+
+
+def force_check(config: ConfigurationResult) -> Check:
+    """The pull test's comparison as a check (``force``): the configuration's pull verdict,
+    measured mean scale force, the limit it is held to, and its words."""
+    return Check(
+        name="force",
+        verdict=config.verdict,
+        measured=config.measured.mean,
+        limit=config.limit_n,
+        unit="N",
+        detail=f"{config.expectation}: {config.finding}",
+        bound="tolerance",
+        rule=config.tolerance.rule_text(),
+    )
 
 
 def _unfinished(

@@ -22,6 +22,7 @@ from benchrig.report.results import (
     Trend,
 )
 from benchrig.report.verdict import Verdict
+from benchrig.report.walking_figures import walking_figures
 
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
@@ -37,7 +38,7 @@ th{background:#f6f8fa}
 .badge{display:inline-block;padding:.05em .5em;border-radius:.3em;color:#fff;font-weight:bold;
 font-size:.85em}
 .PASS,.pass{background:#1a7f37}.MARGINAL{background:#b7791f}.FAIL,.fail{background:#cf222e}
-.SKIPPED{background:#6e7781}.ABORTED,.aborted{background:#8250df}
+.SKIPPED,.not_judged{background:#6e7781}.ABORTED,.aborted{background:#8250df}
 figure{margin:1em 0}figure img{max-width:100%;height:auto;border:1px solid #eaeef2}
 figcaption{font-size:.85em;color:#57606a}
 .warnings li{color:#9a6700}.muted{color:#57606a;font-size:.85em}
@@ -46,8 +47,8 @@ code{font-size:.85em}
 """
 
 
-def _badge(value: str) -> Html:
-    return el("span", value, class_=f"badge {value}")
+def _badge(value: str, label: str | None = None) -> Html:
+    return el("span", label or value, class_=f"badge {value}")
 
 
 def _num(value: str) -> Html:
@@ -151,7 +152,39 @@ def _expectations(run: RunReport) -> Html:
         )
         for c in run.configurations
     ]
-    return el("ul", items, class_="expectations")
+    checks = [
+        el(
+            "li",
+            _badge(check.verdict.value),
+            " ",
+            el("strong", c.name),
+            " ",
+            el("code", check.name),
+            ": ",
+            el("span", check.detail, class_="finding"),
+        )
+        for c in run.configurations
+        for check in c.checks
+        if check.name != "force"
+    ]
+    return el("ul", items, checks, class_="expectations")
+
+
+def _checks(config: ConfigurationResult) -> Html | None:
+    """The configuration's checks as a table (report.json ``checks``)."""
+    if not config.checks:
+        return None
+    rows = [
+        [
+            el("td", el("code", c.name)),
+            el("td", _badge(c.verdict.value)),
+            _num(text.check_value(c.measured, c.unit)),
+            _num(text.check_value(c.limit, c.unit, c.bound)),
+            el("td", c.detail),
+        ]
+        for c in config.checks
+    ]
+    return _table(["check", "verdict", "measured", "limit", "what"], rows, class_="checks")
 
 
 def _ratios(run: RunReport) -> Html | None:
@@ -267,9 +300,11 @@ def _configuration(run: RunReport, config: ConfigurationResult, maker: FigureMak
         el("h3", "Configuration ", el("em", config.name), " ", _badge(config.verdict.value)),
         el("p", f"Preset {config.preset or '–'}: {lengths}.", class_="muted"),
         el("p", config.expectation, ": ", config.finding, class_="expectation"),
-        _repeats(config),
+        _checks(config),
+        _repeats(config) if config.repeats else None,
         _figure(maker.ramps(run, config), class_="ramps"),
         _figure(maker.force_map(config), class_="forcemap"),
+        [_figure(f, class_="walk") for f in walking_figures(config)],
         class_="configuration",
     )
 
@@ -278,7 +313,7 @@ def _run(run: RunReport, index: int, maker: FigureMaker) -> Html:
     notes = [*run.integrity, *run.warnings]
     return el(
         "section",
-        el("h2", run.label, " ", _badge(run.outcome.value)),
+        el("h2", run.label, " ", _badge(run.outcome.value, run.outcome.word)),
         _facts(run),
         el("ul", [el("li", n) for n in notes], class_="warnings") if notes else None,
         el("h3", "Results"),
@@ -339,7 +374,7 @@ def _summary(report: Report) -> Html:
     parts = [f"{counts[v]} {v.value}" for v in Verdict if counts[v]]
     return el(
         "p",
-        _badge(report.outcome.value),
+        _badge(report.outcome.value, report.outcome.word),
         f" {len(report.runs)} run{'s' if len(report.runs) != 1 else ''}: ",
         ", ".join(parts) or "no configurations",
         f"; exit code {report.exit_code}.",

@@ -11,6 +11,7 @@ import math
 from typing import Any
 
 from benchrig import __version__
+from benchrig.report.checks import Check
 from benchrig.report.results import (
     SCHEMA_VERSION,
     ConfigurationResult,
@@ -79,6 +80,19 @@ def _repeat(repeat: RepeatResult) -> dict[str, Any]:
     }
 
 
+def _check(check: Check) -> dict[str, Any]:
+    """One judged expectation: the contract's six fields, then how its limit applies."""
+    return {
+        "name": check.name,
+        "verdict": check.verdict.value,
+        "measured": _num(check.measured),
+        "limit": _num(check.limit),
+        "unit": check.unit,
+        "detail": check.detail,
+        "bound": check.bound,
+    }
+
+
 def _configuration(config: ConfigurationResult) -> dict[str, Any]:
     tol = config.tolerance
     prediction = config.predicted.mean
@@ -132,6 +146,7 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
             "agrees": config.cross_check.agrees,
         },
         "repeats": [_repeat(r) for r in config.repeats],
+        "checks": [_check(c) for c in config.checks],
     }
 
 

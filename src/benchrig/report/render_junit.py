@@ -3,6 +3,7 @@
 Test-case names are the rule without this run's numbers (so CI systems track the same test
 across runs); the numbers are in the failure message and ``system-out``. FAIL is a
 ``<failure>``, ABORTED an ``<error>``, SKIPPED ``<skipped>``; MARGINAL passes and says so.
+Only what the protocol asks is a test case: a configuration with no check has none.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
+from benchrig.report.checks import Check
 from benchrig.report.results import ConfigurationResult, Report, RunReport
 from benchrig.report.text import iso_utc
 from benchrig.report.verdict import Verdict
@@ -30,24 +32,28 @@ def _classname(run: RunReport, config: ConfigurationResult) -> str:
     return _clean(f"benchrig.{run.protocol}.{config.name}")
 
 
-def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult) -> None:
+def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult, check: Check) -> None:
+    rule = config.tolerance.rule_text() if check.name == "force" else check.rule
     case = ET.SubElement(
         suite,
         "testcase",
         {
             "classname": _classname(run, config),
-            "name": _clean(f"{config.name}: {config.tolerance.rule_text()}"),
+            "name": _clean(f"{config.name}: {rule}"),
             "time": _seconds(config.duration_s),
         },
     )
-    words = _clean(f"{config.verdict.value}: {config.expectation}: {config.finding}")
-    if config.verdict is Verdict.FAIL:
+    if check.name == "force":
+        words = _clean(f"{check.verdict.value}: {config.expectation}: {config.finding}")
+    else:
+        words = _clean(f"{check.verdict.value}: {check.name}: {check.detail}")
+    if check.verdict is Verdict.FAIL:
         failure = ET.SubElement(case, "failure", {"message": words, "type": "FAIL"})
         failure.text = words
-    elif config.verdict is Verdict.ABORTED:
+    elif check.verdict is Verdict.ABORTED:
         error = ET.SubElement(case, "error", {"message": words, "type": "ABORTED"})
         error.text = words
-    elif config.verdict is Verdict.SKIPPED:
+    elif check.verdict is Verdict.SKIPPED:
         ET.SubElement(case, "skipped", {"message": words})
     out = ET.SubElement(case, "system-out")
     out.text = words
@@ -55,11 +61,12 @@ def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult) -> Non
 
 def _suite(root: ET.Element, run: RunReport) -> dict[str, int]:
     configs = run.configurations
+    checks = [c for config in configs for c in config.checks]
     counts = {
-        "tests": len(configs),
-        "failures": run.count(Verdict.FAIL),
-        "errors": run.count(Verdict.ABORTED),
-        "skipped": run.count(Verdict.SKIPPED),
+        "tests": len(checks),
+        "failures": sum(c.verdict is Verdict.FAIL for c in checks),
+        "errors": sum(c.verdict is Verdict.ABORTED for c in checks),
+        "skipped": sum(c.verdict is Verdict.SKIPPED for c in checks),
     }
     suite = ET.SubElement(
         root,
@@ -83,7 +90,8 @@ def _suite(root: ET.Element, run: RunReport) -> dict[str, int]:
     ):
         ET.SubElement(properties, "property", {"name": name, "value": _clean(value)})
     for config in configs:
-        _case(suite, run, config)
+        for check in config.checks:
+            _case(suite, run, config, check)
     if run.warnings or run.integrity:
         err = ET.SubElement(suite, "system-err")
         err.text = _clean("\n".join([*run.integrity, *run.warnings]))

@@ -61,7 +61,7 @@ _RATIO_HEADER = (
 def _heading(run: RunReport) -> list[str]:
     where = " (simulated)" if run.simulated else " (hardware)"
     return [
-        f"## {md(run.label)}: {run.outcome.value.upper()}",
+        f"## {md(run.label)}: {run.outcome.word}",
         "",
         f"- protocol {md(run.protocol)} on rig {md(run.rig)}" + where,
         f"- log {md(run.log_name)}, sha256 `{run.sha256}`",
@@ -115,6 +115,17 @@ def _ratios(run: RunReport) -> list[str]:
     ]
 
 
+def _checks(run: RunReport) -> list[str]:
+    """Every walking check in words (the pull test's is its expectation line)."""
+    rows = [
+        f"- {md(c.name)} {md(check.name)}: **{check.verdict.value}**: {md(check.detail)}"
+        for c in run.configurations
+        for check in c.checks
+        if check.name != "force"
+    ]
+    return ["", "Checks:", "", *rows] if rows else []
+
+
 def _run(run: RunReport) -> list[str]:
     lines = _heading(run)
     lines += _table(_CONFIG_HEADER, [_config_row(c) for c in run.configurations])
@@ -123,6 +134,7 @@ def _run(run: RunReport) -> list[str]:
         f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}"
         for c in run.configurations
     ]
+    lines += _checks(run)
     lines += _ratios(run)
     notes = [*run.integrity, *run.warnings]
     if notes:
@@ -161,10 +173,16 @@ def render_markdown(report: Report) -> bytes:
     """``report.md`` as UTF-8 bytes."""
     runs = report.runs
     lines = [
-        f"# benchrig report: {report.outcome.value.upper()}",
+        f"# benchrig report: {report.outcome.word}",
         "",
         f"{len(runs)} run{'s' if len(runs) != 1 else ''}; exit code {report.exit_code}. "
-        "Measured F_x at the scale against F = J^-T(q) τ from the reported motor states.",
+        "Measured F_x at the scale against F = J^-T(q) τ from the reported motor states; "
+        "walks against the planned foot path and the paper's dragging criteria."
+        + (
+            " Nothing was judged: NOT JUDGED is no pass."
+            if report.outcome.word == "NOT JUDGED"
+            else ""
+        ),
         "",
     ]
     for run in runs:

@@ -10,24 +10,34 @@ import numpy as np
 
 from benchrig.model import LinkLengths
 from benchrig.plan import PlannedPose
+from benchrig.report.checks import Check
 from benchrig.report.stats import Ratio, Summary
 from benchrig.report.verdict import Tolerance, Verdict
+from benchrig.report.walk_gather import WalkSeries
 
 #: Version of the JSON report; bump on any change that is not a pure addition.
 SCHEMA_VERSION = "1"
 
 
 class Outcome(StrEnum):
-    """The top-level outcome of a report (JSON ``outcome``)."""
+    """The top-level outcome of a report (JSON ``outcome``): ``not_judged`` when nothing was
+    judged (no expectation asked, or every one SKIPPED), which is no pass."""
 
     PASS = "pass"
     FAIL = "fail"
     ABORTED = "aborted"
+    NOT_JUDGED = "not_judged"
 
     @property
     def exit_code(self) -> int:
-        """0 pass; 1 fail or aborted (the expectations could not all be confirmed)."""
-        return 0 if self is Outcome.PASS else 1
+        """0 pass or not judged (nothing failed); 1 fail or aborted (the expectations could not
+        all be confirmed)."""
+        return 0 if self in (Outcome.PASS, Outcome.NOT_JUDGED) else 1
+
+    @property
+    def word(self) -> str:
+        """The outcome as reports and the console write it: ``PASS``, ``NOT JUDGED`` ..."""
+        return self.value.replace("_", " ").upper()
 
 
 @dataclass(frozen=True)
@@ -109,6 +119,10 @@ class ConfigurationResult:
     pose: PlannedPose | None  # the planned pose the samples are taken at (the force map's)
     duration_s: float
     start_ns: int | None
+    #: Every expectation judged here (report.json ``checks``): the pull test's ``force`` where
+    #: the configuration samples the scale, the walking checks where it walks.
+    checks: tuple[Check, ...] = ()
+    walks: tuple[WalkSeries, ...] = field(default=(), repr=False)
 
 
 @dataclass(frozen=True)
@@ -213,12 +227,13 @@ class Report:
 
     @property
     def outcome(self) -> Outcome:
-        """fail if any run failed, else aborted if any run aborted, else pass."""
+        """fail if any run failed, else aborted if any run aborted, else pass if any run
+        passed, else not judged."""
         outcomes = {run.outcome for run in self.runs}
-        for worst in (Outcome.FAIL, Outcome.ABORTED):
+        for worst in (Outcome.FAIL, Outcome.ABORTED, Outcome.PASS):
             if worst in outcomes:
                 return worst
-        return Outcome.PASS
+        return Outcome.NOT_JUDGED
 
     @property
     def exit_code(self) -> int:

@@ -75,3 +75,22 @@ def iso_utc(ns: int | None) -> str:
     seconds, rest = divmod(int(ns), 1_000_000_000)
     stamp = datetime.fromtimestamp(seconds, tz=UTC).replace(microsecond=rest // 1000)
     return stamp.isoformat().replace("+00:00", "Z")
+
+
+#: How a check's SI value is written: unit -> (factor, shown unit, digits).
+_CHECK_UNITS: dict[str, tuple[float, str, int]] = {
+    "m": (1000.0, "mm", 2),
+    "m/s": (1000.0, "mm/s", 1),
+    "N": (1.0, "N", 1),
+    "1": (1.0, "", 3),
+}
+
+
+def check_value(value: float | None, unit: str, bound: str = "") -> str:
+    """A check's measured value or limit in friendly units (``2.31 mm``), with ``<=``/``>=`` for
+    a limit given its bound; ``–`` when missing."""
+    if value is None or not math.isfinite(value):
+        return "–"
+    factor, shown, digits = _CHECK_UNITS.get(unit, (1.0, unit, 3))
+    sign = {"max": "<= ", "min": ">= ", "tolerance": "± "}.get(bound, "")
+    return f"{sign}{value * factor:.{digits}f} {shown}".rstrip()

@@ -33,6 +33,7 @@ from benchrig.model.paths import JointPath, approach_path, min_jerk, walk_cycle
 from benchrig.plan import (
     MOTORS,
     ClampStep,
+    FollowPathParams,
     FollowPathStep,
     HoldStep,
     Plan,
@@ -49,7 +50,7 @@ from benchrig.plan import (
 )
 from benchrig.protocol.rig_schema import MotorSpec
 from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
-from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TrackPath
+from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TorqueCeiling, TrackPath
 from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
@@ -64,6 +65,9 @@ PATH_RATE_HZ = 200.0
 WALK_APPROACH_SPEED_M_S = 0.1
 #: Below this current (A) on both motors a clamped foot pushes on nothing worth checking.
 IDLE_CURRENT_A = 0.05
+#: A walk's commands ask for at most this share of the rig's torque (and current) limit at the
+#: last reported state, so the motor's own reply stays within it between two commands.
+WALK_TORQUE_SHARE = 0.85
 
 
 @dataclass(frozen=True)
@@ -131,14 +135,31 @@ class StepExecutor:
         """The rig file entry of one motor (its limits and gains)."""
         return self.bench.rig.motors[motor]
 
-    def gains(self, which: Literal["pose", "hold"]) -> tuple[dict[str, float], dict[str, float]]:
-        """MIT gains (kp, kd per motor) of the rig for ``pose`` or ``hold``."""
+    def gains(
+        self, which: Literal["pose", "hold", "walk"]
+    ) -> tuple[dict[str, float], dict[str, float]]:
+        """MIT gains (kp, kd per motor) of the rig for ``pose``, ``hold`` or ``walk``."""
         specs = {m: self.motor_spec(m) for m in MOTORS}
         if which == "pose":
             return {m: s.pose_kp for m, s in specs.items()}, {
                 m: s.pose_kd for m, s in specs.items()
             }
+        if which == "walk":
+            return {m: s.walk_kp for m, s in specs.items()}, {
+                m: s.walk_kd for m, s in specs.items()
+            }
         return {m: s.hold_kp for m, s in specs.items()}, {m: s.hold_kd for m, s in specs.items()}
+
+    def walk_ceiling(self) -> TorqueCeiling:
+        """The torque a walk's commands stay within: a share of each motor's torque limit and of
+        its current limit through the plan's torque constant."""
+        ceiling = {}
+        for m in MOTORS:
+            limits = self.motor_spec(m).limits
+            by_current = limits.current * self.motors[m].torque_constant_nm_per_a
+            ceiling[m] = WALK_TORQUE_SHARE * min(limits.torque, by_current)
+        horizon = 2.0 / self.bench.rig.control_rate  # a command and one late cycle
+        return TorqueCeiling(ceiling, lambda motor: self.bench.motors[motor].state, horizon)
 
     def measured_link_angles(self) -> dict[str, float]:
         """Link angles of A and D from the latest motor replies through the plan's calibration."""
@@ -505,9 +526,46 @@ class StepExecutor:
             cycle, q_a=_unwrap_to(cycle.q_a, q_now["A"]), q_d=_unwrap_to(cycle.q_d, q_now["D"])
         )
         self._check_windows(cycle)
-        self._track(cycle)
+        if p.load is not None:
+            kp, kd = self.gains("walk")  # stiff before the leg's weight comes on the foot
+            hold = HoldPosition(dict(self.held_motor_position), kp, kd, ceiling=self.walk_ceiling())
+            self.streamer.set_program(hold)
+            self.prompt(p.load.setup_prompt, _ground_action(p))
+        self._walk(cycle, read_scale=p.load is not None)
+        if p.load is not None:
+            self.prompt(p.load.teardown_prompt, "clear_ground")
         self.pose = p.start_pose
         return f"{p.cycles} cycles"
+
+    def _walk(self, cycle: JointPath, read_scale: bool) -> None:
+        """Track the walk (commands of kind ``walk``, within the walk ceiling), reading the
+        crane scale all along when the foot drags a load (its samples go to the log)."""
+        kp, kd = self.gains("walk")
+        calibration = {m: model.calibration for m, model in self.motors.items()}
+        program = TrackPath(cycle, calibration, kp, kd, kind="walk", ceiling=self.walk_ceiling())
+        self.streamer.set_program(program)
+        serial = read_scale and self.bench.rig.scale.kind == "serial"
+        if serial:
+            self.bench.scale.flush()
+        while self.streamer.program_time_s() < program.duration_s + POSE_SETTLE_S:
+            self.streamer.check()
+            if serial:
+                self._ceiling(self.bench.scale.read(1.0))
+            else:
+                self.streamer.wait(0.02)
+        self.streamer.check()
+        last = {"A": float(cycle.q_a[-1]), "D": float(cycle.q_d[-1])}
+        self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
+
+
+def _ground_action(params: FollowPathParams) -> str:
+    """The operator action that puts the foot on the carriage at the stance line with the load."""
+    load = params.load
+    assert load is not None
+    return (
+        f"set_ground y={params.stance_start_m[1]:.6f} mass_kg={load.mass_kg:.6g} "
+        f"static_friction={load.static_friction:.6g} kinetic_friction={load.kinetic_friction:.6g}"
+    )
 
 
 def _sampling_done(

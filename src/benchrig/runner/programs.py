@@ -7,13 +7,13 @@ plan's ``benchrig.model.MotorModel`` of each motor (its calibration and torque c
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from benchrig.devices import MitCommand
+from benchrig.devices import MitCommand, MotorState
 from benchrig.model import Calibration, MotorModel
 from benchrig.model.paths import JointPath
 
@@ -52,22 +52,59 @@ class Limp:
 
 
 @dataclass(frozen=True)
+class TorqueCeiling:
+    """Keeps the MIT law of a tracking command within a torque per motor (motor frame, N·m), by
+    softening that command's gains (kp and kd together): a leg that cannot follow (too weak,
+    blocked, or a late command after a host stall) pushes at the ceiling and falls behind,
+    which the log shows, instead of the command being refused. The law is taken at the
+    motor's last reported state and where that state is heading over ``horizon_s`` (the motor
+    keeps a command until the next one), the larger of the two. The position and velocity
+    commanded stay the planned ones."""
+
+    ceiling_nm: Mapping[str, float]
+    state_of: Callable[[str], MotorState | None]
+    horizon_s: float = 0.0
+
+    def limit(self, motor: str, cmd: MitCommand) -> MitCommand:
+        """``cmd``, its gains scaled down if its MIT law would exceed the ceiling."""
+        state = self.state_of(motor)
+        if state is None:
+            return cmd
+        error = cmd.position_rad - state.position_rad
+        drift = cmd.kp * state.velocity_rad_s * self.horizon_s
+        damping = cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
+        law_now = cmd.kp * error + damping
+        law = max(law_now, law_now - drift, key=abs)
+        room = self.ceiling_nm[motor] - abs(cmd.torque_nm)
+        if abs(law) <= room or abs(law) < 1e-12:
+            return cmd
+        share = max(min(room / abs(law), 1.0), 0.0)
+        return MitCommand(
+            cmd.position_rad, cmd.velocity_rad_s, cmd.kp * share, cmd.kd * share, cmd.torque_nm
+        )
+
+
+@dataclass(frozen=True)
 class HoldPosition:
-    """Hold motor positions with a spring and a damper."""
+    """Hold motor positions with a spring and a damper (within ``ceiling``, if given)."""
 
     positions_rad: dict[str, float]
     kp: dict[str, float]
     kd: dict[str, float]
     duration_s: float = 0.0
+    ceiling: TorqueCeiling | None = None
 
     def setpoint(self, motor: str, t_s: float) -> Setpoint:
         """Position command at the held angle."""
         cmd = MitCommand(self.positions_rad[motor], 0.0, self.kp[motor], self.kd[motor], 0.0)
+        if self.ceiling is not None:
+            cmd = self.ceiling.limit(motor, cmd)
         return Setpoint(cmd, kind="hold")
 
 
 class TrackPath:
-    """Follow a timed joint path (IK positions, J^-1 velocities) with position+velocity MIT."""
+    """Follow a timed joint path (IK positions, J^-1 velocities) with position+velocity MIT;
+    ``kind`` names the commands in the log (a walk's are ``walk``), ``ceiling`` saturates them."""
 
     def __init__(
         self,
@@ -75,6 +112,8 @@ class TrackPath:
         calibration: dict[str, Calibration],
         kp: dict[str, float],
         kd: dict[str, float],
+        kind: str = "track",
+        ceiling: TorqueCeiling | None = None,
     ) -> None:
         self.duration_s = path.duration_s
         self._t = path.t_s
@@ -82,6 +121,8 @@ class TrackPath:
         self._kp, self._kd = kp, kd
         self._q = {"A": path.q_a, "D": path.q_d}
         self._qd = {"A": path.q_a_dot, "D": path.q_d_dot}
+        self.kind = kind
+        self.ceiling = ceiling
 
     def setpoint(self, motor: str, t_s: float) -> Setpoint:
         """Interpolated position and velocity at ``t_s``; past the end, hold the last point."""
@@ -94,7 +135,9 @@ class TrackPath:
         cmd = MitCommand(
             cal.motor_position(q), cal.to_motor(qd), self._kp[motor], self._kd[motor], 0.0
         )
-        return Setpoint(cmd, kind="track")
+        if self.ceiling is not None:
+            cmd = self.ceiling.limit(motor, cmd)
+        return Setpoint(cmd, kind=self.kind)
 
 
 @dataclass(frozen=True)

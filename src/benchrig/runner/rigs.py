@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 #: Keys of a rig file's ``sim`` section that are not ``WorldParams``.
-SIM_KEYS_BESIDE_WORLD = ("reply_latency_s", "scale")
+SIM_KEYS_BESIDE_WORLD = ("reply_latency_s", "scale", "ground")
 #: The twins' reply latency when the rig file's ``sim`` section does not give one (s).
 DEFAULT_REPLY_LATENCY_S = 2e-4
 
@@ -138,6 +138,8 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
     from benchrig.sim import SimulatedBench
 
     models = spec.motor_models()
+    from benchrig.sim.ground import ground_params
+
     sim = SimulatedBench(
         protocol=_sim_protocol(spec),
         lengths=LinkLengths(**spec.geometry),
@@ -148,9 +150,11 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
         torque_constants=sim_torque_constants(spec),
         axes=_sim_axes(spec),
         reply_latency_s=float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S)),
+        ground=ground_params((spec.sim or {}).get("ground")),
     )
     try:
         sim.start()
+        sim.log_ground(sink.write)
         endpoints = {
             "can_channel": sim.can_channel,
             "scale_port": sim.scale_port,

@@ -25,6 +25,8 @@ from benchrig.model import Calibration, LinkLengths
 from benchrig.sim.ak60_twin import Ak60Twin, CanTwinNode
 from benchrig.sim.esp32_twin import Esp32Twin
 from benchrig.sim.faults import Fault, parse_faults
+from benchrig.sim.ground import GroundParams, Load
+from benchrig.sim.ground_log import GroundLog, Writer
 from benchrig.sim.scale_twin import ScaleParams, ScaleTwin
 from benchrig.sim.slcan_twin import SlcanTwin
 from benchrig.sim.world import SimWorld, WorldParams
@@ -51,7 +53,14 @@ class BenchEndpoints:
 class SimOperator:
     """Performs the physical actions a prompt asks for and answers like an operator."""
 
-    ACTIONS: tuple[str, ...] = ("clamp", "release", "set_lengths", "read_scale")
+    ACTIONS: tuple[str, ...] = (
+        "clamp",
+        "release",
+        "set_lengths",
+        "read_scale",
+        "set_ground",
+        "clear_ground",
+    )
 
     def __init__(self, world: SimWorld, scale: ScaleTwin) -> None:
         self.world = world
@@ -85,6 +94,30 @@ class SimOperator:
         """What the scale display shows, as typed (``10.6 kg``)."""
         return self._said("read_scale", self.scale.display_text())
 
+    def set_ground(
+        self,
+        y: float,
+        mass_kg: float = 0.0,
+        static_friction: float = 0.0,
+        kinetic_friction: float = 0.0,
+    ) -> str:
+        """Lower the leg onto the carriage for a walk on the stance line at ``y`` (m): the rail
+        stop set so the carriage's surface is the bench's engagement above it; hook the load."""
+        engagement = self.world.ground_params.engagement_m
+        load = Load(mass_kg, static_friction, kinetic_friction)
+        self.world.engage_ground(y + engagement, load)
+        self.world.wait_s(self.world.ground_params.lowering_s)  # the leg comes down slowly
+        what = f"{mass_kg:.3g} kg load hooked" if mass_kg > 0 else "no load"
+        return self._said(
+            f"set_ground y={y:.4f}",
+            f"leg on the carriage, surface at {(y + engagement) * 1000:.1f} mm, {what}",
+        )
+
+    def clear_ground(self) -> str:
+        """Lift the leg off the carriage onto its stop; unhook the load."""
+        self.world.clear_ground()
+        return self._said("clear_ground", "leg lifted off the carriage, load unhooked")
+
     def ask(self, prompt: str) -> str:
         """Answer a prompt: a scale reading when one is asked for, else ``ok``."""
         if "scale" in prompt.lower() or "reading" in prompt.lower():
@@ -102,6 +135,10 @@ class SimOperator:
                 return self.set_lengths(**params)
             case "read_scale":
                 return self.read_scale()
+            case "set_ground":
+                return self.set_ground(**{k: float(v) for k, v in params.items()})
+            case "clear_ground":
+                return self.clear_ground()
         import difflib
 
         hint = difflib.get_close_matches(action, self.ACTIONS, n=1)
@@ -136,6 +173,7 @@ class SimulatedBench:
         slcan: bool = False,
         candump_path: str | os.PathLike[str] | None = None,
         channel: str | None = None,
+        ground: GroundParams | None = None,
     ) -> None:
         self.protocol = protocol
         self.motor_ids = dict(motor_ids or DEFAULT_MOTOR_IDS)
@@ -149,8 +187,13 @@ class SimulatedBench:
         self._recorder_bus: can.BusABC | None = None
         self._recorder: can.Notifier | None = None
         self.world = SimWorld(
-            lengths, params=world_params, calibration=calibration, torque_constants=torque_constants
+            lengths,
+            params=world_params,
+            calibration=calibration,
+            torque_constants=torque_constants,
+            ground=ground,
         )
+        self.ground_log: GroundLog | None = None
         if instant and scale_params is None:
             scale_params = ScaleParams(settle_time_constant_s=0.0)
         try:
@@ -261,6 +304,15 @@ class SimulatedBench:
         """Path of the slcan adapter's pty (with ``slcan=True``)."""
         return self.slcan.path if self.slcan is not None else None
 
+    def log_ground(self, write: Writer) -> GroundLog:
+        """Write the rail's state (``/sim/ground``) and its contact and slip events
+        (``/run/event``) with ``write(topic, message, log_time_ns)`` while the bench runs."""
+        if self.ground_log is None:
+            self.ground_log = GroundLog(self.world, write)
+            self._closers.append(self.ground_log)
+            self.ground_log.start()
+        return self.ground_log
+
     def open_bus(self) -> can.BusABC:
         """A new python-can bus on the motors' channel (the caller shuts it down)."""
         return can.Bus(interface=self.can_interface, channel=self.can_channel)
@@ -303,6 +355,10 @@ class SimulatedBench:
     def _friction(self, value: float | None, at_s: float, motors: list[str]) -> None:
         for m in motors:
             self.world.set_friction(m, float(value or 0.0))
+
+    def _foot_friction(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        mu = float(value or 0.0)
+        self.world.set_foot_friction(mu, mu)
 
     def _torque_constant_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
         self.world.set_torque_constant_error(float(value or 1.0))
@@ -352,6 +408,7 @@ class _TimerCloser:
 _FAULT_ACTIONS: dict[str, Callable[[SimulatedBench, float | None, float, list[str]], None]] = {
     "weak_motor": SimulatedBench._weak_motor,
     "friction": SimulatedBench._friction,
+    "foot_friction": SimulatedBench._foot_friction,
     "torque_constant_error": SimulatedBench._torque_constant_error,
     "motor_silent": SimulatedBench._motor_silent,
     "scale_disconnect": SimulatedBench._scale_disconnect,

@@ -2,8 +2,9 @@
 
 ``weak_motor=0.7`` or ``weak_motor=A:0.7``; ``motor_silent=A@2.0``; ``scale_disconnect=3.0``;
 ``over_temperature=D@1.0``; ``bus_errors=20@1.5`` (a burst of 20 error frames);
-``torque_constant_error=0.9``; ``friction=0.05`` or ``friction=D:0.05`` (N·m). Times are seconds
-after the bench starts, or after the fault is armed.
+``torque_constant_error=0.9``; ``friction=0.05`` or ``friction=D:0.05`` (N·m);
+``foot_friction=0.1`` (a slippery foot on the rail's carriage). Times are seconds after the bench
+starts, or after the fault is armed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ FAULTS: dict[str, tuple[str, str]] = {
     "bus_errors": ("COUNT[@SECONDS]", "a burst of COUNT CAN error frames at SECONDS"),
     "torque_constant_error": ("FACTOR", "actual Kt = FACTOR x the firmware's Kt, both motors"),
     "friction": ("[A:|D:]NEWTON_METRES", "Coulomb friction per joint"),
+    "foot_friction": ("MU", "friction coefficient of the foot on the carriage, both kinds"),
 }
 
 
@@ -114,6 +116,13 @@ def _factor(name: str, value: str, spec: str) -> Fault:
     return Fault(name, None, number, 0.0, spec)
 
 
+def _coefficient(name: str, value: str, spec: str) -> Fault:
+    """``MU`` (foot_friction): a friction coefficient."""
+    number = _number(value, "coefficient", spec)
+    _check_range(0.0 <= number <= 3.0, spec, f"coefficient {number:g} outside [0, 3]")
+    return Fault(name, None, number, 0.0, spec)
+
+
 #: How the value of each fault is read.
 _PARSERS: dict[str, Callable[[str, str, str], Fault]] = {
     "weak_motor": _per_motor_value,
@@ -123,6 +132,7 @@ _PARSERS: dict[str, Callable[[str, str, str], Fault]] = {
     "bus_errors": _count_at,
     "scale_disconnect": _seconds,
     "torque_constant_error": _factor,
+    "foot_friction": _coefficient,
 }
 
 

@@ -4,7 +4,9 @@ Time is the wall clock (``time.monotonic``) and the state is integrated lazily u
 time anything looks at it, so the world needs no thread of its own. Free joints are a reflected
 rotor inertia with damping and Coulomb friction, integrated semi-implicitly (stable at any Kp,
 Kd of the MIT ranges). Clamped joints sit at the clamp pose plus a small compliance, and the foot
-pushes with F = J^-T tau_actual (``benchrig.model``). Thread-safe.
+pushes with F = J^-T tau_actual (``benchrig.model``). A free foot may walk on the rail's carriage
+(``engage_ground``, ``benchrig.sim.ground``): the carriage's force on the foot acts on the joints
+as J^T F. Thread-safe.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand
-from benchrig.errors import DeviceError, RigError
+from benchrig.errors import DeviceError, RigError, UnreachablePose
 from benchrig.model import (
     Calibration,
     LinkLengths,
@@ -27,8 +29,15 @@ from benchrig.model import (
     jacobian,
     preset,
 )
+from benchrig.sim.ground import GroundEvent, GroundParams, GroundReading, Load, RailGround
 
 JOINTS: tuple[str, ...] = ("A", "D")
+#: Integration step while the foot is on the carriage (its contact is stiff), and the most
+#: steps one catch-up may take (a 5 s host stall).
+GROUND_STEP_S = 2.5e-4
+GROUND_MAX_SUBSTEPS = 20_000
+#: The foot's position is re-linearised once the joints moved this far (rad, sum of both).
+FOOT_RELINEARISE_RAD = 2e-3
 
 
 #: The twin's true calibration: motor zero at the baseline pose with the foot at (0.05, -0.20) m.
@@ -117,6 +126,33 @@ class _Clamp:
     jacobian: np.ndarray  # J at the clamp pose, 2x2
 
 
+@dataclass(frozen=True)
+class _FootLine:
+    """Foot position and Jacobian at one pair of link angles (a first-order model near them)."""
+
+    q_a: float
+    q_d: float
+    x: float
+    y: float
+    jac: tuple[tuple[float, float], tuple[float, float]]
+
+    def at(self, q_a: float, q_d: float) -> tuple[float, float]:
+        """The foot at nearby link angles."""
+        (j00, j01), (j10, j11) = self.jac
+        da, dd = q_a - self.q_a, q_d - self.q_d
+        return self.x + j00 * da + j01 * dd, self.y + j10 * da + j11 * dd
+
+    def velocity(self, w_a: float, w_d: float) -> tuple[float, float]:
+        """J q_dot."""
+        (j00, j01), (j10, j11) = self.jac
+        return j00 * w_a + j01 * w_d, j10 * w_a + j11 * w_d
+
+    def torques(self, fx: float, fy: float) -> tuple[float, float]:
+        """J^T F: the link torques of a force on the foot."""
+        (j00, j01), (j10, j11) = self.jac
+        return j00 * fx + j10 * fy, j01 * fx + j11 * fy
+
+
 class SimWorld:
     """The bench's physics and geometry, advanced lazily to the wall clock."""
 
@@ -128,8 +164,13 @@ class SimWorld:
         calibration: Mapping[str, Calibration] | None = None,
         torque_constants: Mapping[str, float] | None = None,
         clock: Callable[[], float] = time.monotonic,
+        ground: GroundParams | None = None,
     ) -> None:
         self.params = params or WorldParams()
+        self.ground_params = ground or GroundParams()
+        self.ground: RailGround | None = None
+        self._ground_last: tuple[GroundReading, list[GroundEvent]] | None = None
+        self._foot_line: _FootLine | None = None
         self._clock = clock
         self._lock = threading.RLock()
         self._lengths = preset(lengths) if isinstance(lengths, str) else lengths
@@ -155,6 +196,12 @@ class SimWorld:
         """Seconds since the world started."""
         return self._clock() - self._start
 
+    def wait_s(self, seconds: float) -> None:
+        """Let ``seconds`` of the world's time pass (a person doing something slowly); nothing
+        to wait for on a clock that is not the wall's (a test's own clock moves by itself)."""
+        if self._clock is time.monotonic and seconds > 0.0:
+            time.sleep(seconds)
+
     def advance(self) -> None:
         """Integrate up to now."""
         with self._lock:
@@ -162,7 +209,10 @@ class SimWorld:
             gap = now - self._t
             if gap <= 0:
                 return
-            steps = min(max(1, math.ceil(gap / self.params.max_step_s)), self.params.max_substeps)
+            step_s, most = self.params.max_step_s, self.params.max_substeps
+            if self.ground is not None:
+                step_s, most = min(step_s, GROUND_STEP_S), GROUND_MAX_SUBSTEPS
+            steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
             for _ in range(steps):
                 self._step(dt)
@@ -266,8 +316,50 @@ class SimWorld:
         with self._lock:
             if self._clamp is not None:
                 raise DeviceError("the foot is clamped: release it before changing link lengths")
+            if self.ground is not None:
+                raise DeviceError("the foot is on the carriage: lift the leg off it first")
             self._lengths = self._lengths.with_overrides(**lengths_m)
+            self._foot_line = None
             return self._lengths
+
+    # ---- the rail's carriage under a walking foot ---------------------------------------
+    def engage_ground(self, surface_y_m: float, load: Load) -> RailGround:
+        """The leg is lowered onto the carriage: its surface at ``surface_y_m`` (leg frame, the
+        leg on its stop), ``load`` behind the scale."""
+        with self._lock:
+            self.advance()
+            if self._clamp is not None:
+                raise DeviceError("the foot is clamped: release it before walking on the rail")
+            self.ground = RailGround(self.ground_params, surface_y_m, load, self.params.scale_sign)
+            return self.ground
+
+    def clear_ground(self) -> None:
+        """The leg is lifted off the carriage and the load unhooked (its last reading and events
+        are kept for one more ``ground_reading``)."""
+        with self._lock:
+            self.advance()
+            if self.ground is not None:
+                self._ground_last = (self.ground.reading(), self.ground.drain_events())
+            self.ground = None
+
+    def set_foot_friction(self, static: float, kinetic: float) -> None:
+        """The foot's friction on the carriage (a slippery foot), now and for later walks."""
+        with self._lock:
+            self.advance()
+            self.ground_params = replace(
+                self.ground_params, foot_static_friction=static, foot_kinetic_friction=kinetic
+            )
+            if self.ground is not None:
+                self.ground.params = self.ground_params
+
+    def ground_reading(self) -> tuple[GroundReading, list[GroundEvent]] | None:
+        """The rail now and its events since the last call (None: the foot is not on it)."""
+        with self._lock:
+            self.advance()
+            if self.ground is None:
+                last, self._ground_last = self._ground_last, None
+                return last
+            return self.ground.reading(), self.ground.drain_events()
 
     @property
     def clamped(self) -> bool:
@@ -286,6 +378,8 @@ class SimWorld:
         """Clamp the foot where it is; the joints are then held there (with compliance)."""
         with self._lock:
             self.advance()
+            if self.ground is not None:
+                raise DeviceError("the foot is on the carriage: lift the leg off it first")
             q_a, q_d = self.link_angles()
             try:
                 state = forward_kinematics(self._lengths, q_a, q_d, "down")
@@ -309,11 +403,12 @@ class SimWorld:
                 s.velocity_rad_s = 0.0
 
     def foot_force_n(self) -> tuple[float, float]:
-        """Force of the foot on the ground (F_x, F_y) in N; zero when not clamped."""
+        """Force of the foot on the ground (F_x, F_y) in N: the clamp's, the carriage's, or
+        zero for a foot in the air."""
         with self._lock:
             self.advance()
             if self._clamp is None:
-                return 0.0, 0.0
+                return self.ground.foot_force_n() if self.ground is not None else (0.0, 0.0)
             tau_link = [
                 self.calibration[n].to_link(self.joints[n].actual_torque_nm) for n in JOINTS
             ]
@@ -321,7 +416,12 @@ class SimWorld:
             return float(force[0]), float(force[1])
 
     def cable_tension_n(self) -> float:
-        """What the crane scale's cable carries: max(scale_sign * F_x, 0)."""
+        """What the crane scale's cable carries: max(scale_sign * F_x, 0) with the foot clamped
+        (the scale anchors the rail), the cable to the dragged load on the carriage."""
+        with self._lock:
+            self.advance()
+            if self._clamp is None and self.ground is not None:
+                return self.ground.tension_n
         fx, _ = self.foot_force_n()
         return max(self.params.scale_sign * fx, 0.0)
 
@@ -339,11 +439,12 @@ class SimWorld:
 
     def _step(self, dt: float) -> None:
         clamped = self._clamp is not None
+        external = self._ground_torques(dt) if not clamped and self.ground is not None else {}
         for s in self.joints.values():
             if clamped:
                 self._clamped_pose(s)
             else:
-                self._free_step(s, dt)
+                self._free_step(s, dt, external.get(s.name, 0.0))
             s.firmware_torque_nm = self._firmware_torque(s, s.position_rad, s.velocity_rad_s)
             s.current_a = s.firmware_torque_nm / s.torque_constant_nm_per_a
         self._supply_limit()
@@ -354,8 +455,49 @@ class SimWorld:
             s.actual_torque_nm = delivered
             self._thermal(s, dt)
 
-    def _free_step(self, s: JointState, dt: float) -> None:
-        """Semi-implicit Euler of J dv/dt = g tau_MIT(p, v) - b v - friction."""
+    def _ground_torques(self, dt: float) -> dict[str, float]:
+        """Step the carriage with the foot's motion; the motor-frame torque its force puts on
+        each joint (J^T F, F the carriage's force on the foot)."""
+        ground = self.ground
+        assert ground is not None
+        cal = self.calibration
+        a, d = self.joints["A"], self.joints["D"]
+        q_a, q_d = cal["A"].link_angle(a.position_rad), cal["D"].link_angle(d.position_rad)
+        line = self._foot_near(q_a, q_d)
+        if line is None:  # the leg does not assemble: it touches nothing
+            return {}
+        foot = line.at(q_a, q_d)
+        velocity = line.velocity(
+            cal["A"].to_link(a.velocity_rad_s), cal["D"].to_link(d.velocity_rad_s)
+        )
+        ground.step(dt, foot, velocity)
+        tau_a, tau_d = line.torques(*ground.force_on_foot())
+        return {"A": cal["A"].to_motor(tau_a), "D": cal["D"].to_motor(tau_d)}
+
+    def _foot_near(self, q_a: float, q_d: float) -> _FootLine | None:
+        """The foot's first-order model near (q_a, q_d), re-linearised when the joints moved."""
+        line = self._foot_line
+        if line is not None and abs(q_a - line.q_a) + abs(q_d - line.q_d) <= FOOT_RELINEARISE_RAD:
+            return line
+        try:
+            state = forward_kinematics(self._lengths, np.float64(q_a), np.float64(q_d), "down")
+        except UnreachablePose:
+            return None
+        jac = jacobian(self._lengths, state)
+        if not np.all(np.isfinite(jac)):
+            return None
+        self._foot_line = _FootLine(
+            q_a,
+            q_d,
+            float(state.foot[0]),
+            float(state.foot[1]),
+            ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]), float(jac[1, 1]))),
+        )
+        return self._foot_line
+
+    def _free_step(self, s: JointState, dt: float, external_nm: float = 0.0) -> None:
+        """Semi-implicit Euler of J dv/dt = g tau_MIT(p, v) - b v - friction + external (the
+        carriage's push through the leg)."""
         p = self.params
         c, g, inertia = s.command, self._gain(s), p.inertia_kg_m2
         if s.active and not s.error:
@@ -367,7 +509,7 @@ class SimWorld:
             kp = kd = drive = 0.0
         h = dt / inertia
         denom = 1.0 + h * (kp * dt + kd + p.damping_nm_s_per_rad)
-        v_new = (s.velocity_rad_s + h * drive) / denom
+        v_new = (s.velocity_rad_s + h * (drive + external_nm)) / denom
         # The firmware saturates at its peak current: redo explicitly when it would.
         tau_fw = self._firmware_torque(s, s.position_rad + dt * v_new, v_new)
         unsat = (
@@ -376,7 +518,9 @@ class SimWorld:
             + c.torque_nm
         )
         if s.active and not s.error and abs(unsat) > abs(tau_fw) + 1e-12:
-            v_new = (s.velocity_rad_s + h * g * tau_fw) / (1.0 + h * p.damping_nm_s_per_rad)
+            v_new = (s.velocity_rad_s + h * (g * tau_fw + external_nm)) / (
+                1.0 + h * p.damping_nm_s_per_rad
+            )
         # Coulomb friction, implicitly: it can stop the joint but never reverse it.
         impulse = h * s.friction_nm / (1.0 + h * p.damping_nm_s_per_rad)
         if abs(v_new) <= impulse:
