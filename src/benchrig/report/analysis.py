@@ -253,20 +253,15 @@ class _RunAnalyser:
         walking = walking_checks(walks, config.walking, ctx)
         if not walking:
             return replace(result, checks=tuple(checks))
-        checks += walking
-        judgement = worst(c.verdict for c in checks)
-        if not any(isinstance(s, SampleScaleStep) for s in steps):
-            counts = ", ".join(
-                f"{sum(c.verdict is v for c in walking)} {v.value}"
-                for v in Verdict
-                if any(c.verdict is v for c in walking)
-            )
+        if not checks:  # walks only: the configuration's words are its checks' tally
             result = replace(
                 result,
                 reason="",
                 expectation=f"walking: {len(walking)} checks",
-                finding=counts,
+                finding=_tally(walking),
             )
+        checks += walking
+        judgement = worst(c.verdict for c in checks)
         return replace(result, verdict=judgement, checks=tuple(checks), walks=tuple(walks))
 
 
@@ -401,6 +396,15 @@ def _outcome(configs: Sequence[ConfigurationResult], run: str) -> Outcome:
     if not any(check.judged for c in configs for check in c.checks):
         return Outcome.NOT_JUDGED
     return Outcome.PASS
+
+
+def _tally(checks: Sequence[Check]) -> str:
+    """``5 PASS, 1 FAIL``: how many checks got each verdict."""
+    return ", ".join(
+        f"{sum(c.verdict is v for c in checks)} {v.value}"
+        for v in Verdict
+        if any(c.verdict is v for c in checks)
+    )
 
 
 def _why_unfinished(source: RunSource, ran: Span) -> str:

@@ -311,6 +311,7 @@ def _configuration(run: RunReport, config: ConfigurationResult, maker: FigureMak
 
 def _run(run: RunReport, index: int, maker: FigureMaker) -> Html:
     notes = [*run.integrity, *run.warnings]
+    pulls = any(check.name == "force" for c in run.configurations for check in c.checks)
     return el(
         "section",
         el("h2", run.label, " ", _badge(run.outcome.value, run.outcome.word)),
@@ -327,9 +328,9 @@ def _run(run: RunReport, index: int, maker: FigureMaker) -> Html:
             class_="muted",
         ),
         _expectations(run),
-        _figure(maker.comparison(run), class_="comparison"),
-        _ratios(run),
-        _cross_check(run),
+        _figure(maker.comparison(run), class_="comparison") if pulls else None,
+        _ratios(run) if pulls else None,
+        _cross_check(run) if pulls else None,
         [_configuration(run, c, maker) for c in run.configurations],
         class_="run",
         id=f"run-{index}",

@@ -19,7 +19,7 @@ from benchrig.report.results import ConfigurationResult
 from benchrig.report.walk_gather import WalkSeries
 
 #: Longest series drawn per walk (thinned by a fixed stride beyond).
-WALK_POINTS_MAX = 1500
+WALK_POINTS_MAX = 800
 
 
 def _plot(config: str, walk: WalkSeries, number: int) -> WalkPlot:
