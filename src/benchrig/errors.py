@@ -5,6 +5,8 @@ This module imports nothing of benchrig, so every room (``model`` included) may 
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 
 class BenchrigError(Exception):
     """Root of every error benchrig raises on purpose."""
@@ -68,3 +70,12 @@ class RunInterrupted(BenchrigError):
     """The operator stopped the run (Ctrl-C, SIGTERM); exit code 130."""
 
     exit_code = 130
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the choice closest to ``word``, or nothing: the tip of an
+    error message about an unknown name."""
+    import difflib
+
+    hint = difflib.get_close_matches(word, sorted(choices), n=1)
+    return f" (did you mean {hint[0]!r}?)" if hint else ""

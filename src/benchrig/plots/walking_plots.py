@@ -51,6 +51,15 @@ def _shade(ax: Axes, stances: Sequence[tuple[float, float]]) -> None:
         ax.axvspan(a, b, color=STANCE_SHADE, alpha=0.08, label="stance" if k == 0 else None)
 
 
+def _over_time(ax: Axes, walk: WalkPlot, ylabel: str, title: str) -> None:
+    """The stances shaded, the axes labelled, the legend: every time plot of a walk."""
+    _shade(ax, walk.stances_s)
+    ax.set_xlabel("time from the walk's start (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(plot_text(f"{walk.title}: {title}"))
+    ax.legend(loc="upper right")
+
+
 def foot_path_svg(walk: WalkPlot) -> bytes:
     """The foot in the leg's frame: planned path (dashed) and the reported one (FK)."""
     with _style():
@@ -94,11 +103,7 @@ def motor_power_svg(walk: WalkPlot) -> bytes:
             colour = MOTOR_COLOURS.get(motor, None)
             ax.plot(walk.t_s, power, lw=0.7, color=colour, label=plot_text(f"tau q_dot {motor}"))
         ax.axhline(0.0, color="#57606a", lw=0.6)
-        _shade(ax, walk.stances_s)
-        ax.set_xlabel("time from the walk's start (s)")
-        ax.set_ylabel("power (W)")
-        ax.set_title(plot_text(f"{walk.title}: work alignment"))
-        ax.legend(loc="upper right")
+        _over_time(ax, walk, "power (W)", "work alignment")
         return svg_bytes(fig)
 
 
@@ -112,9 +117,5 @@ def drag_svg(walk: WalkPlot, limit_n: float | None) -> bytes:
         )
         if limit_n is not None and np.isfinite(limit_n):
             ax.axhline(limit_n, color=LIMIT_COLOUR, ls="--", label="drag force asked")
-        _shade(ax, walk.stances_s)
-        ax.set_xlabel("time from the walk's start (s)")
-        ax.set_ylabel("scale (N)")
-        ax.set_title(plot_text(f"{walk.title}: drag force at the crane scale"))
-        ax.legend(loc="upper right")
+        _over_time(ax, walk, "scale (N)", "drag force at the crane scale")
         return svg_bytes(fig)

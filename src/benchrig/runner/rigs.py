@@ -10,12 +10,11 @@ represent is refused (``RigError``) before anything starts.
 from __future__ import annotations
 
 import contextlib
-import difflib
 import logging
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
-from benchrig.errors import BenchrigError, RigError
+from benchrig.errors import BenchrigError, RigError, did_you_mean
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.bench import Ask, Bench, Sink, build_bench
@@ -82,11 +81,10 @@ def sim_world_params(rig: Rig) -> WorldParams:
     world_keys = {f.name for f in fields(WorldParams)}
     unknown = sorted(set(given) - world_keys - set(SIM_KEYS_BESIDE_WORLD))
     if unknown:
-        hint = difflib.get_close_matches(unknown[0], sorted(world_keys), n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
         raise RigError(
-            f"rig file sim section: unknown parameter {unknown[0]!r}{tip}; "
-            f"parameters: {', '.join(sorted(world_keys))}, reply_latency_s"
+            f"rig file sim section: unknown parameter {unknown[0]!r}"
+            f"{did_you_mean(unknown[0], world_keys)}; parameters: "
+            f"{', '.join(sorted(world_keys))}, {', '.join(SIM_KEYS_BESIDE_WORLD)}"
         )
     values = {k: v for k, v in given.items() if k in world_keys}
     values.setdefault("scale_sign", rig.scale.sign)

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from benchrig.errors import RigError
+from benchrig.errors import RigError, did_you_mean
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -337,8 +337,6 @@ def _coulomb_step(v: float, force: float, friction: float, mass: float, dt: floa
 
 def ground_params(given: object) -> GroundParams:
     """``GroundParams`` from the rig file's ``sim: ground:`` mapping; unknown keys refused."""
-    import difflib
-
     if given is None:
         return GroundParams()
     if not isinstance(given, dict):
@@ -347,11 +345,9 @@ def ground_params(given: object) -> GroundParams:
     known = {f.name for f in fields(GroundParams)}
     unknown = sorted(set(values) - known)
     if unknown:
-        hint = difflib.get_close_matches(unknown[0], sorted(known), n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
         raise RigError(
-            f"rig file sim.ground: unknown parameter {unknown[0]!r}{tip}; "
-            f"parameters: {', '.join(sorted(known))}"
+            f"rig file sim.ground: unknown parameter {unknown[0]!r}"
+            f"{did_you_mean(unknown[0], known)}; parameters: {', '.join(sorted(known))}"
         )
     numbers: dict[str, float] = {}
     for key, value in values.items():
