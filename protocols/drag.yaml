@@ -8,11 +8,12 @@
 # on rubber, static 1.2, kinetic 1.1: about 24.5 N while it slides). On a floor with mu 0.5 the
 # same load reads about 11 N and drag_force below would fail.
 #
-# The stance is the paper's criterion for dragging (stance: friction): the flat stroke with
-# the greatest mean F_x the foot can push without slipping at F_x = 0.8 F_N, where the normal
-# force the grip needs costs the motors torque too (the max-|F_x| stance of the pull test is
-# near the singular edge, where pressing down is expensive: there the drag needs more than the
-# rig's 4 A).
+# The stance is the paper's second criterion for dragging (stance: friction): the flat stroke
+# with the greatest mean F_x the foot can push without slipping at F_x = 0.8 F_N, where the
+# normal force the grip needs costs the motors torque too. At the pull test's max-|F_x| stance
+# pressing down is expensive: there this drag needs more torque of motor D than the rig's 4 A
+# give, and motor A brakes all through the stance. Here both motors drive it (the third
+# criterion, work_alignment) and the stance stays flat at its speed (the first).
 protocol: drag
 description: Drag a 5 lb load in the rescue geometry, on the rail's carriage through the scale.
 configurations:
@@ -33,6 +34,7 @@ expectations:
     tracking: {rms: 3 mm, max: 6 mm}
     stance_flatness: {rms: 10 mm/s}
     stance_speed: {band: 10 %}
+    work_alignment: {min: 80 %}
     no_slip: {mu: 1.1}
     drag_force: {min: 5 lb}
   marginal_band: 5 %

@@ -4,23 +4,41 @@ from __future__ import annotations
 
 from rich.table import Table
 
-from benchrig.plan import Plan, PlanStep, PoseStep, RampCurrentStep
+from benchrig.plan import (
+    Plan,
+    PlannedConfiguration,
+    PlanStep,
+    PoseStep,
+    RampCurrentStep,
+    SampleScaleStep,
+)
 
 
 def _lengths_cm(values: dict[str, float]) -> str:
     return " ".join(f"{k}{v * 100:g}" for k, v in values.items())
 
 
+def _judged_by(plan: Plan, config: PlannedConfiguration) -> str:
+    """What the report will judge: the pull test's tolerance where the scale is sampled, the
+    walking checks asked for, or nothing."""
+    parts = []
+    if any(isinstance(s, SampleScaleStep) for s in plan.steps if s.configuration == config.name):
+        parts.append(f"±max({config.tolerance_abs_n:g} N, {config.tolerance_rel * 100:g} %)")
+    if config.walking is not None:
+        parts.append("walking: " + ", ".join(config.walking.asked()))
+    return "; ".join(parts) or "nothing"
+
+
 def configurations_table(plan: Plan) -> Table:
-    """One row per configuration: lengths, how the bench gets there, tolerance."""
+    """One row per configuration: lengths, how the bench gets there, what is judged."""
     table = Table(title=f"{plan.protocol} on {plan.rig}: configurations", title_justify="left")
-    for column in ("configuration", "lengths (cm)", "axes (mm)", "by hand", "tolerance"):
+    for column in ("configuration", "lengths (cm)", "axes (mm)", "by hand", "judged by"):
         table.add_column(column)
     for config in plan.configurations:
         axes = " ".join(f"{k}→{v:.1f}" for k, v in config.axis_moves_mm.items()) or "-"
         by_hand = _lengths_cm(config.prompt_changes) or "-"
-        tol = f"±max({config.tolerance_abs_n:g} N, {config.tolerance_rel * 100:g} %)"
-        table.add_row(config.name, _lengths_cm(config.lengths.as_dict()), axes, by_hand, tol)
+        judged = _judged_by(plan, config)
+        table.add_row(config.name, _lengths_cm(config.lengths.as_dict()), axes, by_hand, judged)
     return table
 
 

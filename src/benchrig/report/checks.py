@@ -82,13 +82,12 @@ def measured_check(
     verdict = judge_bound(measured, limit, bound, marginal_band)
     unit_text = shown.unit if shown.unit is not None else unit
     sign = "<=" if bound == "max" else ">="
-    digits, scale = shown.digits, shown.scale
-    rule = f"{what} {sign} {limit * scale:.{digits}f} {unit_text}".rstrip()
-    detail = (
-        f"{what} {measured * scale:.{digits}f} {unit_text} against {sign} "
-        f"{limit * scale:.{digits}f} {unit_text}".rstrip()
-        + f": {verdict.value}"
-    )
+
+    def text(value: float) -> str:
+        return f"{value * shown.scale:.{shown.digits}f} {unit_text}".rstrip()
+
+    rule = f"{what} {sign} {text(limit)}"
+    detail = f"{what} {text(measured)} against {sign} {text(limit)}: {verdict.value}"
     if extra:
         detail += f" ({extra})"
     return Check(name, verdict, measured, limit, unit, detail, bound, rule)

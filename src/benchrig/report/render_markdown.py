@@ -105,7 +105,8 @@ def _ratio_row(r: RatioRow) -> list[str]:
 
 
 def _ratios(run: RunReport) -> list[str]:
-    if not run.ratios:
+    pulls = any(check.name == "force" for c in run.configurations for check in c.checks)
+    if not run.ratios or not pulls:
         return []
     return [
         "",

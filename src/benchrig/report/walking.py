@@ -144,7 +144,7 @@ def _speed(walks: Sequence[WalkSeries], limit: float, band: float) -> Check:
         "1",
         "max",
         band,
-        what="mean x_dot off the plan by",
+        what="stance mean x_dot off the commanded by",
         extra=extra,
         shown=_PERCENT,
     )
