@@ -24,7 +24,7 @@ configurations:
 steps:
   - set_geometry: {{}}
   - follow_path:
-      stance: {{stride: 60 mm, kappa_max: 6{friction}}}
+      stance: {{stride: 60 mm, kappa_max: 6, resolution: 2 mm{friction}}}
       swing_height: 20 mm
       cycles: 1
 {load}
