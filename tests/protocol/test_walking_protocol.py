@@ -102,6 +102,7 @@ def test_a_plan_without_walks_writes_no_walking_fields(tmp_path):
             "kinetic_friction 0.6 is above static_friction 0.5",
         ),
     ],
+    ids=["tracking-without-limits", "typo", "unit", "load-friction"],
 )
 def test_bad_walking_input_names_the_file_line_and_field(tmp_path, own, load, message):
     with pytest.raises(ProtocolError) as caught:
@@ -109,6 +110,17 @@ def test_bad_walking_input_names_the_file_line_and_field(tmp_path, own, load, me
     text = str(caught.value)
     assert message in text
     assert f"{tmp_path / 'walking.yaml'}:" in text
+
+
+def test_a_drag_against_the_scale_is_refused_before_anything_moves(tmp_path):
+    path = tmp_path / "walking.yaml"
+    text = BASE.format(own="", load="      load: {mass: 1 kg}", friction=", direction: 1")
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ProtocolError) as caught:
+        make_plan(load_protocol(path), load_rig(None))
+    assert "follow_path.stance.direction: a walk dragging a load" in str(caught.value)
+    assert "direction -1" in str(caught.value)
+    assert f"{path}:8:" in str(caught.value)  # the step
 
 
 @pytest.mark.parametrize("name", ["walk.yaml", "drag.yaml"])

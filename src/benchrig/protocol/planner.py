@@ -651,6 +651,15 @@ class Planner:
         if state.clamped:
             self.problem(at.path, name, "the foot is clamped: release it before walking")
             return
+        if step.load is not None and step.stance.direction != self.rig.scale.sign:
+            self.problem(
+                at.path,
+                f"{name}.stance.direction",
+                f"a walk dragging a load pushes the carriage the way that tensions the scale "
+                f"(the rig's scale sign {self.rig.scale.sign:+d}): the stance must sweep the "
+                f"foot that way, direction {self.rig.scale.sign:+d}",
+            )
+            return
         stance = self._stance_or_problem(
             step.stance, state, step.mode, at, f"{name}.stance", step.swing_height
         )

@@ -134,10 +134,9 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str]) -> RigSession:
     """Start the twins of ``spec``, then build the drivers on their endpoints."""
     from benchrig.model import LinkLengths
     from benchrig.sim import SimulatedBench
-
-    models = spec.motor_models()
     from benchrig.sim.ground import ground_params
 
+    models = spec.motor_models()
     sim = SimulatedBench(
         protocol=_sim_protocol(spec),
         lengths=LinkLengths(**spec.geometry),
