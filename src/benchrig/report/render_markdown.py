@@ -61,7 +61,7 @@ _RATIO_HEADER = (
 def _heading(run: RunReport) -> list[str]:
     where = f" ({run.rig_kind})"
     return [
-        f"## {md(run.label)}: {run.outcome.value.upper()}",
+        f"## {md(run.label)}: {run.outcome.word}",
         "",
         f"- protocol {md(run.protocol)} on rig {md(run.rig)}" + where,
         f"- log {md(run.log_name)}, sha256 `{run.sha256}`",
@@ -105,7 +105,8 @@ def _ratio_row(r: RatioRow) -> list[str]:
 
 
 def _ratios(run: RunReport) -> list[str]:
-    if not run.ratios:
+    pulls = any(check.name == "force" for c in run.configurations for check in c.checks)
+    if not run.ratios or not pulls:
         return []
     return [
         "",
@@ -113,6 +114,17 @@ def _ratios(run: RunReport) -> list[str]:
         "",
         *_table(_RATIO_HEADER, [_ratio_row(r) for r in run.ratios]),
     ]
+
+
+def _checks(run: RunReport) -> list[str]:
+    """Every walking check in words (the pull test's is its expectation line)."""
+    rows = [
+        f"- {md(c.name)} {md(check.name)}: **{check.verdict.value}**: {md(check.detail)}"
+        for c in run.configurations
+        for check in c.checks
+        if check.name != "force"
+    ]
+    return ["", "Checks:", "", *rows] if rows else []
 
 
 def _run(run: RunReport) -> list[str]:
@@ -123,6 +135,7 @@ def _run(run: RunReport) -> list[str]:
         f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}"
         for c in run.configurations
     ]
+    lines += _checks(run)
     lines += _ratios(run)
     notes = [*run.integrity, *run.warnings]
     if notes:
@@ -161,10 +174,16 @@ def render_markdown(report: Report) -> bytes:
     """``report.md`` as UTF-8 bytes."""
     runs = report.runs
     lines = [
-        f"# benchrig report: {report.outcome.value.upper()}",
+        f"# benchrig report: {report.outcome.word}",
         "",
         f"{len(runs)} run{'s' if len(runs) != 1 else ''}; exit code {report.exit_code}. "
-        "Measured F_x at the scale against F = J^-T(q) τ from the reported motor states.",
+        "Measured F_x at the scale against F = J^-T(q) τ from the reported motor states; "
+        "walks against the planned foot path and the paper's dragging criteria."
+        + (
+            " Nothing was judged: NOT JUDGED is no pass."
+            if report.outcome.word == "NOT JUDGED"
+            else ""
+        ),
         "",
     ]
     for run in runs:

@@ -12,12 +12,11 @@ confirm. What the twins cannot represent is refused (``RigError``) before anythi
 from __future__ import annotations
 
 import contextlib
-import difflib
 import logging
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
-from benchrig.errors import BenchrigError, RigError
+from benchrig.errors import BenchrigError, RigError, did_you_mean
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.bench import Ask, Bench, Sink, build_bench
@@ -30,7 +29,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 #: Keys of a rig file's ``sim`` section that are not ``WorldParams``.
-SIM_KEYS_BESIDE_WORLD = ("reply_latency_s", "scale")
+SIM_KEYS_BESIDE_WORLD = ("reply_latency_s", "scale", "ground")
 #: The twins' reply latency when the rig file's ``sim`` section does not give one (s).
 DEFAULT_REPLY_LATENCY_S = 2e-4
 
@@ -169,10 +168,9 @@ def _refuse_unknown(
     """``RigError`` naming the first key of a rig file's ``section`` that is no parameter."""
     unknown = sorted(set(given) - known - set(beside))
     if unknown:
-        hint = difflib.get_close_matches(unknown[0], sorted(known), n=1)
-        tip = f" (did you mean {hint[0]!r}?)" if hint else ""
         raise RigError(
-            f"rig file {section} section: unknown parameter {unknown[0]!r}{tip}; "
+            f"rig file {section} section: unknown parameter {unknown[0]!r}"
+            f"{did_you_mean(unknown[0], known)}; "
             f"parameters: {', '.join([*sorted(known), *beside])}"
         )
 
@@ -234,6 +232,7 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | 
     the twin's operator, or to ``person`` rehearsing."""
     from benchrig.model import LinkLengths
     from benchrig.sim import SimulatedBench
+    from benchrig.sim.ground import ground_params
 
     models = spec.motor_models()
     sim = SimulatedBench(
@@ -248,9 +247,11 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | 
         axes=_sim_axes(spec),
         reply_latency_s=float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S)),
         scale_params=sim_scale_params(spec),
+        ground=ground_params((spec.sim or {}).get("ground")),
     )
     try:
         sim.start()
+        sim.log_ground(sink.write)
         endpoints = {
             "can_channel": sim.can_channel,
             "scale_port": sim.scale_port,
