@@ -1,130 +1,214 @@
-"""A 1 kHz MIT control loop with two AK60-6 motors on the firmware twin (virtual CAN).
+"""The control loop at 1 kHz with two motors, as a run drives it, against the bare timer.
 
-Each cycle sends one MIT command to each motor (a slow sine on position, kp/kd) and waits for
-both replies; a hybrid sleep-then-spin timer (``benchrig.devices.sleep_until``) paces the
-cycles. A short overrun starts the next cycle at once; a stall longer than a period skips the
-slots it missed instead of bursting to catch up. The garbage collector is paused during the
-loop (what a runner's loop does too).
-Figures: achieved rate, period p50/p99/max and |period error| p99, command-to-reply latency
-p50/p99 (Notifier receipt minus send), replies that missed the 50 ms timeout, skipped slots,
-and the same timer with no work as a baseline (a small VM stalls for tens of ms at times).
+The loop is the run's own: ``benchrig.runner.streamer.Streamer`` commanding both motors of the
+simulated rig (AK60-6 twins on a virtual CAN bus, the drivers, dispatcher and taps of
+``build_bench``), every frame, command and state going to a ``Recorder`` writing the log, at
+1 kHz, a slow sine on each motor's position. The baseline is the bare timer: the same pacing
+with no work, on a thread of its own set up like the control thread. The two alternate in
+1 s blocks (five each; ``--quick``: two) so that both see the same machine, in two conditions:
+``quiet`` (whatever else runs on this shared machine) and ``busy`` (two processes spinning on
+the CPU beside it, as a viewer and a browser would on a bench PC).
+
+Figures per condition (``python benchmarks/run.py --only mit_loop``):
+- ``<cond>_loop_period_error_p99_ms`` and ``<cond>_bare_period_error_p99_ms``: the 99th
+  percentile of |period - 1 ms| between successive cycle starts, and
+  ``<cond>_loop_vs_bare_p99_ratio`` (target <= 1.2);
+- ``<cond>_loop_skipped_slots`` and ``<cond>_bare_skipped_slots``: slots of the 1 ms grid that
+  had no cycle start (target: the loop no more than the bare timer);
+- ``<cond>_loop_rate_hz``, ``<cond>_missed_replies`` (replies that missed the 50 ms timeout);
+- ``target_met``: both targets in both conditions.
+The machine is shared: figures move by tens of percent from run to run; the ratios, measured
+in the same run under the same conditions, are what to compare.
 """
 
 from __future__ import annotations
 
-import gc
+import contextlib
 import math
+import subprocess
+import sys
+import tempfile
+import threading
 import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from benchrig.devices import Ak60Motor, MitCommand, sleep_until
-from benchrig.errors import DeviceTimeout
-from benchrig.sim import SimulatedBench
+from benchrig.devices import MitCommand
+from benchrig.protocol import load_rig
+from benchrig.record import Recorder
+from benchrig.runner.programs import Setpoint
+from benchrig.runner.rigs import open_rig
+from benchrig.runner.streamer import Streamer
 
 RATE_HZ = 1000.0
+PERIOD_S = 1.0 / RATE_HZ
+BLOCK_S = 1.0
+BUSY_PROCESSES = 2
 
 
-def _pct(values: np.ndarray, q: float) -> float:
-    return float(np.percentile(values, q)) if values.size else math.nan
+@dataclass
+class _TimedSine:
+    """A slow sine on each motor's position (a program), noting when each cycle starts (the
+    streamer asks the first motor's setpoint first thing in a cycle)."""
+
+    centre_rad: dict[str, float]
+    first: str
+    starts: list[float]
+    duration_s: float = 0.0
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        if motor == self.first:
+            self.starts.append(time.perf_counter())
+        sign = 1.0 if motor == self.first else -1.0
+        target = self.centre_rad[motor] + sign * 0.05 * math.sin(2 * math.pi * 0.5 * t_s)
+        return Setpoint(MitCommand(position_rad=target, kp=5.0, kd=0.1))
 
 
-def _loop(a: Ak60Motor, d: Ak60Motor, cycles: int, period_s: float) -> dict[str, object]:
+def _bare_block(seconds: float) -> list[float]:
+    """The bare timer: the streamer's pacing with no work, on a fresh thread set up like the
+    control thread; its wake-up times."""
     starts: list[float] = []
-    latencies: list[float] = []
-    missed = skipped = 0
-    next_t = time.perf_counter() + 0.01
-    for i in range(cycles):
-        sleep_until(next_t)
-        starts.append(time.perf_counter())
-        target = 0.2 * math.sin(2 * math.pi * 0.5 * i * period_s)
-        sent = time.monotonic()
-        tickets = [
-            (m, m.send_command(MitCommand(position_rad=sign * target, kp=20.0, kd=0.5)))
-            for m, sign in ((a, 1.0), (d, -1.0))
-        ]
-        for motor, ticket in tickets:
-            try:
-                state = motor.wait_reply(ticket)
-            except DeviceTimeout:
-                missed += 1
-                continue
-            latencies.append(state.received_monotonic_s - sent)
-        next_t += period_s
-        late = time.perf_counter() - next_t
-        if late > period_s:  # a long stall: drop the slots already gone instead of bursting
-            slots = math.floor(late / period_s)
-            next_t += slots * period_s
-            skipped += slots
-    periods = np.diff(np.asarray(starts))
-    errors = np.abs(periods - period_s)
-    lat = np.asarray(latencies)
+
+    def body() -> None:
+        try:  # the control thread's setup, where this version has one
+            from benchrig.devices.timing import Pacer
+        except ImportError:
+            Pacer = None  # noqa: N806
+        if Pacer is not None:
+            pacer = Pacer(PERIOD_S)
+            end = time.perf_counter() + seconds
+            while time.perf_counter() < end:
+                pacer.wait()
+                starts.append(time.perf_counter())
+            return
+        from benchrig.devices.timing import sleep_until
+
+        next_t = time.perf_counter()
+        end = next_t + seconds
+        while next_t < end:
+            next_t += PERIOD_S
+            late = sleep_until(next_t)
+            starts.append(time.perf_counter())
+            if late > PERIOD_S:  # the streamer's rule before: fell behind, start again from now
+                next_t = time.perf_counter()
+
+    thread = threading.Thread(target=body, name="bare-timer")
+    thread.start()
+    thread.join()
+    return starts
+
+
+def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float) -> tuple:
+    """One block of the run's streamer; its cycle starts and the replies it missed."""
+    starts: list[float] = []
+    streamer = Streamer(motors, RATE_HZ)
+    streamer.set_program(_TimedSine(centre, next(iter(motors)), starts))
+    streamer.start()
+    try:
+        streamer.wait(seconds)
+    finally:
+        streamer.stop()
+    streamer.check()
+    return starts, sum(streamer.missed_total.values())
+
+
+def _figures(blocks: list[list[float]]) -> dict[str, float]:
+    """Period error p99 and skipped slots over blocks of wake-up times."""
+    errors: list[np.ndarray] = []
+    skipped = cycles = 0
+    span = 0.0
+    for starts in blocks:
+        t = np.asarray(starts)
+        if t.size < 2:
+            continue
+        periods = np.diff(t)
+        errors.append(np.abs(periods - PERIOD_S))
+        slots = round(float(t[-1] - t[0]) / PERIOD_S) + 1
+        skipped += max(0, slots - t.size)
+        cycles += t.size - 1
+        span += t[-1] - t[0]
+    err = np.concatenate(errors)
     return {
-        "achieved_rate_hz": round(len(periods) / (starts[-1] - starts[0]), 1),
-        "period_p50_ms": round(_pct(periods, 50) * 1e3, 4),
-        "period_p99_ms": round(_pct(periods, 99) * 1e3, 4),
-        "period_max_ms": round(float(periods.max()) * 1e3, 4),
-        "period_error_p99_ms": round(_pct(errors, 99) * 1e3, 4),
-        "latency_p50_ms": round(_pct(lat, 50) * 1e3, 4),
-        "latency_p99_ms": round(_pct(lat, 99) * 1e3, 4),
-        "missed_replies": missed,
-        "skipped_slots": skipped,
+        "p99_ms": float(np.percentile(err, 99)) * 1e3,
+        "p50_ms": float(np.percentile(err, 50)) * 1e3,
+        "max_ms": float(err.max()) * 1e3,
+        "skipped": skipped,
+        "rate_hz": cycles / span,
     }
 
 
-def _bare_timer(cycles: int, period_s: float) -> dict[str, float]:
-    """The same pacing with no work: what this machine's scheduler allows (the baseline)."""
-    starts: list[float] = []
-    next_t = time.perf_counter() + 0.01
-    for _ in range(cycles):
-        sleep_until(next_t)
-        starts.append(time.perf_counter())
-        next_t += period_s
-        late = time.perf_counter() - next_t
-        if late > period_s:
-            next_t += math.floor(late / period_s) * period_s
-    periods = np.diff(np.asarray(starts))
+@contextlib.contextmanager
+def _busy(count: int) -> Iterator[None]:
+    """``count`` processes spinning on the CPU for the duration."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+    try:
+        time.sleep(0.3)
+        yield
+    finally:
+        for proc in procs:
+            proc.kill()
+        for proc in procs:
+            proc.wait()
+
+
+def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]:
+    centre = {m: motor.state.position_rad for m, motor in motors.items()}
+    bare: list[list[float]] = []
+    loop: list[list[float]] = []
+    missed = 0
+    for _ in range(blocks):
+        bare.append(_bare_block(BLOCK_S))
+        starts, lost = _loop_block(motors, centre, BLOCK_S)
+        loop.append(starts)
+        missed += lost
+    b, lo = _figures(bare), _figures(loop)
     return {
-        "baseline_timer_period_error_p99_ms": round(_pct(np.abs(periods - period_s), 99) * 1e3, 4),
-        "baseline_timer_period_max_ms": round(float(periods.max()) * 1e3, 4),
+        f"{name}_loop_period_error_p99_ms": round(lo["p99_ms"], 3),
+        f"{name}_bare_period_error_p99_ms": round(b["p99_ms"], 3),
+        f"{name}_loop_vs_bare_p99_ratio": round(lo["p99_ms"] / b["p99_ms"], 3),
+        f"{name}_loop_period_error_p50_ms": round(lo["p50_ms"], 4),
+        f"{name}_loop_period_error_max_ms": round(lo["max_ms"], 2),
+        f"{name}_bare_period_error_max_ms": round(b["max_ms"], 2),
+        f"{name}_loop_skipped_slots": lo["skipped"],
+        f"{name}_bare_skipped_slots": b["skipped"],
+        f"{name}_loop_rate_hz": round(lo["rate_hz"], 1),
+        f"{name}_missed_replies": missed,
     }
 
 
 def run(quick: bool = False) -> dict[str, object]:
-    duration_s = 1.0 if quick else 5.0
-    cycles = round(duration_s * RATE_HZ)
-    with SimulatedBench(instant=True) as bench:
-        bus = bench.open_bus()
-        a = Ak60Motor(bus, 1, name="A")
-        d = Ak60Motor(bus, 2, name="D")
-        gc_was_enabled = gc.isenabled()
+    blocks = 2 if quick else 5
+    figures: dict[str, Any] = {"rate_hz": RATE_HZ, "motors": 2, "block_s": BLOCK_S}
+    figures["blocks"] = blocks
+    with tempfile.TemporaryDirectory() as tmp:
+        recorder = Recorder(Path(tmp) / "loop.mcap")
+        recorder.start({"benchrig": {"rig_name": "simulated-bench"}}, [])
+        session = open_rig(load_rig(None), recorder, lambda text, action: "yes", [])  # type: ignore[arg-type]
         try:
-            a.enable()
-            d.enable()
-            gc.collect()
-            gc.disable()
-            figures = _loop(a, d, cycles, 1.0 / RATE_HZ)
-            baseline = _bare_timer(cycles, 1.0 / RATE_HZ)
+            motors = session.bench.motors
+            for motor in motors.values():
+                motor.enable()
+            figures.update(_condition("quiet", motors, blocks))
+            with _busy(BUSY_PROCESSES):
+                figures.update(_condition("busy", motors, blocks))
         finally:
-            if gc_was_enabled:
-                gc.enable()
-            a.close()
-            d.close()
-            bus.shutdown()
-        reply_latency_ms = bench.node.reply_latency_s * 1e3
-    error_p99 = float(figures["period_error_p99_ms"])  # type: ignore[arg-type]
-    target_met = error_p99 < 0.5 and figures["missed_replies"] == 0
-    return {
-        "cycles": cycles,
-        "motors": 2,
-        "target_rate_hz": RATE_HZ,
-        **figures,
-        **baseline,
-        "twin_reply_latency_ms": reply_latency_ms,
-        "target_met": target_met,
-    }
+            session.bench.make_safe()
+            session.close()
+            recorder.close("completed", "benchmark")
+        figures["messages_logged"] = recorder.stats.messages_written
+        figures["dropped"] = recorder.stats.dropped_total
+    figures["target_met"] = all(
+        figures[f"{c}_loop_vs_bare_p99_ratio"] <= 1.2
+        and figures[f"{c}_loop_skipped_slots"] <= figures[f"{c}_bare_skipped_slots"]
+        for c in ("quiet", "busy")
+    )
+    return figures
 
 
 if __name__ == "__main__":
-    for key, value in run().items():
+    for key, value in run(quick="--quick" in sys.argv).items():
         print(f"{key}: {value}")

@@ -267,6 +267,27 @@ class CanDispatcher(can.Listener):
                 self._taps.remove(tap)
 
     @property
+    def frames_seen(self) -> int:
+        """Frames received so far: delivered, echoed or ignored (whatever their fate)."""
+        c = self.counters
+        return c.delivered + c.echoes + sum(c.ignored.values())
+
+    def wait_quiet(self, idle_s: float = 0.05, timeout_s: float = 1.0) -> bool:
+        """Wait until no frame has come for ``idle_s`` (the frames already on their way are
+        routed, counted and shown to the taps), at most ``timeout_s``; True if it went quiet."""
+        deadline = time.monotonic() + timeout_s
+        seen, since = self.frames_seen, time.monotonic()
+        while True:
+            now = time.monotonic()
+            if now - since >= idle_s:
+                return True
+            if now >= deadline:
+                return False
+            time.sleep(min(0.01, idle_s))
+            if self.frames_seen != seen:
+                seen, since = self.frames_seen, time.monotonic()
+
+    @property
     def error_frames(self) -> int:
         """Error frames the bus has carried since the dispatcher started."""
         return self.counters.ignored.get(R_ERROR_FRAME, 0)

@@ -110,6 +110,11 @@ class Bench:
         """Every motor's safe sequence, retried and verified (never raises)."""
         return make_motors_safe(self.motors)
 
+    def wait_bus_quiet(self) -> bool:
+        """Let the frames already received reach the log and the counters before closing (a
+        bus still carrying traffic is waited for at most a second)."""
+        return self.dispatcher.wait_quiet() if self.dispatcher is not None else True
+
     def can_counters(self) -> dict[str, dict[str, Any]]:
         """Per bus: frames ignored by reason, echoes, absorbed failures (for the log)."""
         if self.dispatcher is None:

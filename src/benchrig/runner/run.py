@@ -277,6 +277,7 @@ def _stop_bench(
     if not safe.verified:
         ending.outcome, ending.exit_code = "aborted", 3
         ending.reason = f"{safe.alarm()}; the run had ended: {ending.reason}"
+    session.bench.wait_bus_quiet()  # the control loop does not wait for replies: they may trail
     close_error = _close_quietly(session)
     _record_bus_counters(session, recorder)
     if close_error and ending.outcome == "completed":

@@ -4,18 +4,27 @@ Motors must hear from the host continuously (the V3 firmware may stop on a silen
 twin answers only commands), so commands stream during prompts, scale reads and holds alike.
 Steps only swap the program. Any fault (no reply, a limit, an error code, the foot-force
 ceiling) stops the stream at once and makes every motor safe before the step hears of it.
+
+The loop never blocks on the receive side: a cycle sends every motor its command, then the
+thread sleeps to the next slot; replies come in on the bus's Notifier meanwhile, and the next
+cycle collects them (a latched fault is raised before anything more is sent; silence as long
+as ``missed_replies_max`` reply timeouts is a motor that stopped answering). So the period is
+the timer's, not the timer's plus the round trip, and while the thread waits for its slot the
+Notifier, the recorder and the views have the GIL.
 """
 
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 
 from benchrig.devices import Ak60Motor, MotorState
 from benchrig.devices.callbacks import call_quietly
-from benchrig.devices.timing import sleep_until
+from benchrig.devices.timing import Pacer
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
 from benchrig.runner.programs import Limp, Program
 from benchrig.runner.safe_state import make_motors_safe
@@ -26,6 +35,9 @@ log = logging.getLogger(__name__)
 MAX_STEP_PERIODS = 3.0
 #: Check the live interlocks (foot force) every this many cycles, to keep the loop light.
 INTERLOCK_EVERY = 10
+#: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
+#: 5 ms, would let a busy recorder or view thread delay a cycle by five periods at 1 kHz).
+SWITCH_INTERVAL_S = 0.0005
 
 
 class Streamer:
@@ -51,11 +63,13 @@ class Streamer:
         self._stopped = threading.Event()
         self.fault: BaseException | None = None
         self.cycles = 0
-        self.late_cycles = 0
+        self.pacer = Pacer(self.period_s)
         self.states: dict[str, MotorState] = {}
         self.missed_replies_max = missed_replies_max
         self.missed = dict.fromkeys(motors, 0)
         self.missed_total = dict.fromkeys(motors, 0)
+        #: Per motor: (ticket, monotonic send time) of each command not answered yet.
+        self._unanswered: dict[str, deque[tuple[int, float]]] = {m: deque() for m in motors}
         self._on_event = on_event
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
@@ -128,17 +142,21 @@ class Streamer:
 
     # -- the loop -------------------------------------------------------------------------------
 
+    @property
+    def late_cycles(self) -> int:
+        """Cycles that started more than a period late (a stall; the slots gone are skipped)."""
+        return self.pacer.late_cycles
+
     def _run(self) -> None:
-        next_tick = time.perf_counter()
+        pacer = self.pacer
+        switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch_interval, SWITCH_INTERVAL_S))
+        self.states = {n: m.state for n, m in self.motors.items() if m.state is not None}
         try:
             while not self._stop.is_set():
                 self._cycle()
                 self.cycles += 1
-                next_tick += self.period_s
-                late = sleep_until(next_tick)
-                if late > self.period_s:  # fell behind: count it, do not try to catch up
-                    self.late_cycles += 1
-                    next_tick = time.perf_counter()
+                pacer.wait()
         except BaseException as err:
             self.fault = (
                 err
@@ -155,6 +173,7 @@ class Streamer:
                 ),
             )
         finally:
+            sys.setswitchinterval(switch_interval)
             self._stopped.set()
 
     def _event(self, level: str, message: str) -> None:
@@ -167,21 +186,41 @@ class Streamer:
             self._program_clock_s += min(now - self._last_tick, MAX_STEP_PERIODS * self.period_s)
             self._last_tick = now
             program, t = self._program, self._program_clock_s
-        tickets: dict[str, int] = {}
+        sent_s = time.monotonic()
+        for name, motor in self.motors.items():
+            self._collect(name, motor, sent_s)
         for name, motor in self.motors.items():
             setpoint = program.setpoint(name, t)
-            tickets[name] = motor.send_command(
+            ticket = motor.send_command(
                 setpoint.command, kind=setpoint.kind, current_a=setpoint.current_a
             )
-        for name, motor in self.motors.items():
-            try:
-                self.states[name] = motor.wait_reply(tickets[name])
-            except DeviceTimeout as err:
-                self._missed(name, err)
-                continue
-            self.missed[name] = 0
+            self._unanswered[name].append((ticket, sent_s))
         if self.interlock is not None and self.cycles % INTERLOCK_EVERY == 0:
             self.interlock(self.states)
+
+    def _collect(self, name: str, motor: Ak60Motor, now_s: float) -> None:
+        """The replies that came since the last cycle: a latched fault is raised at once; a
+        reply answers every command sent before it; each reply timeout of silence since the
+        oldest command still unanswered counts one missed reply."""
+        fault = motor.fault
+        if fault is not None:
+            raise fault
+        waiting = self._unanswered[name]
+        replies = motor.replies_received
+        answered = False
+        while waiting and waiting[0][0] < replies:
+            waiting.popleft()
+            answered = True
+        if answered:
+            state = motor.state
+            if state is not None:
+                self.states[name] = state
+            self.missed[name] = 0
+        if not waiting:
+            return
+        silent_s = now_s - waiting[0][1]
+        while self.missed[name] < int(silent_s / motor.reply_timeout_s):
+            self._missed(name, _no_reply(motor, silent_s))
 
     def _missed(self, name: str, err: DeviceTimeout) -> None:
         """One command without a reply: tolerated (the host may have stalled), counted and
@@ -208,6 +247,17 @@ class Streamer:
         if not report.verified:
             log.critical("%s", report.summary())
         return report.verified
+
+
+def _no_reply(motor: Ak60Motor, silent_s: float) -> DeviceTimeout:
+    """What a command without a reply in time means, as the motor's own wait would say it."""
+    age = motor.reply_age_s()
+    since = "never answered" if age is None else f"last reply {age:.3f} s ago"
+    return DeviceTimeout(
+        f"motor {motor.name} (CAN ID {motor.motor_id}, {motor.protocol}) did not answer a "
+        f"command within {motor.reply_timeout_s * 1000:.0f} ms ({since}, no reply for "
+        f"{silent_s * 1000:.0f} ms)"
+    )
 
 
 def check_limit(condition: bool, message: str) -> None:

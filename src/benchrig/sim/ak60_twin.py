@@ -21,7 +21,7 @@ import can
 from benchrig.devices.ak60.codec import MitCodec, MotorReply, codec_for
 from benchrig.devices.ak60.frames import REPLY, SERVO
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MIT_LEGACY, MitRanges
-from benchrig.devices.timing import sleep_until
+from benchrig.devices.timing import tighten_timer_slack
 from benchrig.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
@@ -207,6 +207,8 @@ class CanTwinNode:
         return due
 
     def _run(self) -> None:
+        tighten_timer_slack()  # replies go out on time without spinning (the GIL stays free)
+        pending: deque[tuple[float, can.Message]] = deque()  # replies, in the order they are due
         try:
             while not self._stop.is_set():
                 for _ in range(self._due_bursts()):
@@ -215,21 +217,27 @@ class CanTwinNode:
                         can.Message(arbitration_id=0x088, is_error_frame=True, dlc=8, data=bytes(8))
                     )
                     self.error_frames_sent += 1
-                msg = self.bus.recv(0.01)
+                self._send_due(pending)
+                wait_s = 0.01 if not pending else max(0.0, pending[0][0] - time.perf_counter())
+                msg = self.bus.recv(wait_s)
                 if msg is None:
                     continue
-                received = time.perf_counter()
+                due = time.perf_counter() + self.reply_latency_s
                 self.frames_seen += 1
                 for twin in self.twins:
                     reply = self._handle(twin, msg)
                     if reply is not None:
-                        # Sleep then spin: a bare sleep overshoots by ~0.1 ms on a small VM.
-                        sleep_until(received + self.reply_latency_s, spin_s=0.0003)
-                        self.bus.send(reply)
+                        pending.append((due, reply))
         except Exception as err:  # the node must not die silently: tests check ``failure``
             if not self._stop.is_set():
                 log.exception("simulated motor node failed")
                 self.failure = err
+
+    def _send_due(self, pending: deque[tuple[float, can.Message]]) -> None:
+        """Send the replies whose latency is over: each motor answers ``reply_latency_s`` after
+        its own command reached it, as motors on one bus do (not one after the other)."""
+        while pending and pending[0][0] <= time.perf_counter():
+            self.bus.send(pending.popleft()[1])
 
     def _handle(self, twin: Ak60Twin, msg: can.Message) -> can.Message | None:
         """One twin's answer to a frame; a twin that raises costs that frame, not the node."""

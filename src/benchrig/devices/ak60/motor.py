@@ -259,6 +259,12 @@ class Ak60Motor:
         """Forget a latched fault (after the operator dealt with it)."""
         self._fault = None
 
+    @property
+    def replies_received(self) -> int:
+        """Replies received so far: a command sent with ticket ``t`` is answered once this
+        exceeds ``t`` (the motors answer once per command)."""
+        return self._seq
+
     def reply_age_s(self) -> float | None:
         """Seconds since the last reply (None before the first)."""
         state = self.state
