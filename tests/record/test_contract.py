@@ -79,7 +79,8 @@ def test_record_imports_only_what_its_room_allows() -> None:
             for name in names:
                 top = name.split(".")[0]
                 if top == "benchrig":
-                    if not name.startswith(ALLOWED_BENCHRIG):
+                    # the package itself holds only its version
+                    if name != "benchrig" and not name.startswith(ALLOWED_BENCHRIG):
                         offences.append(f"{path.name}: {name}")
                 elif top not in ALLOWED_THIRD_PARTY and top not in _stdlib():
                     offences.append(f"{path.name}: {name}")

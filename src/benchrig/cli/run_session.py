@@ -122,10 +122,13 @@ def _run(
     view: ViewRequest,
 ) -> int:
     from benchrig.runner import RunOptions, run_plan
-    from benchrig.viz import RerunSink, ViewerTarget
 
-    target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
-    sinks = [RerunSink(target, plan=plan)] if target is not None else []
+    sinks: list[RerunSink] = []
+    if view != ViewRequest():  # Rerun is imported only for a view (it takes a second to load)
+        from benchrig.viz import RerunSink, ViewerTarget
+
+        target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
+        sinks = [RerunSink(target, plan=plan)] if target is not None else []
 
     progress = Progress(
         TextColumn("{task.description}"),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from benchrig.devices.esp32_protocol import (
@@ -232,14 +232,19 @@ class Esp32Stage:
         baudrate: int = 115200,
         reply_timeout_s: float = 0.5,
         poll_s: float = 0.02,
+        speeds_mm_s: Mapping[str, float] | None = None,
         on_status: Callable[[AxisStatus], None] | None = None,
     ) -> None:
         self.link = Esp32Link(url, baudrate=baudrate, reply_timeout_s=reply_timeout_s)
+        speeds = speeds_mm_s or {}
         try:
             self.banner = self.link.hello()
             configs = list(axes) if axes is not None else list(DEFAULT_AXES.values())
             self.axes = {
-                c.name: StageAxis(self.link, c, poll_s=poll_s, on_status=on_status) for c in configs
+                c.name: StageAxis(
+                    self.link, c, poll_s=poll_s, speed_mm_s=speeds.get(c.name), on_status=on_status
+                )
+                for c in configs
             }
         except BaseException:
             self.link.close()

@@ -30,7 +30,7 @@ from benchrig.model import (
     preset,
 )
 from benchrig.model.kinematics import WorkingMode
-from benchrig.model.paths import JointPath, approach_duration_s, approach_path, walk_cycle
+from benchrig.model.paths import JointPath, approach_path, walk_cycle
 from benchrig.plan import (
     MOTORS,
     ClampParams,
@@ -58,16 +58,14 @@ from benchrig.plan import (
     StanceInfo,
     WaitStep,
 )
+from benchrig.protocol import estimate
 from benchrig.protocol import schema as spec
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
 
-#: Nominal rate of the crane scale's indicator (lines per second), for duration estimates.
-SCALE_RATE_HZ = 10.0
 #: Approach speed and distance assumed for the first pose (start unknown until the motors answer).
 FIRST_APPROACH_DISTANCE_M = 0.1
-PROMPT_DURATION_S = 0.2
 #: Foot speed of the approach to a walk's start (m/s).
 WALK_APPROACH_SPEED_M_S = 0.1
 
@@ -286,15 +284,18 @@ class Planner:
         if state.clamped:
             self.problem(at.path, "set_geometry", "the foot is clamped: release it first")
         axes = self.rig.stage.axes if self.rig.stage else {}
-        duration = sum(
-            abs(target_mm - getattr(state.lengths, link) * 1000.0) / (axes[link].speed * 1000.0)
-            for link, target_mm in config.axis_moves_mm.items()
+        duration = estimate.set_geometry_s(
+            {
+                link: target_mm - getattr(state.lengths, link) * 1000.0
+                for link, target_mm in config.axis_moves_mm.items()
+            },
+            {link: axis.speed * 1000.0 for link, axis in axes.items()},
         )
         prompt = None
         if config.prompt_changes:
             changes = ", ".join(f"{k} to {v * 100:g} cm" for k, v in config.prompt_changes.items())
             prompt = config.setup_text or f"Set link {changes} for {config.name!r}"
-            duration += PROMPT_DURATION_S
+            duration += estimate.PROMPT_S
         params = SetGeometryParams(
             lengths_m=config.lengths, axis_moves_mm=dict(config.axis_moves_mm), prompt=prompt
         )
@@ -464,7 +465,7 @@ class Planner:
             return
         distance = self._approach_distance(state, pose, step.speed, step.mode, at)
         label = f"foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m"
-        header = self._header(at, label, approach_duration_s(distance, step.speed))
+        header = self._header(at, label, estimate.pose_s(distance, step.speed))
         self.steps.append(PoseStep(**header, params=PoseParams(pose=pose, speed_m_s=step.speed)))
         state.pose = pose
 
@@ -474,7 +475,7 @@ class Planner:
         clamp = isinstance(step, spec.ClampStep)
         self._check_clamp(step.method, clamp, at, state)
         text = step.text or ("Clamp the foot to the rail" if clamp else "Release the foot")
-        header = self._header(at, text, PROMPT_DURATION_S)
+        header = self._header(at, text, estimate.PROMPT_S)
         params = ClampParams(method=step.method, prompt=text)
         self.steps.append(
             ClampStep(**header, params=params) if clamp else ReleaseStep(**header, params=params)
@@ -506,13 +507,11 @@ class Planner:
             self.steps.append(WaitStep(**header, params=params))
 
     def _prompt(self, step: spec.PromptStep, at: _At) -> None:
-        header = self._header(at, step.text, PROMPT_DURATION_S)
+        header = self._header(at, step.text, estimate.PROMPT_S)
         self.steps.append(PromptStep(**header, params=PromptParams(prompt=step.text)))
 
     def _sample_scale(self, step: spec.SampleScaleStep, at: _At) -> None:
-        duration = (
-            step.duration if step.duration is not None else (step.samples or 1) / SCALE_RATE_HZ
-        )
+        duration = estimate.sample_scale_s(step.samples, step.duration)
         what = f"{step.samples} samples" if step.samples else f"for {step.duration:g} s"
         header = self._header(at, what + (" (stable)" if step.wait_stable else ""), duration)
         params = SampleScaleParams(
@@ -660,8 +659,8 @@ class Planner:
         if pose is None:
             return
         distance = math.dist(state.pose.foot_m, start) if state.pose else FIRST_APPROACH_DISTANCE_M
-        approach = approach_duration_s(distance, WALK_APPROACH_SPEED_M_S)
         period = step.stance_duration + step.swing_duration
+        duration = estimate.follow_path_s(distance, WALK_APPROACH_SPEED_M_S, step.cycles, period)
         label = f"walk {step.cycles} cycles, stride {stance.stride_m * 1000:g} mm"
         params = FollowPathParams(
             stance_start_m=start,
@@ -673,7 +672,7 @@ class Planner:
             mode=step.mode,
             start_pose=pose,
         )
-        header = self._header(at, label, approach + step.cycles * period)
+        header = self._header(at, label, duration)
         self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
 

@@ -120,7 +120,7 @@ class AxisSpec(StrictModel):
 
     steps_per_mm: float = Field(gt=0.0, description="E.g. 200 steps x 16 microsteps / 5 mm lead.")
     travel: tuple[Length, Length] = Field(description="Link lengths [min, max] the axis covers.")
-    speed: Velocity = Field(0.02, gt=0.0, description="Axis speed, for the duration estimate.")
+    speed: Velocity = Field(0.02, gt=0.0, description="Axis speed, told to the ESP32.")
 
     @model_validator(mode="after")
     def _ordered(self) -> AxisSpec:

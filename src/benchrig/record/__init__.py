@@ -4,26 +4,44 @@ Write: ``Recorder(path)`` then ``start(metadata, attachments)``, ``write(topic, 
 ``write_can(frame, "tx"|"rx", bus)`` and ``close(outcome, reason)``. Read: ``open_log(path)``
 (typed DataFrames per topic, metadata, attachments, integrity), ``describe(log)`` (the run
 story), ``export(log, "parquet"|"csv", folder)`` and ``recover(path, out)`` for cut logs.
-Topics and their JSON schemas are in ``benchrig.record.schemas``. The recorder (and with it the
-mcap writer) is imported on first use, so a reader such as ``benchrig report`` does not pay for
-it.
+Topics and their JSON schemas are in ``benchrig.record.schemas``. Each name is imported on first
+use: a run's recorder does not pay for pandas (the readers), a reader such as ``benchrig report``
+does not pay for the mcap writer.
 """
 
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 from typing import TYPE_CHECKING, Any
 
 from benchrig.record import schemas
-from benchrig.record.describe import describe
-from benchrig.record.export import CanDecoder, CanFrame, export, table_stem
-from benchrig.record.reader import Attachment, BenchLog, ChannelInfo, Integrity, open_log
-from benchrig.record.recover import RecoveryReport, recover
 
 if TYPE_CHECKING:
+    from benchrig.record.describe import describe
+    from benchrig.record.export import CanDecoder, CanFrame, export, table_stem
+    from benchrig.record.reader import Attachment, BenchLog, ChannelInfo, Integrity, open_log
     from benchrig.record.recorder import CanMessage, Recorder, RecorderStats
+    from benchrig.record.recover import RecoveryReport, recover
 
-_LAZY = {"CanMessage": "recorder", "Recorder": "recorder", "RecorderStats": "recorder"}
+_LAZY = {
+    "Attachment": "reader",
+    "BenchLog": "reader",
+    "CanDecoder": "export",
+    "CanFrame": "export",
+    "CanMessage": "recorder",
+    "ChannelInfo": "reader",
+    "Integrity": "reader",
+    "Recorder": "recorder",
+    "RecorderStats": "recorder",
+    "RecoveryReport": "recover",
+    "describe": "describe",
+    "export": "export",
+    "open_log": "reader",
+    "recover": "recover",
+    "table_stem": "export",
+}
 
 
 def __getattr__(name: str) -> Any:
@@ -33,6 +51,19 @@ def __getattr__(name: str) -> Any:
     value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
     globals()[name] = value
     return value
+
+
+class _Package(types.ModuleType):
+    """``describe``, ``export`` and ``recover`` name both a submodule and its function: importing
+    the submodule must not make the package's name point at the module instead."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and _LAZY.get(name) == name:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 __all__ = [

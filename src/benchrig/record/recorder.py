@@ -25,6 +25,7 @@ from typing import IO, Any, Literal, Protocol, Self
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
+from benchrig import __version__
 from benchrig.errors import CorruptLog
 from benchrig.record import schemas
 from benchrig.record.encode import encode_can, encode_json
@@ -102,13 +103,7 @@ class _Counters:
 
 
 def _library() -> str:
-    from importlib import metadata  # at first use: readers of this package do not pay for it
-
-    try:
-        version = metadata.version("benchrig")
-    except metadata.PackageNotFoundError:  # pragma: no cover - always installed
-        version = "unknown"
-    return f"benchrig {version}; {LIBRARY_IDENTIFIER}"
+    return f"benchrig {__version__}; {LIBRARY_IDENTIFIER}"
 
 
 def _as_text(value: object) -> str:

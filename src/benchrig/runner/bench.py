@@ -291,4 +291,5 @@ def _stage(rig: Rig, sink: Sink, endpoints: dict[str, Any]) -> Esp32Stage | None
         for name, spec in rig.stage.axes.items()
     ]
     port = str(endpoints.get("stage_port", rig.stage.port))
-    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, on_status=record)
+    speeds = {name: spec.speed * 1000.0 for name, spec in rig.stage.axes.items()}
+    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, speeds_mm_s=speeds, on_status=record)

@@ -47,6 +47,7 @@ from benchrig.plan import (
     SetGeometryStep,
     WaitStep,
 )
+from benchrig.protocol.estimate import POSE_SETTLE_S
 from benchrig.protocol.rig_schema import MotorSpec
 from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
 from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TrackPath
@@ -54,8 +55,6 @@ from benchrig.runner.streamer import Streamer
 
 log = logging.getLogger(__name__)
 
-#: Extra time after a trajectory for the joints to settle before the pose error is checked.
-POSE_SETTLE_S = 0.25
 #: Window over which CAN error frames are counted for the bus-fault interlock.
 ERROR_WINDOW_S = 0.5
 #: Rate at which trajectories are sampled (the streamer interpolates between samples).
