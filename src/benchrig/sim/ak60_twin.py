@@ -12,7 +12,9 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from array import array
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +37,65 @@ class ReceivedFrame:
     kind: str
     fields: dict[str, Any]
     data_hex: str
+
+
+class FrameHistory:
+    """The newest ``capacity`` frames a twin received, oldest first (a sequence of
+    :class:`ReceivedFrame`). Kept compact, preallocated (receipt time, CAN id and the 8 data
+    bytes: 25 bytes a frame) and decoded again when read, so a day-long run costs no memory
+    beyond the first frame: tests look at what came last, and at a short run's whole history."""
+
+    def __init__(self, codec: MitCodec, capacity: int) -> None:
+        if capacity < 1:
+            raise ValueError(f"keep_frames must be at least 1, got {capacity}")
+        self._codec = codec
+        self.capacity = capacity
+        self._at = array("d", bytes(8 * capacity))
+        self._id = array("I", bytes(4 * capacity))
+        self._dlc = bytearray(capacity)
+        self._data = bytearray(8 * capacity)
+        self._count = 0  # frames appended, ever
+
+    def append(self, at_s: float, msg: can.Message) -> None:
+        """Keep one frame (the oldest falls off once the history is full)."""
+        slot = self._count % self.capacity
+        self._at[slot] = at_s
+        self._id[slot] = msg.arbitration_id | (0x8000_0000 if msg.is_extended_id else 0)
+        data = bytes(msg.data)[:8]
+        self._dlc[slot] = len(data)
+        self._data[8 * slot : 8 * slot + len(data)] = data
+        self._count += 1
+
+    def __len__(self) -> int:
+        return min(self._count, self.capacity)
+
+    def __getitem__(self, index: int) -> ReceivedFrame:
+        size = len(self)
+        if index < 0:
+            index += size
+        if not 0 <= index < size:
+            raise IndexError("frame history index out of range")
+        slot = (self._count - size + index) % self.capacity
+        ident, dlc = self._id[slot], self._dlc[slot]
+        msg = can.Message(
+            arbitration_id=ident & 0x1FFF_FFFF,
+            is_extended_id=bool(ident & 0x8000_0000),
+            data=bytes(self._data[8 * slot : 8 * slot + dlc]),
+        )
+        decoded = self._codec.decode(msg)
+        return ReceivedFrame(self._at[slot], decoded.kind, decoded.fields, decoded.data_hex)
+
+    def __iter__(self) -> Iterator[ReceivedFrame]:
+        for index in range(len(self)):
+            yield self[index]
+
+    def since(self, at_s: float) -> list[ReceivedFrame]:
+        """The frames received at or after ``at_s`` (receipt times only grow)."""
+        size = len(self)
+        first = size
+        while first > 0 and self._at[(self._count - size + first - 1) % self.capacity] >= at_s:
+            first -= 1
+        return [self[index] for index in range(first, size)]
 
 
 @dataclass
@@ -63,7 +124,7 @@ class Ak60Twin:
         protocol: str = DEFAULT_PROTOCOL,
         ranges: MitRanges | None = None,
         zero_pause_s: float = 0.5,
-        keep_frames: int = 100_000,
+        keep_frames: int = 200_000,
     ) -> None:
         self.world = world
         self.joint = joint
@@ -73,8 +134,8 @@ class Ak60Twin:
         self.zero_pause_s = zero_pause_s
         self.keep_frames = keep_frames
         self.counters = TwinCounters()
-        # The newest ``keep_frames`` frames (older ones fall off): tests look at what came last.
-        self.received: deque[ReceivedFrame] = deque(maxlen=keep_frames)
+        # The newest ``keep_frames`` frames (older ones fall off): 400 s at 500 Hz in 5 MB.
+        self.received = FrameHistory(self.codec, keep_frames)
         self.silent_from_s: float | None = None
         self._paused_until_s = -1.0
         self._lock = threading.Lock()
@@ -84,7 +145,7 @@ class Ak60Twin:
     def frames_since(self, at_s: float) -> list[ReceivedFrame]:
         """Frames received at or after world time ``at_s``."""
         with self._lock:
-            return [f for f in self.received if f.at_s >= at_s]
+            return self.received.since(at_s)
 
     def last_frame(self) -> ReceivedFrame | None:
         """The last frame received."""
@@ -108,7 +169,7 @@ class Ak60Twin:
         with self._lock:
             self.counters.received += 1
             self.counters.by_kind[decoded.kind] = self.counters.by_kind.get(decoded.kind, 0) + 1
-            self.received.append(ReceivedFrame(now, decoded.kind, decoded.fields, decoded.data_hex))
+            self.received.append(now, msg)
         if now < self._paused_until_s:  # legacy: control stops for a while after zeroing
             with self._lock:
                 self.counters.ignored += 1
