@@ -23,12 +23,13 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, Literal, Protocol, Self
 
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+import mcap
 
 from benchrig import __version__
 from benchrig.errors import CorruptLog
 from benchrig.record import schemas
 from benchrig.record.encode import encode_can, encode_json
+from benchrig.record.mcap_writer import McapWriter
 
 logger = logging.getLogger(__name__)
 
@@ -103,7 +104,7 @@ class _Counters:
 
 
 def _library() -> str:
-    return f"benchrig {__version__}; {LIBRARY_IDENTIFIER}"
+    return f"benchrig {__version__}; benchrig.record.mcap_writer on mcap-python/{mcap.__version__}"
 
 
 def _as_text(value: object) -> str:
@@ -122,11 +123,7 @@ def _coerce_metadata(metadata: Mapping[str, Mapping[str, object]]) -> dict[str, 
     }
 
 
-_COMPRESSION = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
 
 
 class Recorder:
@@ -181,11 +178,8 @@ class Recorder:
 
         self._file: IO[bytes] = open(self.path, "wb" if overwrite else "xb")  # noqa: SIM115
         try:
-            self._writer = Writer(
-                self._file,
-                chunk_size=chunk_size,
-                compression=_COMPRESSION[compression],
-                enable_data_crcs=True,
+            self._writer = McapWriter(
+                self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression]
             )
             self._writer.start(profile="", library=_library())
             self._writer.add_metadata(
@@ -559,7 +553,7 @@ class Recorder:
         return channel
 
     def _flush(self) -> None:
-        self._writer.flush()  # type: ignore[no-untyped-call]
+        self._writer.flush()
         if self._fsync:
             os.fsync(self._file.fileno())
         self._counters.flushes += 1
@@ -614,7 +608,7 @@ class Recorder:
                 "closed_ns": str(_time_ns()),
             },
         )
-        self._writer.finish()  # type: ignore[no-untyped-call]
+        self._writer.finish()
         self._file.flush()
         if self._fsync:
             os.fsync(self._file.fileno())
