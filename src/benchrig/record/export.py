@@ -174,7 +174,7 @@ def export(
     notes: list[str] = []
     stems: set[str] = set()
     for topic in opened.topics:
-        frame = opened.table(topic)
+        frame = opened.table(topic, cache=False)  # one table in memory at a time
         decoded = False
         if topic in (schemas.CAN_TX, schemas.CAN_RX) and len(frame):
             if decode_can is not None:

@@ -159,8 +159,10 @@ class BenchLog:
         """Every topic with a channel in the log, sorted."""
         return list(self.channels)
 
-    def table(self, topic: str) -> pd.DataFrame:
-        """The DataFrame of one topic (built on first use, then cached)."""
+    def table(self, topic: str, *, cache: bool = True) -> pd.DataFrame:
+        """The DataFrame of one topic (built on first use, then cached; ``cache=False`` for a
+        pass over every topic that needs each table once, such as an export: memory then
+        holds one table at a time)."""
         frame = self._frames.get(topic)
         if frame is not None:
             return frame
@@ -174,7 +176,8 @@ class BenchLog:
             )
         except PayloadError as err:
             raise LogError(f"{self.path}: topic {topic}: {err}") from err
-        self._frames[topic] = frame
+        if cache:
+            self._frames[topic] = frame
         return frame
 
     def log_times_ns(self, topic: str) -> np.ndarray:

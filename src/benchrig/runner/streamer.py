@@ -70,6 +70,9 @@ class Streamer:
         self.missed_total = dict.fromkeys(motors, 0)
         #: Per motor: (ticket, monotonic send time) of each command not answered yet.
         self._unanswered: dict[str, deque[tuple[int, float]]] = {m: deque() for m in motors}
+        #: Per motor: when the next missed reply may be counted (None: a reply timeout after
+        #: the oldest command still unanswered).
+        self._next_miss_s: dict[str, float | None] = dict.fromkeys(motors)
         self._on_event = on_event
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
@@ -200,8 +203,10 @@ class Streamer:
 
     def _collect(self, name: str, motor: Ak60Motor, now_s: float) -> None:
         """The replies that came since the last cycle: a latched fault is raised at once; a
-        reply answers every command sent before it; each reply timeout of silence since the
-        oldest command still unanswered counts one missed reply."""
+        reply answers every command sent before it. A missed reply is counted once the oldest
+        command still unanswered is a reply timeout old, and each further one a whole reply
+        timeout after the last, seen by this loop: a host stall (replies waiting to be read)
+        counts one, as a motor's own wait would, however long the stall."""
         fault = motor.fault
         if fault is not None:
             raise fault
@@ -216,11 +221,15 @@ class Streamer:
             if state is not None:
                 self.states[name] = state
             self.missed[name] = 0
+            self._next_miss_s[name] = None
         if not waiting:
             return
-        silent_s = now_s - waiting[0][1]
-        while self.missed[name] < int(silent_s / motor.reply_timeout_s):
-            self._missed(name, _no_reply(motor, silent_s))
+        due = self._next_miss_s[name]
+        if due is None:
+            due = self._next_miss_s[name] = waiting[0][1] + motor.reply_timeout_s
+        if now_s >= due:
+            self._next_miss_s[name] = now_s + motor.reply_timeout_s
+            self._missed(name, _no_reply(motor, now_s - waiting[0][1]))
 
     def _missed(self, name: str, err: DeviceTimeout) -> None:
         """One command without a reply: tolerated (the host may have stalled), counted and
