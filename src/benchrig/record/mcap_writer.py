@@ -87,7 +87,9 @@ class McapWriter:
         self._crc = 0
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
-        self._chunk_indexes: list[ChunkIndex] = []
+        #: The summary's chunk indexes, encoded as each chunk closes (~200 bytes a chunk, where
+        #: record objects would hold ~1 kB: 115 MB over an 8-hour run at four chunks a second).
+        self._chunk_indexes = bytearray()
         self._attachment_indexes: list[AttachmentIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
         self._counts: defaultdict[int, int] = defaultdict(int)
@@ -251,7 +253,7 @@ class McapWriter:
         stats.message_end_time = max(stats.message_end_time, self._end)
         stats.message_count += messages
         stats.chunk_count += 1
-        self._chunk_indexes.append(
+        self._chunk_indexes += _encoded(
             ChunkIndex(
                 message_start_time=self._start,
                 message_end_time=self._end,
@@ -279,19 +281,22 @@ class McapWriter:
         self._record(DataEnd(self._crc))
         summary_start = self._stream.tell()
         builder = RecordBuilder()
-        groups: list[tuple[Opcode, list[McapRecord]]] = [
+        groups: list[tuple[Opcode, list[McapRecord] | bytearray]] = [
             (Opcode.SCHEMA, [*self._schemas.values()]),
             (Opcode.CHANNEL, [*self._channels.values()]),
             (Opcode.STATISTICS, [self._statistics]),
-            (Opcode.CHUNK_INDEX, [*self._chunk_indexes]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
             (Opcode.ATTACHMENT_INDEX, [*self._attachment_indexes]),
             (Opcode.METADATA_INDEX, [*self._metadata_indexes]),
         ]
         offsets: list[SummaryOffset] = []
         for opcode, records in groups:
             group_start = builder.count
-            for record in records:
-                record.write(builder)
+            if isinstance(records, bytearray):
+                builder.write(records)
+            else:
+                for record in records:
+                    record.write(builder)
             offsets.append(
                 SummaryOffset(opcode, summary_start + group_start, builder.count - group_start)
             )
