@@ -124,11 +124,14 @@ def _run(
     as_json: bool,
 ) -> int:
     from benchrig.runner import RunOptions, run_plan
-    from benchrig.viz import RerunSink, ViewerTarget
 
     out = err_console if as_json else console
-    target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
-    sinks = [RerunSink(target, plan=plan)] if target is not None else []
+    sinks: list[RerunSink] = []
+    if view != ViewRequest():  # Rerun is imported only for a view (it takes a second to load)
+        from benchrig.viz import RerunSink, ViewerTarget
+
+        target = ViewerTarget.from_cli(view=view.spawn, save=view.save, connect=view.connect)
+        sinks = [RerunSink(target, plan=plan)] if target is not None else []
     progress = progress_for(plan, out, err_console)
 
     def on_step(step: PlanStep) -> None:

@@ -79,6 +79,11 @@ class Bench:
         """Every motor's safe sequence, retried and verified (never raises)."""
         return make_motors_safe(self.motors)
 
+    def wait_bus_quiet(self) -> bool:
+        """Let the frames already received reach the log and the counters before closing (a
+        bus still carrying traffic is waited for at most a second)."""
+        return self.dispatcher.wait_quiet() if self.dispatcher is not None else True
+
     def can_counters(self) -> dict[str, dict[str, Any]]:
         """Per bus: frames ignored by reason, echoes, absorbed failures (for the log)."""
         if self.dispatcher is None:
@@ -260,4 +265,5 @@ def _stage(rig: Rig, sink: Sink, endpoints: dict[str, Any]) -> Esp32Stage | None
         for name, spec in rig.stage.axes.items()
     ]
     port = str(endpoints.get("stage_port", rig.stage.port))
-    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, on_status=record)
+    speeds = {name: spec.speed * 1000.0 for name, spec in rig.stage.axes.items()}
+    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, speeds_mm_s=speeds, on_status=record)
