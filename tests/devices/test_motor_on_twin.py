@@ -122,6 +122,26 @@ def test_timeout_when_a_motor_stops_answering(bench, bus, protocol):
     assert_left_safe(bench, protocol)
 
 
+def test_a_command_over_the_limits_at_a_stale_state_blames_the_silence(bench, bus, protocol):
+    limits = MotorLimits(current_a=4.0, torque_nm=5.0)
+    a = Ak60Motor(bus, 1, name="A", protocol=protocol, limits=limits, reply_timeout_s=0.03)
+    a.enable()
+    a.torque(0.1)
+    # Fresh state: the MIT law's torque over the limit is the command's fault.
+    with pytest.raises(LimitError, match=r"predicted by the MIT law"):
+        a.command(position_rad=0.9, kp=100.0, kd=0.1)
+    bench.arm_fault("motor_silent=A")
+    with pytest.raises(DeviceTimeout):
+        a.torque(0.1)
+    time.sleep(0.05)  # older than the reply timeout
+    # The same command at a state no reply has renewed: the silence is the fault.
+    with pytest.raises(DeviceTimeout, match=r"motor A .*stopped answering: its last reply is"):
+        a.command(position_rad=0.9, kp=100.0, kd=0.1)
+    # A command inside the limits at that state is not refused for its age.
+    a.send_command(MitCommand(position_rad=0.0, kp=1.0, kd=0.1), kind="mit")
+    a.close()
+
+
 def test_never_answering_motor_times_out_on_enable(bench, bus, protocol):
     ghost = Ak60Motor(bus, 9, name="ghost", protocol=protocol, reply_timeout_s=0.02)
     with pytest.raises(DeviceTimeout, match="never answered"):

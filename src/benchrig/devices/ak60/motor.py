@@ -587,6 +587,8 @@ class Ak60Motor:
                 + cmd.torque_nm
             )
         why = "" if torque == cmd.torque_nm else " (predicted by the MIT law at the last state)"
+        if why and not self._within_limits(torque):
+            self._refuse_stale(state)
         if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
             raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
         if lim.current_a is not None:
@@ -594,6 +596,28 @@ class Ak60Motor:
             if abs(amps) > lim.current_a:
                 how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
                 raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+
+    def _within_limits(self, torque_nm: float) -> bool:
+        """The torque, and its current at the torque constant, inside the rig's limits."""
+        lim = self.limits
+        if lim.torque_nm is not None and abs(torque_nm) > lim.torque_nm:
+            return False
+        amps = torque_nm / self.torque_constant_nm_per_a
+        return lim.current_a is None or abs(amps) <= lim.current_a
+
+    def _refuse_stale(self, state: MotorState | None) -> None:
+        """A command over the limits only because the last reply is old: the motor stopped
+        answering, and that is the fault (not the command, whose check needs a fresh state)."""
+        if state is None:
+            return
+        age_s = time.monotonic() - state.received_monotonic_s
+        if age_s > self.reply_timeout_s:
+            raise DeviceTimeout(
+                f"motor {self.name} (CAN ID {self.motor_id}, {self.protocol}) stopped answering: "
+                f"its last reply is {age_s * 1000:.0f} ms old (reply timeout "
+                f"{self.reply_timeout_s * 1000:.0f} ms), so a command cannot be checked against "
+                "its state"
+            )
 
     def _state_from(self, reply: MotorReply, msg: can.Message, seq: int) -> MotorState:
         kt = self.torque_constant_nm_per_a
