@@ -28,6 +28,9 @@ UNITS: dict[str, dict[str, float]] = {
     "ratio": {"%": 1e-2},
     "torque_constant": {"N·m/A": 1.0, "Nm/A": 1.0, "N*m/A": 1.0},
     "stiffness": {"N·m/rad": 1.0, "Nm/rad": 1.0},
+    "voltage": {"V": 1.0, "mV": 1e-3},
+    "resistance": {"Ω": 1.0, "ohm": 1.0, "mΩ": 1e-3, "mohm": 1e-3},
+    "power": {"W": 1.0, "mW": 1e-3},
 }
 
 SI_UNIT: dict[str, str] = {
@@ -45,6 +48,9 @@ SI_UNIT: dict[str, str] = {
     "ratio": "1",
     "torque_constant": "N·m/A",
     "stiffness": "N·m/rad",
+    "voltage": "V",
+    "resistance": "Ω",
+    "power": "W",
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")

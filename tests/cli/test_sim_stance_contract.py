@@ -11,11 +11,13 @@ def _stance(run_cli, *args):
     return json.loads(result.stdout)
 
 
-def test_direction_picks_the_start_end_and_both_ends_are_reported(run_cli):
+def test_direction_names_the_end_where_the_stance_starts_and_both_ends_are_reported(run_cli):
     common = ("-c", "retracted-BC", "--clearance-mm", "30")
     minus = _stance(run_cli, *common, "--direction", "-x")
     plus = _stance(run_cli, *common, "--direction", "+x")
-    assert minus["x_start_m"] > minus["x_end_m"] and plus["x_start_m"] < plus["x_end_m"]
+    # -x: the stance starts at its -x end (the smaller x) and the foot sweeps towards +x.
+    assert minus["x_start_m"] < minus["x_end_m"] and plus["x_start_m"] > plus["x_end_m"]
+    assert minus["direction"] == "-x" and plus["direction"] == "+x"
     # The same stance, walked either way: the ends swap, with their forces.
     assert minus["y_m"] == pytest.approx(plus["y_m"])
     assert minus["x_start_m"] == pytest.approx(plus["x_end_m"])
@@ -42,6 +44,11 @@ def test_start_force_and_sensitivity_agree_with_sim_point(run_cli):
     gy = (fx_at(0, h) - fx_at(0, -h)) / (2 * h)
     relative_per_mm = (gx**2 + gy**2) ** 0.5 / fx_at(0, 0) * 1e-3
     assert stance["start_sensitivity_per_mm"] == pytest.approx(relative_per_mm, rel=0.02)
+
+
+def test_the_default_direction_starts_at_the_plus_x_end(run_cli):
+    default = _stance(run_cli, "-c", "baseline")
+    assert default["direction"] == "+x" and default["x_start_m"] > default["x_end_m"]
 
 
 def test_a_bad_direction_is_refused(run_cli):

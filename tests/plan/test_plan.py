@@ -14,6 +14,7 @@ from benchrig.errors import LogError
 from benchrig.plan import (
     PLAN_ATTACHMENT,
     FollowPathStep,
+    PlanUncertainty,
     PoseStep,
     RampCurrentStep,
     read_model_record,
@@ -40,7 +41,7 @@ def test_a_plan_reads_back_as_it_was_written():
     assert back == plan
     assert back.to_json() == plan.to_json()
     assert [type(s) for s in back.steps] == [type(s) for s in plan.steps]
-    assert json.loads(plan.to_json())["duration_s"] == pytest.approx(plan.duration_s)
+    assert json.loads(plan.to_json())["estimated_duration_s"] == pytest.approx(plan.duration_s)
 
 
 def test_a_walk_plan_reads_back_with_its_typed_poses():
@@ -76,9 +77,31 @@ def test_a_log_written_before_the_typed_plan_still_reads():
     for motor in ("A", "D"):  # the old plan wrote the direction as a float
         assert raw["calibration"][motor]["direction"] == again["calibration"][motor]["direction"]
         raw["calibration"][motor]["direction"] = again["calibration"][motor]["direction"]
-    assert again == raw
+    # The estimated duration is derived: written under its new name, never read back.
+    assert again.pop("estimated_duration_s") == pytest.approx(raw.pop("duration_s"))
+    _assert_holds(again, raw)
     poses = [s for s in plan.steps if isinstance(s, PoseStep)]
     assert poses[0].params.pose.mode == "-+"
+    # What the old plan did not record reads as a rig without those blocks would plan it.
+    assert plan.uncertainty == PlanUncertainty()
+    assert plan.supply is None
+    assert all(c.criterion == "tolerance" for c in plan.configurations)
+    assert poses[0].params.pose.sensitivity_per_mm is None
+
+
+def _assert_holds(new: object, old: object, where: str = "plan") -> None:
+    """Every value of the old plan is in the new one, unchanged (the new one may add keys)."""
+    if isinstance(old, dict):
+        assert isinstance(new, dict), where
+        for key, value in old.items():
+            assert key in new, f"{where}.{key} was dropped"
+            _assert_holds(new[key], value, f"{where}.{key}")
+    elif isinstance(old, list):
+        assert isinstance(new, list) and len(new) == len(old), where
+        for i, (n, o) in enumerate(zip(new, old, strict=True)):
+            _assert_holds(n, o, f"{where}[{i}]")
+    else:
+        assert new == old, f"{where}: {new!r} != {old!r}"
 
 
 def _pose_index(data: dict) -> int:

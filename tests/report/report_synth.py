@@ -261,7 +261,8 @@ def write_log(
                 "repeat": step.repeat,
                 "fx_n": step.params.predicted_fx_n,
                 "fy_n": step.params.predicted_fy_n,
-                "scale_force_n": step.params.predicted_scale_n,
+                # The runner's live prediction: F = J^-T tau from the currents, no friction.
+                "scale_force_n": max(synthetic.plan.scale_sign * step.params.predicted_fx_n, 0.0),
                 "q_a_rad": 0.0,
                 "q_d_rad": 0.0,
                 "tau_a_nm": 0.0,

@@ -36,6 +36,21 @@ def test_specs_parse(spec, expected):
 
 
 @pytest.mark.parametrize(
+    ("spec", "item", "value"),
+    [
+        ("length_error=C:+2mm", "C", 0.002),
+        ("length_error=n:-0.5 cm", "N", -0.005),
+        ("offset_error=A:0.5deg", "A", 0.5 * 3.141592653589793 / 180),
+        ("offset_error=D:-0.01", "D", -0.01),  # bare numbers are SI, as in protocols
+    ],
+)
+def test_as_built_specs_parse_with_units(spec, item, value):
+    fault = parse_fault(spec)
+    assert (fault.name, fault.motor, fault.text) == (spec.partition("=")[0], item, spec)
+    assert fault.value == pytest.approx(value, rel=1e-12)
+
+
+@pytest.mark.parametrize(
     ("spec", "message"),
     [
         ("motor_silnt=A@2", r"unknown fault 'motor_silnt' \(did you mean 'motor_silent'\?\)"),
@@ -46,6 +61,11 @@ def test_specs_parse(spec, expected):
         ("motor_silent=A@-1", r"time -1 s must be >= 0"),
         ("bus_errors=2.5", r"whole number"),
         ("torque_constant_error=0", r"outside \(0, 2\]"),
+        ("length_error=+2mm", r"give a link and a signed length, length_error=LINK:±LENGTH"),
+        ("length_error=X:2mm", r"links are A, B, C, D, E, N"),
+        ("length_error=C:2 deg", r"'2 deg' is a angle, expected a length"),
+        ("offset_error=B:1deg", r"give a motor and a signed angle.*motors are A, D"),
+        ("offset_error=A:1 furlong", r"unknown unit 'furlong'"),
     ],
 )
 def test_bad_specs_are_input_errors(spec, message):
@@ -62,6 +82,18 @@ def test_faults_given_at_start_apply_to_the_world():
         assert (joints["A"].weak_factor, joints["D"].weak_factor) == (0.7, 1.0)
         assert joints["A"].friction_nm == joints["D"].friction_nm == 0.05
         assert bench.world.params.torque_constant_error == 0.9
+
+
+def test_as_built_faults_apply_to_the_world():
+    from benchrig.model import Calibration
+
+    faults = ["length_error=C:+2mm", "offset_error=A:0.5deg"]
+    nominal = Calibration(-1.0, -1)
+    calibration = {"A": nominal, "D": Calibration(0.0, 1)}
+    with SimulatedBench(instant=True, faults=faults, calibration=calibration) as bench:
+        assert bench.world.lengths.C == pytest.approx(0.202)
+        assert bench.world.calibration["A"].offset_rad == pytest.approx(-1.0 + 0.0087266, 1e-6)
+        assert bench.world.calibration["A"].direction == -1
 
 
 def test_timed_faults_count_from_the_start():

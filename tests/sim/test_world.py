@@ -140,26 +140,68 @@ def test_weak_motor_scales_one_joint():
     assert w.joints["D"].actual_torque_nm == pytest.approx(1.0)
 
 
-def test_supply_current_limit_gives_paper_sized_forces():
-    # The paper: baseline pull 58 ± 1 N with the supply limited to 1 A. At 24 V, 1 A and an
-    # effective 0.26 Ω per motor, P = 24 W shared: I = sqrt(12 / 0.26) = 6.79 A each, 5.3 N·m.
-    w, clock = world(bus_current_limit_a=1.0)
-    lengths = preset("baseline")
-    from benchrig.model import best_stance
+def _clamped_at_a_stance_start(**params: float) -> tuple[SimWorld, FakeClock]:
+    w, clock = world(**params)
+    from benchrig.model import inverse_kinematics
 
-    stance = best_stance(lengths, 0.08)
-    cal = w.calibration
-    w.set_link_angles(float(stance.start.q_a), float(stance.start.q_d))
+    start = inverse_kinematics(preset("baseline"), 0.03, -0.15)
+    w.set_link_angles(float(start.q_a), float(start.q_d))
     w.clamp()
+    return w, clock
+
+
+def test_a_limited_supply_holds_the_stall_power_balance():
+    # 24 V x 1 A = 24 W; two drivers draw 2.4 W each; at stall the rest is copper loss,
+    # 2 x 3/2 x 0.3 ohm x I^2 = 19.2 W: I = 4.62 A each, whatever torque is asked for.
+    w, clock = _clamped_at_a_stance_start(
+        bus_current_limit_a=1.0, phase_resistance_ohm=0.3, driver_quiescent_w=2.4
+    )
     w.command("A", MitCommand(torque_nm=9.0))
-    w.command("D", MitCommand(torque_nm=9.0))
+    w.command("D", MitCommand(torque_nm=-9.0))
     clock.tick(0.001)
-    current = w.reading("A").current_a
-    assert 2 * 0.26 * current**2 == pytest.approx(24.0, rel=1e-6)
-    assert current == pytest.approx(math.sqrt(12 / 0.26))
-    fx = w.foot_force_n()[0]
-    assert 45.0 < fx < 75.0  # the size of the paper's 58 N
-    assert cal is w.calibration
+    currents = [w.reading(m).current_a for m in ("A", "D")]
+    assert currents[0] == pytest.approx(math.sqrt(19.2 / 0.9))
+    assert currents[1] == pytest.approx(-currents[0])
+    power = 2 * 2.4 + sum(1.5 * 0.3 * i * i for i in currents)
+    assert power == pytest.approx(24.0 * 1.0)
+
+
+def test_a_current_the_supply_can_feed_is_not_limited():
+    # 1 A each: 2 x 2.4 W + 2 x 3/2 x 0.3 ohm x 1 A^2 = 5.7 W, far below 24 W.
+    w, clock = _clamped_at_a_stance_start(bus_current_limit_a=1.0)
+    w.command("A", MitCommand(torque_nm=0.78))
+    w.command("D", MitCommand(torque_nm=0.78))
+    clock.tick(0.001)
+    assert w.reading("A").current_a == pytest.approx(1.0)
+    unlimited, clock = _clamped_at_a_stance_start()
+    unlimited.command("A", MitCommand(torque_nm=7.8))
+    clock.tick(0.001)
+    assert unlimited.reading("A").current_a == pytest.approx(10.0)  # no supply stated
+
+
+def test_a_length_error_builds_every_setting_of_the_link_longer():
+    w, _ = world()
+    nominal_foot = w.foot_m()
+    w.set_length_error("C", 0.002)
+    assert w.lengths.C == pytest.approx(0.202)
+    assert w.foot_m() != pytest.approx(nominal_foot, abs=1e-4)  # same joints, other foot
+    assert w.set_lengths(C=0.15).C == pytest.approx(0.152)
+    w.clamp()
+    with pytest.raises(DeviceError, match="clamped"):
+        w.set_length_error("C", 0.0)
+    w.release()
+    with pytest.raises(RigError, match="no link 'X'"):
+        w.set_length_error("X", 0.001)
+    with pytest.raises(RigError, match=r"link E as built would be -10\.0 mm"):
+        w.set_length_error("E", -0.06)
+
+
+def test_an_offset_error_moves_the_link_not_the_reading():
+    w, _ = world()
+    before = w.reading("A").position_rad, w.link_angles()[0]
+    w.set_offset_error("A", math.radians(0.5))
+    assert w.reading("A").position_rad == pytest.approx(before[0])
+    assert w.link_angles()[0] == pytest.approx(before[1] + math.radians(0.5))
 
 
 def test_over_temperature_trips_the_firmware():

@@ -1,6 +1,8 @@
-"""The plan as a rich table (for `benchrig validate` and `benchrig run --dry-run`)."""
+"""The plan as rich tables and as JSON (for `benchrig validate` and `benchrig run --dry-run`)."""
 
 from __future__ import annotations
+
+from typing import Any
 
 from rich.table import Table
 
@@ -11,6 +13,8 @@ from benchrig.plan import (
     PoseStep,
     RampCurrentStep,
     SampleScaleStep,
+    planned_poses,
+    sensitivity_warnings,
 )
 
 
@@ -23,7 +27,7 @@ def _judged_by(plan: Plan, config: PlannedConfiguration) -> str:
     walking checks asked for, or nothing."""
     parts = []
     if any(isinstance(s, SampleScaleStep) for s in plan.steps if s.configuration == config.name):
-        parts.append(f"±max({config.tolerance_abs_n:g} N, {config.tolerance_rel * 100:g} %)")
+        parts.append(_criterion(config))
     if config.walking is not None:
         parts.append("walking: " + ", ".join(config.walking.asked()))
     return "; ".join(parts) or "nothing"
@@ -42,13 +46,26 @@ def configurations_table(plan: Plan) -> Table:
     return table
 
 
+def _criterion(config: PlannedConfiguration) -> str:
+    if config.criterion == "en":
+        return "|E_n| ≤ 1 (k = 2)"
+    return f"±max({config.tolerance_abs_n:g} N, {config.tolerance_rel * 100:g} %)"
+
+
 def _detail(step: PlanStep) -> str:
     """The step's label, with a pose's condition number and a ramp's predicted pull."""
     match step:
         case PoseStep():
-            return f"{step.label}, κ {step.params.pose.condition_number:.1f}"
+            pose = step.params.pose
+            text = f"{step.label}, κ {pose.condition_number:.1f}"
+            if pose.sensitivity_per_mm is not None:
+                text += f", {pose.sensitivity_per_mm * 100:.1f} %/mm"
+            return text
         case RampCurrentStep() if any(step.params.current_a.values()):
-            return f"{step.label} → {step.params.predicted_scale_n:.1f} N"
+            text = f"{step.label} → {step.params.predicted_scale_n:.1f} N"
+            if step.params.predicted_scale_u_n is not None:
+                text += f" (u {step.params.predicted_scale_u_n:.1f} N)"
+            return text
     return step.label
 
 
@@ -83,3 +100,13 @@ def steps_table(plan: Plan, compact: bool = True) -> Table:
     if folded:
         table.caption = f"{folded} steps of later repeats not shown (same as repeat 1)"
     return table
+
+
+def plan_json(plan: Plan) -> dict[str, Any]:
+    """``benchrig validate --json``: the plan as plan.json has it (``estimated_duration_s``
+    included), every planned pose with its prediction, uncertainty and sensitivity, and the
+    warnings."""
+    data = plan.to_json_dict()
+    data["poses"] = [pose.model_dump(mode="json") for pose in planned_poses(plan)]
+    data["warnings"] = sensitivity_warnings(plan)
+    return data

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
 from benchrig.cli.output import console
 
@@ -21,19 +22,27 @@ def validate_cmd(
     protocol: Path = typer.Argument(..., help="Protocol YAML file."),
     rig: Path | None = typer.Option(None, "--rig", "-r", help=RIG_HELP),
     full: bool = typer.Option(False, "--full", help="List every step, repeats included."),
+    json_out: bool = typer.Option(False, "--json", help="Print the plan as JSON."),
 ) -> None:
     """Load and plan a protocol on a rig, print the plan; nothing moves."""
-    from benchrig.cli.plan_view import configurations_table, steps_table
+    from benchrig.cli.output import print_json
+    from benchrig.cli.plan_view import configurations_table, plan_json, steps_table
+    from benchrig.plan import sensitivity_warnings
     from benchrig.protocol import load_protocol, load_rig
     from benchrig.protocol.planner import make_plan
 
     loaded_rig = load_rig(rig)
     loaded = load_protocol(protocol)
     plan = make_plan(loaded, loaded_rig)
+    if json_out:
+        print_json(plan_json(plan))
+        return
     kind = "simulated rig" if plan.simulated else "hardware rig"
     console.print(f"{protocol}: valid on {kind} {plan.rig!r} ({loaded_rig.path})")
     console.print(configurations_table(plan))
     console.print(steps_table(plan, compact=not full))
+    for warning in sensitivity_warnings(plan):
+        console.print(f"[yellow]warning:[/] {escape(warning)}")
 
 
 def run_cmd(

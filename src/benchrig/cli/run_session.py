@@ -58,6 +58,7 @@ def execute(
 ) -> int:
     """Load, plan, (run), report; returns the exit code. With ``as_json`` stdout holds only
     the final summary as JSON, and what people read goes to stderr."""
+    from benchrig.plan import sensitivity_warnings
     from benchrig.protocol import load_protocol, load_rig
     from benchrig.protocol.planner import make_plan
 
@@ -91,6 +92,8 @@ def execute(
         f"{plural(len(plan.steps), 'step')}, about {plan.duration_s:.0f} s of steps",
         to=out,
     )
+    for warning in sensitivity_warnings(plan):
+        warn(warning)
     if dry_run:
         print_table(steps_table(plan), to=out)
         if as_json:

@@ -16,8 +16,6 @@ if TYPE_CHECKING:
 
 sim_app = typer.Typer(help="Explore the five-bar leg model (no hardware).", no_args_is_help=True)
 
-#: --direction: where the stance goes (the planner's -1 / +1).
-DIRECTIONS = {"-x": -1, "+x": 1}
 CONFIG_HELP = options.CONFIG_HELP
 LENGTHS_HELP = "Override single lengths, e.g. 'A=0.12,N=5 cm' (metres unless a unit is given)."
 #: Digits of lengths printed in metres (0.1 µm) and of angles in radians.
@@ -307,7 +305,9 @@ def stance_cmd(
         0.0, "--clearance-mm", min=0.0, help="Swing height that must fit above the stance."
     ),
     direction: str = typer.Option(
-        "-x", "--direction", help="Where the foot goes: -x (starts at the +x end) or +x."
+        "+x",
+        "--direction",
+        help="The end where the stance starts: +x (the foot sweeps towards -x) or -x.",
     ),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of text."),
 ) -> None:
@@ -315,18 +315,21 @@ def stance_cmd(
     ends' forces and the start's sensitivity to a foot error (resolution-converged with a
     condition-number ceiling)."""
     from benchrig.model import best_stance, jacobian, max_force_per_nm
+    from benchrig.plan import STANCE_ENDS, stance_sweep
 
     if stride_mm <= 0:
         raise InputError(f"--stride-mm must be > 0, got {stride_mm:g}")
-    if direction not in DIRECTIONS:
-        raise InputError(f"--direction must be -x or +x, got {direction!r}")
+    if direction not in STANCE_ENDS:
+        raise InputError(
+            f"--direction must be -x or +x (the end where the stance starts), got {direction!r}"
+        )
     geometry = _lengths(config, lengths)
     ceiling = kappa_max if kappa_max else None
     stance = best_stance(
         geometry,
         stride_mm / 1000.0,
         resolution_mm / 1000.0,
-        direction=DIRECTIONS[direction],
+        direction=stance_sweep(direction),
         kappa_max=ceiling,
         clearance_m=clearance_mm / 1000.0,
     )

@@ -14,7 +14,6 @@ from benchrig.cli.output import console, err_console, print_json
 from benchrig.errors import InputError
 
 VARY_HELP = "A varied link, LINK=START:STOP:STEP (inclusive), e.g. A=5cm:15cm:1cm. Repeatable."
-DIRECTIONS = {"-x": -1, "+x": 1}
 
 
 def register(sim_app: typer.Typer) -> None:
@@ -70,7 +69,9 @@ def sweep_cmd(
     stride_mm: float = typer.Option(80.0, "--stride-mm", help="Stance length."),
     kappa_max: float = typer.Option(6.0, "--kappa-max", help="Condition ceiling of the stance."),
     clearance_mm: float = typer.Option(30.0, "--clearance-mm", min=0.0, help="Swing height."),
-    direction: str = typer.Option("-x", "--direction", help="Stance direction: -x or +x."),
+    direction: str = typer.Option(
+        "+x", "--direction", help="The end where each stance starts: +x or -x."
+    ),
     refine_stance: bool = typer.Option(
         False,
         "--refine-stance",
@@ -96,8 +97,12 @@ def sweep_cmd(
         raise InputError(
             "give --scheduler (an existing cluster) or --workers (a local one), not both"
         )
-    if direction not in DIRECTIONS:
-        raise InputError(f"--direction must be -x or +x, got {direction!r}")
+    from benchrig.plan import STANCE_ENDS, stance_sweep
+
+    if direction not in STANCE_ENDS:
+        raise InputError(
+            f"--direction must be -x or +x (the end where the stance starts), got {direction!r}"
+        )
     if not (stride_mm > 0 and kappa_max > 0):
         raise InputError("--stride-mm and --kappa-max must be > 0")
     space = DesignSpace.build(base, [parse_vary(v) for v in vary])
@@ -106,7 +111,7 @@ def sweep_cmd(
         stride_m=stride_mm / 1000.0,
         kappa_max=kappa_max,
         clearance_m=clearance_mm / 1000.0,
-        direction=DIRECTIONS[direction],
+        direction=stance_sweep(direction),
         refine_stance=refine_stance,
     )
     plan = plan_sweep(space, settings, out, resume)

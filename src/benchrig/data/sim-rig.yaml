@@ -47,6 +47,23 @@ limits:
   condition_number_max: 10
   foot_force_max: 250 N
   hold_while_prompting: 60 s    # longest a current is held waiting for a person (thermal)
+  prediction_sensitivity_max: 5 %   # warn when 1 mm of foot error moves a prediction more
+# The paper's supply: 24 V for the AK60-6 drivers, bus current limited to 1 A, shared by both.
+# Phase resistance 0.3 ohm and 2.4 W per driver at stall are assumed AK60-6 figures (defaults).
+supply: {voltage: 24 V, current_limit: 1 A}
+# What the bench knows of its own errors (standard uncertainties; the defaults of a rig file
+# without this block, except friction and noise): link lengths 1 mm each, each motor's
+# calibration offset 0.5 deg, the torque constant 5 % common to both motors (it cancels in ratios
+# to the baseline), the gearboxes' static friction known to lie in [0, 0.04] N·m (0.02 ± 0.01:
+# the prediction subtracts it), and the scale: one reading's noise (its display step, 0.1 kg, is
+# the scale's resolution above) and no stated accuracy beyond it.
+uncertainty:
+  method: linear
+  link_length: 1 mm
+  calibration_offset: 0.5 deg
+  torque_constant: 5 %
+  friction: {value: 0.02 N·m, u: 0.01 N·m}
+  scale: {noise: 0.3 N, accuracy: 0 N}
 # Twin physics (benchrig.sim.WorldParams): gearbox Coulomb friction and viscous damping of a
 # real AK60-6; the twin's true torque constant and calibration are the rig's own by default.
 # ground (benchrig.sim.GroundParams): the horizontal rail a walking foot drags its load on. The

@@ -5,8 +5,20 @@ it; the log keeps it as ``plan.json``; ``read_plan`` gives it back to ``benchrig
 ``benchrig.viz``. Imports only ``benchrig.errors`` and ``benchrig.model``.
 """
 
-from benchrig.plan.document import Plan, PlannedConfiguration
+from benchrig.plan.document import (
+    DEFAULT_SENSITIVITY_MAX_PER_MM,
+    Criterion,
+    Plan,
+    PlannedConfiguration,
+)
 from benchrig.plan.expectations import WalkingLimits
+from benchrig.plan.predictions import (
+    PlannedPosePrediction,
+    planned_poses,
+    planned_state,
+    predict_planned,
+    sensitivity_warnings,
+)
 from benchrig.plan.reader import (
     MODEL_RECORD,
     PLAN_ATTACHMENT,
@@ -16,9 +28,11 @@ from benchrig.plan.reader import (
 )
 from benchrig.plan.steps import (
     MOTORS,
+    STANCE_ENDS,
     ClampParams,
     ClampStep,
     DurationParams,
+    EndPrediction,
     FollowPathParams,
     FollowPathStep,
     HoldStep,
@@ -38,18 +52,27 @@ from benchrig.plan.steps import (
     SampleScaleStep,
     SetGeometryParams,
     SetGeometryStep,
+    StanceEnd,
     StanceInfo,
     StepHeader,
     WaitStep,
+    stance_start_for_sweep,
+    stance_sweep,
 )
+from benchrig.plan.uncertainty import DEFAULT_DISPLAY_STEP_N, PlanSupply, PlanUncertainty
 
 __all__ = [
+    "DEFAULT_DISPLAY_STEP_N",
+    "DEFAULT_SENSITIVITY_MAX_PER_MM",
     "MODEL_RECORD",
     "MOTORS",
     "PLAN_ATTACHMENT",
+    "STANCE_ENDS",
     "ClampParams",
     "ClampStep",
+    "Criterion",
     "DurationParams",
+    "EndPrediction",
     "FollowPathParams",
     "FollowPathStep",
     "HoldStep",
@@ -58,8 +81,11 @@ __all__ = [
     "PerMotor",
     "Plan",
     "PlanStep",
+    "PlanSupply",
+    "PlanUncertainty",
     "PlannedConfiguration",
     "PlannedPose",
+    "PlannedPosePrediction",
     "Point",
     "PoseParams",
     "PoseStep",
@@ -72,10 +98,17 @@ __all__ = [
     "SampleScaleStep",
     "SetGeometryParams",
     "SetGeometryStep",
+    "StanceEnd",
     "StanceInfo",
     "StepHeader",
     "WaitStep",
     "WalkingLimits",
+    "planned_poses",
+    "planned_state",
+    "predict_planned",
     "read_model_record",
     "read_plan",
+    "sensitivity_warnings",
+    "stance_start_for_sweep",
+    "stance_sweep",
 ]

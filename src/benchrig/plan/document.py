@@ -15,6 +15,15 @@ from pydantic import Field, model_validator
 from benchrig.model import Calibration, LinkLengths, MotorModel
 from benchrig.plan.expectations import WalkingLimits
 from benchrig.plan.steps import Frozen, PlanStep, WithOptional
+from benchrig.plan.uncertainty import PlanSupply, PlanUncertainty
+
+#: How a configuration's measurement is judged against its prediction: on the normalised error
+#: E_n with both uncertainties, or within the protocol's tolerance.
+Criterion = Literal["en", "tolerance"]
+#: Default of the rig's ``limits.prediction_sensitivity_max``: 5 % per mm of foot error.
+DEFAULT_SENSITIVITY_MAX_PER_MM = 0.05
+#: The plan's derived fields, written for people reading plan.json, never read back.
+DERIVED = ("estimated_duration_s", "duration_s")
 
 
 class PlannedConfiguration(WithOptional):
@@ -33,6 +42,7 @@ class PlannedConfiguration(WithOptional):
     published_force_n: float | None = None
     published_uncertainty_n: float | None = None
     walking: WalkingLimits | None = None  # the walking checks asked for (None: none)
+    criterion: Criterion = "tolerance"
 
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -51,13 +61,17 @@ class Plan(Frozen):
     scale_sign: Literal[-1, 1]
     torque_constant_nm_per_a: dict[str, PositiveFloat]
     calibration: dict[str, Calibration]
+    uncertainty: PlanUncertainty = Field(default_factory=PlanUncertainty)
+    prediction_sensitivity_max_per_mm: PositiveFloat = DEFAULT_SENSITIVITY_MAX_PER_MM
+    supply: PlanSupply | None = None
 
     @model_validator(mode="before")
     @classmethod
     def _drop_derived(cls, data: Any) -> Any:
-        """``duration_s`` is written for people reading plan.json; it is derived, not read."""
-        if isinstance(data, dict) and "duration_s" in data:
-            return {k: v for k, v in data.items() if k != "duration_s"}
+        """The estimated duration is written for people reading plan.json (``duration_s`` in
+        older logs); it is derived, not read."""
+        if isinstance(data, dict) and any(k in data for k in DERIVED):
+            return {k: v for k, v in data.items() if k not in DERIVED}
         return data
 
     @model_validator(mode="after")
@@ -90,7 +104,7 @@ class Plan(Frozen):
     def to_json_dict(self) -> dict[str, Any]:
         """The plan as plain JSON data (attached to the log as ``plan.json``)."""
         data = self.model_dump(mode="json")
-        data["duration_s"] = self.duration_s
+        data["estimated_duration_s"] = self.duration_s
         return data
 
     def to_json(self) -> bytes:

@@ -20,6 +20,22 @@ MOTORS: tuple[str, str] = ("A", "D")
 
 Point = tuple[float, float]
 Sign = Literal[-1, 1]
+#: The end of a stance where it starts: ``+x`` starts at the larger x and sweeps towards -x.
+StanceEnd = Literal["-x", "+x"]
+STANCE_ENDS: tuple[StanceEnd, StanceEnd] = ("-x", "+x")
+
+
+def stance_sweep(start: StanceEnd) -> Sign:
+    """The way the foot sweeps from the end it starts at (``benchrig.model.best_stance``'s
+    ``direction``): from ``+x`` towards -x (-1), from ``-x`` towards +x (+1)."""
+    return -1 if start == "+x" else 1
+
+
+def stance_start_for_sweep(sweep: int) -> StanceEnd:
+    """The end a stance starts at when the foot sweeps towards ``sweep`` (-1: -x, +1: +x)."""
+    return "+x" if sweep < 0 else "-x"
+
+
 #: A value per motor (link- or motor-frame as the field's name says), keyed by motor name.
 PerMotor = dict[str, float]
 
@@ -48,12 +64,28 @@ class WithOptional(Frozen):
 
 
 class StanceInfo(Frozen):
-    """The flat stance a pose starts (``benchrig.model.best_stance``)."""
+    """The flat stance a pose starts (``benchrig.model.best_stance``): both ends, their max-|F_x|
+    per N·m and their sensitivity (relative change of the force per mm of foot error), and the
+    search settings it was found with (None in logs planned before they were recorded)."""
 
     y_m: float
     x_start_m: float
     x_end_m: float
     mean_fx_per_nm: float
+    direction: StanceEnd | None = None  # the end it starts at
+    clearance_m: float | None = None
+    kappa_max: float | None = None
+    resolution_m: float | None = None
+    refined: bool | None = None  # continuous (resolution-converged), not grid points
+    start_max_fx_per_nm: float | None = None
+    end_max_fx_per_nm: float | None = None
+    start_sensitivity_per_mm: float | None = None
+    end_sensitivity_per_mm: float | None = None
+
+    @property
+    def end_foot_m(self) -> Point:
+        """The other end of the stance."""
+        return self.x_end_m, self.y_m
 
 
 class PlannedPose(Frozen):
@@ -69,6 +101,7 @@ class PlannedPose(Frozen):
     source: Literal["foot", "stance_start"]
     stance: StanceInfo | None = None  # the stance it starts, when from stance_start
     branch: AssemblyBranch = "down"  # forward-kinematics assembly of the pose
+    sensitivity_per_mm: float | None = None  # |grad F| / F per mm of foot error (relative)
 
 
 class StepHeader(Frozen):
@@ -111,9 +144,22 @@ class ClampParams(Frozen):
     prompt: str
 
 
+class EndPrediction(Frozen):
+    """The model's scale reading at the other end of the pose's stance with the link currents
+    a pull there would have (the ramp's magnitudes in that end's pulling signs), with its
+    standard uncertainty."""
+
+    foot_m: Point
+    predicted_scale_n: float
+    predicted_scale_u_n: float
+    current_a: PerMotor | None = None  # link frame
+
+
 class RampCurrentParams(Frozen):
     """A current ramp in the link frame and (through the calibration) the motor frame, with the
-    foot force the model predicts at its end."""
+    foot force the model predicts at its end, the standard uncertainty of the scale reading
+    (``benchrig.model.uncertainty``, the rig's budget) and, when the pose starts a stance, the
+    prediction at the stance's other end."""
 
     from_current_a: PerMotor
     current_a: PerMotor  # link frame: the sign gives the link torque's sign
@@ -124,6 +170,8 @@ class RampCurrentParams(Frozen):
     predicted_fy_n: float
     predicted_scale_n: float
     duration_s: float
+    predicted_scale_u_n: float | None = None
+    other_end: EndPrediction | None = None
 
 
 class DurationParams(Frozen):

@@ -21,7 +21,6 @@ from benchrig.model import (
     MotorModel,
     Stance,
     assembly_branch,
-    best_stance,
     condition_number,
     foot_force,
     inverse_kinematics,
@@ -59,11 +58,14 @@ from benchrig.plan import (
     StanceInfo,
     WaitStep,
     WalkingLimits,
+    stance_start_for_sweep,
+    stance_sweep,
 )
 from benchrig.protocol import estimate
 from benchrig.protocol import schema as spec
 from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.loader import Loaded
+from benchrig.protocol.plan_predictions import PlanPredictor, pose_sensitivity_per_mm, stance_info
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
 
@@ -116,7 +118,8 @@ class Planner:
         self.problems: list[tuple[str, str]] = []  # (position, message)
         self.steps: list[PlanStep] = []
         self.configurations: list[PlannedConfiguration] = []
-        self._stance_cache: dict[tuple[object, ...], Stance] = {}
+        self.uncertainty = self.rig.uncertainty.plan_model(self.rig.scale.resolution)
+        self.predictor = PlanPredictor(self.motors, self.rig.scale.sign, self.uncertainty)
 
     # -- helpers -------------------------------------------------------------------------------
 
@@ -167,6 +170,9 @@ class Planner:
             scale_sign=self.rig.scale.sign,
             torque_constant_nm_per_a={m: self.motors[m].torque_constant_nm_per_a for m in MOTORS},
             calibration={m: self.motors[m].calibration for m in MOTORS},
+            uncertainty=self.uncertainty,
+            prediction_sensitivity_max_per_mm=self.rig.limits.prediction_sensitivity_max,
+            supply=self.rig.supply.plan_model() if self.rig.supply else None,
         )
 
     def _raise_problems(self) -> None:
@@ -235,7 +241,9 @@ class Planner:
                 f"setup 'actuators' cannot change {', '.join(sorted(by_hand))}: the rig "
                 "has no axis for them (use setup: {method: prompt})",
             )
-        tol = config.expect or self.protocol.expectations.default
+        default = self.protocol.expectations.default
+        tol = config.expect or default
+        criterion = tol.criterion or default.criterion or "tolerance"
         published = self.protocol.published.get(config.name)
         return PlannedConfiguration(
             name=config.name,
@@ -249,6 +257,7 @@ class Planner:
             published_force_n=published.force if published else None,
             published_uncertainty_n=published.uncertainty if published else None,
             walking=walking_limits(config.expect_walking, self.protocol.expectations.walking),
+            criterion=criterion,
         )
 
     def _geometry_changes(
@@ -310,24 +319,6 @@ class Planner:
 
     # -- poses ---------------------------------------------------------------------------------
 
-    def _stance(
-        self, target: spec.StanceStart, lengths: LinkLengths, mode: str, clearance_m: float = 0.0
-    ) -> Stance:
-        ceiling = target.kappa_max or self.rig.limits.condition_number_max
-        key = (lengths, target, mode, ceiling, clearance_m)
-        if key not in self._stance_cache:
-            self._stance_cache[key] = best_stance(
-                lengths,
-                target.stride,
-                target.resolution,
-                mode,
-                target.direction,
-                kappa_max=ceiling,
-                clearance_m=clearance_m,
-                friction=target.friction,
-            )
-        return self._stance_cache[key]
-
     def _stance_or_problem(
         self,
         target: spec.StanceStart,
@@ -335,14 +326,19 @@ class Planner:
         mode: str,
         at: _At,
         field_name: str,
-        clearance_m: float = 0.0,
-    ) -> Stance | None:
-        """The best stance in the present geometry, or None with the reason as a problem."""
+        swing_height_m: float = 0.0,
+    ) -> tuple[Stance, StanceInfo] | None:
+        """The best stance in the present geometry (its swing clearance: the target's, or a
+        walk's swing height if higher) and what the plan records of it, or None with the reason
+        as a problem."""
+        ceiling = target.kappa_max or self.rig.limits.condition_number_max
+        clearance = max(target.clearance, swing_height_m)
         try:
-            return self._stance(target, state.lengths, mode, clearance_m)
+            stance = self.predictor.stance(target, state.lengths, mode, ceiling, clearance)
         except UnreachablePose as err:
             self.problem(at.path, field_name, f"{err} in {lengths_text(state.lengths)}")
             return None
+        return stance, stance_info(stance, target, ceiling, clearance)
 
     def _solve_pose(
         self,
@@ -368,6 +364,7 @@ class Planner:
         if not ok or motor_pos is None:
             return None
         forces = max_force_per_nm(jac)
+        sensitivity = pose_sensitivity_per_mm(lengths, foot, mode)
         return PlannedPose(
             foot_m=(float(foot[0]), float(foot[1])),
             mode=mode,
@@ -379,6 +376,7 @@ class Planner:
             source=source,
             stance=stance,
             branch="up" if str(assembly_branch(solved)) == "up" else "down",
+            sensitivity_per_mm=sensitivity,
         )
 
     def _check_usable(self, foot: Point, usable: bool, kappa: float, at: _At, name: str) -> bool:
@@ -425,17 +423,12 @@ class Planner:
         if step.stance_start is None:
             assert step.foot is not None  # the schema asks for exactly one target
             return step.foot, None
-        stance = self._stance_or_problem(
+        found = self._stance_or_problem(
             step.stance_start, state, step.mode, at, "pose.stance_start"
         )
-        if stance is None:
+        if found is None:
             return None
-        info = StanceInfo(
-            y_m=stance.y_m,
-            x_start_m=stance.x_start_m,
-            x_end_m=stance.x_end_m,
-            mean_fx_per_nm=stance.mean_fx_per_nm,
-        )
+        stance, info = found
         return stance.start_xy_m, info
 
     def _approach_distance(
@@ -595,6 +588,9 @@ class Planner:
             motor_currents[motor] = self.motors[motor].calibration.to_motor(currents[motor]) + 0.0
         predicted = _foot_force_at(state.lengths, state.pose, torques["A"], torques["D"])
         self._check_foot_force(predicted, at)
+        expected = self.predictor.ramp(
+            at.config.name, state.lengths, state.pose, currents, step.direction == "max_fx"
+        )
         label = f"τ signs A {signs[0]:+d}, D {signs[1]:+d}: {max(magnitudes.values()):g} A"
         label += f" in {step.duration:g} s"
         params = RampCurrentParams(
@@ -605,8 +601,10 @@ class Planner:
             motor_current_a=motor_currents,
             predicted_fx_n=float(predicted[0]),
             predicted_fy_n=float(predicted[1]),
-            predicted_scale_n=max(0.0, self.rig.scale.sign * float(predicted[0])),
+            predicted_scale_n=expected.scale_n,
             duration_s=step.duration,
+            predicted_scale_u_n=expected.u_n,
+            other_end=expected.other_end,
         )
         self.steps.append(RampCurrentStep(**self._header(at, label, step.duration), params=params))
         state.current_a = currents
@@ -669,20 +667,23 @@ class Planner:
         if state.clamped:
             self.problem(at.path, name, "the foot is clamped: release it before walking")
             return
-        if step.load is not None and step.stance.direction != self.rig.scale.sign:
+        sweep = self.rig.scale.sign
+        if step.load is not None and stance_sweep(step.stance.direction) != sweep:
             self.problem(
                 at.path,
                 f"{name}.stance.direction",
                 f"a walk dragging a load pushes the carriage the way that tensions the scale "
-                f"(the rig's scale sign {self.rig.scale.sign:+d}): the stance must sweep the "
-                f"foot that way, direction {self.rig.scale.sign:+d}",
+                f"(the rig's scale sign {sweep:+d}): the stance must sweep the foot that way, "
+                f"starting at its {stance_start_for_sweep(sweep)} end "
+                f"(direction: {stance_start_for_sweep(sweep)})",
             )
             return
-        stance = self._stance_or_problem(
+        found = self._stance_or_problem(
             step.stance, state, step.mode, at, f"{name}.stance", step.swing_height
         )
-        if stance is None:
+        if found is None:
             return
+        stance = found[0]
         cycle = self._walk_cycle(step, stance, state, at)
         if cycle is None:
             return

@@ -42,6 +42,9 @@ Ratio = Annotated[float, _quantity("ratio")]
 TorqueConstant = Annotated[float, _quantity("torque_constant")]
 Stiffness = Annotated[float, _quantity("stiffness")]
 Mass = Annotated[float, _quantity("mass")]
+Voltage = Annotated[float, _quantity("voltage")]
+Resistance = Annotated[float, _quantity("resistance")]
+Power = Annotated[float, _quantity("power")]
 
 
 #: A force that may be written as a scale reading in mass units (``0.1 kg`` -> 0.98 N).

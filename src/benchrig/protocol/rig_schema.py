@@ -12,6 +12,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, Calibration, MotorModel
+from benchrig.plan import DEFAULT_SENSITIVITY_MAX_PER_MM
 from benchrig.protocol.quantities import (
     Angle,
     AngularVelocity,
@@ -20,6 +21,7 @@ from benchrig.protocol.quantities import (
     Force,
     Frequency,
     Length,
+    Ratio,
     StrictModel,
     Temperature,
     Torque,
@@ -27,6 +29,7 @@ from benchrig.protocol.quantities import (
     Velocity,
     Weight,
 )
+from benchrig.protocol.rig_uncertainty import SupplySpec, UncertaintySpec
 
 
 class CanBusSpec(StrictModel):
@@ -197,6 +200,11 @@ class RigLimitsSpec(StrictModel):
         description="Longest a current is held while waiting for a person (thermal); then it "
         "is ramped down and the prompt says so.",
     )
+    prediction_sensitivity_max: Ratio = Field(
+        DEFAULT_SENSITIVITY_MAX_PER_MM,
+        gt=0.0,
+        description="Warn when 1 mm of foot error moves a planned prediction by more (per mm).",
+    )
 
 
 class Rig(StrictModel):
@@ -215,6 +223,10 @@ class Rig(StrictModel):
         description="Link lengths as built (all six); actuated links start here."
     )
     limits: RigLimitsSpec = Field(default_factory=RigLimitsSpec)
+    uncertainty: UncertaintySpec = Field(
+        default_factory=UncertaintySpec, description="What the bench knows of its own errors."
+    )
+    supply: SupplySpec | None = Field(None, description="The supply both motors share.")
     operator: str | None = Field(None, description="Default operator name for the log.")
     sim: dict[str, Any] | None = Field(None, description="Twin parameters (simulated rigs only).")
 

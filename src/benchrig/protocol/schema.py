@@ -13,6 +13,7 @@ from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, PRESETS, WORKING_MODES
 from benchrig.model.kinematics import WorkingMode
+from benchrig.plan import STANCE_ENDS, Criterion, StanceEnd
 from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.quantities import (
     Current,
@@ -52,8 +53,17 @@ Setup = Annotated[SetupAuto | SetupPrompt | SetupActuators, Field(discriminator=
 
 
 class Tolerance(StrictModel):
-    """A measured F_x passes when within max(abs, rel x |prediction|) of the prediction."""
+    """How a measured F_x is judged against its prediction.
 
+    ``criterion: en``: on the normalised error E_n = (measured - predicted) / √(U_m² + U_p²)
+    with both expanded uncertainties (k = 2): |E_n| <= 1 passes. ``criterion: tolerance``: within
+    max(abs, rel x |prediction|) of the prediction. Unset in a configuration's ``expect``: the
+    protocol default's criterion; unset there: ``tolerance``.
+    """
+
+    criterion: Criterion | None = Field(
+        None, description="en (normalised error with uncertainties) or tolerance (abs/rel)."
+    )
     abs: Force = Field(2.0, ge=0.0, description="Absolute tolerance, N.")
     rel: Ratio = Field(0.10, ge=0.0, le=1.0, description="Relative tolerance, fraction.")
 
@@ -107,14 +117,36 @@ def check_mode(value: object) -> object:
 Mode = Annotated[WorkingMode, BeforeValidator(check_mode)]
 
 
+def check_stance_end(value: object) -> object:
+    """``-x`` or ``+x``; the numbers of older protocols (the sweep's sign) are refused with the
+    end they meant, since the same word now names the other end."""
+    if isinstance(value, int | float) and not isinstance(value, bool) and value in (-1, 1):
+        meant = "+x" if value < 0 else "-x"
+        raise ValueError(
+            f"direction {value:+g} is the old sweep sign; direction now names the end where "
+            f"the stance starts: write {meant!r} for what {value:+g} meant (the foot starting "
+            f"at the {meant} end)"
+        )
+    if value not in STANCE_ENDS:
+        raise ValueError(f"direction is -x or +x, the end where the stance starts, got {value!r}")
+    return value
+
+
 class StanceStart(StrictModel):
-    """The start of the configuration's best flat stance (``benchrig.model.best_stance``)."""
+    """The start of the configuration's best flat stance (``benchrig.model.best_stance``),
+    resolution-converged: the grid's best rows are refined in continuous coordinates."""
 
     stride: Length = Field(0.08, gt=0.0, description="Length of the flat stance.")
     kappa_max: float | None = Field(
         None, gt=1.0, description="Condition ceiling of the stance; default: the rig's."
     )
-    direction: Literal[-1, 1] = Field(-1, description="-1: the foot sweeps towards -x.")
+    direction: Annotated[StanceEnd, BeforeValidator(check_stance_end)] = Field(
+        "+x",
+        description="The end where the stance starts: +x (the foot sweeps towards -x) or -x.",
+    )
+    clearance: Length = Field(
+        0.0, ge=0.0, description="Swing height that must fit above the stance (usable)."
+    )
     resolution: Length = Field(0.001, gt=0.0, description="Grid step of the search.")
     friction: float | None = Field(
         None,

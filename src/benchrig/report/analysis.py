@@ -7,6 +7,11 @@ motor states reported inside the same window (a typed reading has a window of it
 ``benchrig.report.gather.step_windows``). Per configuration the repeat means are summarised
 (mean, sd, n, Student-t 95 % interval) and judged against the protocol's tolerance.
 
+Both sides carry an uncertainty (``benchrig.report.uncertainty``): the prediction's propagated
+through the model from the same motor states with the rig's budget in the plan, the measurement's
+from the repeat scatter and the scale. A configuration is judged on its normalised error E_n or
+its tolerance, as the protocol says.
+
 Three stages: gather (``benchrig.report.gather``: what the log holds in each window), summarise
 (repeats into a configuration), judge (``benchrig.report.judge``: verdicts and their words).
 """
@@ -19,6 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from benchrig.model import ConfigurationState, Propagated, normalised_error
 from benchrig.model.kinematics import AssemblyBranch
 from benchrig.plan import (
     MOTORS,
@@ -26,9 +32,11 @@ from benchrig.plan import (
     PlannedConfiguration,
     PlannedPose,
     PlanStep,
+    PlanSupply,
     PoseStep,
     RampCurrentStep,
     SampleScaleStep,
+    sensitivity_warnings,
 )
 from benchrig.report.checks import Check, worst
 from benchrig.report.gather import (
@@ -43,6 +51,7 @@ from benchrig.report.gather import (
     window_samples,
 )
 from benchrig.report.judge import (
+    Rule,
     config_warnings,
     cross_check,
     finding,
@@ -51,6 +60,7 @@ from benchrig.report.judge import (
     run_outcome,
     verdict,
 )
+from benchrig.report.ordering import ordering
 from benchrig.report.predict import (
     MotorSamples,
     Prediction,
@@ -60,6 +70,7 @@ from benchrig.report.predict import (
     states_at,
 )
 from benchrig.report.results import (
+    Comparison,
     ConfigurationResult,
     CrossCheck,
     Outcome,
@@ -70,8 +81,16 @@ from benchrig.report.results import (
 )
 from benchrig.report.source import RunSource
 from benchrig.report.stats import Summary, summarise
+from benchrig.report.supply import TorqueBound, torque_bound
 from benchrig.report.traces import repeat_trace
-from benchrig.report.verdict import Tolerance, Verdict
+from benchrig.report.uncertainty import (
+    configuration_state,
+    measured_uncertainty,
+    other_end_state,
+    prediction_uncertainty,
+    ratios_of,
+)
+from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
 from benchrig.report.walk_gather import WalkSeries, walk_series
 from benchrig.report.walking import WalkContext, walking_checks
 
@@ -88,6 +107,7 @@ class Repeat:
     live_t_ns: np.ndarray
     live_n: np.ndarray
     recomputed_n: np.ndarray
+    states: tuple[MotorSamples, ...] = ()  # the motor states of its sampled windows
 
 
 @dataclass(frozen=True)
@@ -100,6 +120,8 @@ class _WindowEvidence:
     model_only: tuple[float, float] | None  # (scale, F_x) of the ramp before it, planned
     live_t_ns: np.ndarray
     live_n: np.ndarray
+    states: MotorSamples | None = None
+    commanded_a: dict[str, float] | None = None  # motor currents of the ramp before it
 
 
 def _mean(values: np.ndarray) -> float | None:
@@ -122,6 +144,8 @@ class _RunAnalyser:
     def __init__(self, source: RunSource) -> None:
         self.source = source
         self.tables: Tables = read_tables(source)
+        #: per configuration: its reported states and its planned state at the other end
+        self.states: dict[str, tuple[ConfigurationState | None, ConfigurationState | None]] = {}
         self.by_config: dict[str, list[PlanStep]] = {}
         for step in source.steps:
             self.by_config.setdefault(step.configuration, []).append(step)
@@ -139,29 +163,45 @@ class _RunAnalyser:
         config_steps = self.by_config.get(config.name, [])
         pose = _pose_before(config_steps, step.index)
         branch: AssemblyBranch = pose.branch if pose else "down"
-        model_only = _model_only(config_steps, step.index)
+        ramp = _ramp_before(config_steps, step.index)
+        model_only = (ramp.params.predicted_scale_n, ramp.params.predicted_fx_n) if ramp else None
+        commanded = dict(ramp.params.motor_current_a) if ramp else None
         evidence = []
         for w in found.windows:
             times, samples = window_samples(
                 self.tables, w.samples_from_ns, w.samples_to_ns, step.params.wait_stable
             )
-            prediction = None
+            prediction = states = None
             if self.tables.has_motors:
                 states = pair_states(self.tables.motors, w.start_ns, w.end_ns)
-                prediction = self._predict(config, states, branch)
-                prediction = largest(prediction) if w.peak else prediction
+                prediction = self._predict(config, states, branch, with_friction=True)
+                if w.peak:
+                    states = _at_largest(states, prediction)
+                    prediction = largest(prediction)
             live_t, live_v = live_predictions(
                 self.tables, config.name, w.samples_from_ns, w.samples_to_ns
             )
             window = Window(step.index, w.start_ns, w.end_ns, times, samples)
-            evidence.append(_WindowEvidence(window, branch, prediction, model_only, live_t, live_v))
+            evidence.append(
+                _WindowEvidence(
+                    window, branch, prediction, model_only, live_t, live_v, states, commanded
+                )
+            )
         return evidence, found.missing
 
     def _predict(
-        self, config: PlannedConfiguration, states: MotorSamples, branch: AssemblyBranch
+        self,
+        config: PlannedConfiguration,
+        states: MotorSamples,
+        branch: AssemblyBranch,
+        with_friction: bool = False,
     ) -> Prediction:
+        """F = J^-T(q) tau from the states; ``with_friction``: less the rig's stated joint
+        friction (the judged prediction; the live prediction it is cross-checked with has
+        none)."""
         source = self.source
-        return predict(config.lengths, source.motors, source.scale_sign, states, branch)
+        friction = source.plan.uncertainty.friction_nm if with_friction else None
+        return predict(config.lengths, source.motors, source.scale_sign, states, branch, friction)
 
     # -- summarise: one repeat ---------------------------------------------------------------
 
@@ -176,8 +216,12 @@ class _RunAnalyser:
             at = states_at(self.tables.motors, evidence.live_t_ns)
             recomputed = self._predict(config, at, evidence.branch).scale_n
         complete = span(steps, self.source.events).ok
-        result = evidence.result(config.name, repeat, complete, sum(m for _, m in found))
-        return Repeat(result, steps, evidence.live_t_ns, evidence.live_n, recomputed)
+        result = evidence.result(
+            config.name, repeat, complete, self.source.plan.supply, sum(m for _, m in found)
+        )
+        return Repeat(
+            result, steps, evidence.live_t_ns, evidence.live_n, recomputed, evidence.states
+        )
 
     # -- summarise and judge: one configuration ----------------------------------------------
 
@@ -191,14 +235,19 @@ class _RunAnalyser:
         summary = _Summaries.of(repeats)
         ran = span(steps, source.events)
         tolerance = Tolerance(config.tolerance_abs_n, config.tolerance_rel, source.marginal_band)
+        rule: Rule = tolerance
+        if config.criterion == "en":
+            rule = NormalisedErrorRule(source.marginal_band, source.plan.uncertainty.k)
+        comparison = self._comparison(config, steps, repeats, summary)
         judgement, reason = verdict(
-            tolerance,
+            rule,
             source.lifecycle.outcome,
             started=ran.started,
             finished=bool(steps) and ran.ok,
             measured=summary.measured,
             predicted=summary.predicted,
             repeats=(sum(1 for r in repeats if r.result.complete), len(repeats)),
+            en=comparison.en,
         )
         difference, relative = _difference(summary.measured, summary.predicted)
         result = ConfigurationResult(
@@ -208,8 +257,10 @@ class _RunAnalyser:
             tolerance=tolerance,
             verdict=judgement,
             reason=reason,
-            expectation=_expectation(tolerance, summary.predicted),
-            finding=finding(judgement, reason, summary.measured, difference, relative),
+            expectation=_expectation(rule, summary.predicted, comparison),
+            finding=finding(
+                judgement, reason, summary.measured, difference, relative, comparison.en
+            ),
             measured=summary.measured,
             predicted=summary.predicted,
             predicted_fx_n=summary.mean_of("predicted_fx_n"),
@@ -226,6 +277,9 @@ class _RunAnalyser:
             pose=_planned_pose(steps),
             duration_s=ran.duration_s,
             start_ns=ran.first_start_ns,
+            criterion=config.criterion,
+            rule=rule,
+            comparison=comparison,
         )
         return self._judged(config, steps, ran, result), repeats
 
@@ -281,6 +335,54 @@ class _RunAnalyser:
         judgement = worst(c.verdict for c in checks)
         return replace(result, verdict=judgement, checks=tuple(checks), walks=tuple(walks))
 
+    # -- the two uncertainties ---------------------------------------------------------------
+
+    def _comparison(
+        self,
+        config: PlannedConfiguration,
+        steps: list[PlanStep],
+        repeats: Sequence[Repeat],
+        summary: _Summaries,
+    ) -> Comparison:
+        """u_p from the judged repeats' motor states, u_m from their means, and E_n; the
+        planned prediction at the stance's other end (kept for the ratios)."""
+        source, budget = self.source, self.source.plan.uncertainty
+        judged = [r for r in repeats if r.result.measured_n is not None]
+        pose = _planned_pose(steps)
+        state = configuration_state(
+            config.name,
+            config.lengths,
+            source.motors,
+            source.scale_sign,
+            pose.branch if pose else "down",
+            [s for r in judged for s in r.states],
+        )
+        other = other_end_state(
+            config.name, config.lengths, pose, _ramps(steps), source.motors, source.scale_sign
+        )
+        self.states[config.name] = (state, other)
+        prediction = prediction_uncertainty(state, budget) if state is not None else None
+        other_end = prediction_uncertainty(other, budget) if other is not None else None
+        measured = measured_uncertainty(
+            [r.result.measured_n for r in judged if r.result.measured_n is not None], budget
+        )
+        en = None
+        if prediction is not None and measured is not None and summary.predicted.mean is not None:
+            en = normalised_error(
+                measured.value_n, measured.U_n, summary.predicted.mean, prediction.U_n
+            )
+        return Comparison(prediction, measured, en, other_end)
+
+    def ratio_predictions(
+        self, baseline: str
+    ) -> tuple[dict[str, Propagated], dict[str, Propagated]]:
+        """The predicted ratios to the baseline with their jointly propagated uncertainties, at
+        the chosen end (from the motor states) and at the other end (planned)."""
+        budget = self.source.plan.uncertainty
+        chosen = [s for s, _ in self.states.values() if s is not None]
+        other = [o for _, o in self.states.values() if o is not None]
+        return ratios_of(chosen, baseline, budget), ratios_of(other, baseline, budget)
+
 
 @dataclass(frozen=True)
 class _Summaries:
@@ -325,6 +427,8 @@ class _RepeatEvidence:
     live_t_ns: np.ndarray
     live_n: np.ndarray
     branch: AssemblyBranch  # of the last window (the pose its live predictions are at)
+    states: tuple[MotorSamples, ...]
+    commanded_a: dict[str, float] | None  # of the last window's ramp
 
     @classmethod
     def join(cls, evidence: Sequence[_WindowEvidence]) -> _RepeatEvidence:
@@ -336,14 +440,31 @@ class _RepeatEvidence:
             live_t_ns=_concatenate([e.live_t_ns for e in evidence], np.int64),
             live_n=_concatenate([e.live_n for e in evidence]),
             branch=evidence[-1].branch if evidence else "down",
+            states=tuple(e.states for e in evidence if e.states is not None and len(e.states)),
+            commanded_a=evidence[-1].commanded_a if evidence else None,
         )
+
+    def torque_bound(self, supply: PlanSupply | None) -> TorqueBound | None:
+        """What bounded the torque in the windows (None: no states or no ramp before them)."""
+        if not self.states or self.commanded_a is None:
+            return None
+        reported = {
+            m: float(np.nanmean(np.abs(np.concatenate([s.current_a[m] for s in self.states]))))
+            for m in MOTORS
+        }
+        return torque_bound(self.commanded_a, reported, supply)
 
     def predicted(self, key: str) -> np.ndarray:
         """One field of the predictions (``scale_n``, ``fx_n``, ``fy_n``) over every window."""
         return _concatenate([getattr(p, key) for p in self.predictions])
 
     def result(
-        self, configuration: str, repeat: int | None, complete: bool, missing: int = 0
+        self,
+        configuration: str,
+        repeat: int | None,
+        complete: bool,
+        supply: PlanSupply | None,
+        missing: int = 0,
     ) -> RepeatResult:
         """The repeat's means (None where nothing was there to average); ``missing``: readings
         planned but not typed."""
@@ -363,6 +484,7 @@ class _RepeatEvidence:
             motor_states=len(scale_n),
             q_rad=_mean_angles(self.predictions),
             readings_missing=missing,
+            torque_bound=self.torque_bound(supply),
         )
 
 
@@ -381,10 +503,15 @@ def _difference(measured: Summary, predicted: Summary) -> tuple[float | None, fl
     return difference, (difference / abs(predicted.mean) if predicted.mean else None)
 
 
-def _expectation(tolerance: Tolerance, predicted: Summary) -> str:
+def _expectation(rule: Rule, predicted: Summary, comparison: Comparison) -> str:
     if predicted.mean is None:
-        return tolerance.rule_text()
-    return tolerance.expectation_text(predicted.mean)
+        return rule.rule_text()
+    if isinstance(rule, NormalisedErrorRule):
+        p, m = comparison.prediction, comparison.measurement
+        if p is None or m is None:
+            return rule.rule_text()
+        return rule.expectation_text(predicted.mean, p.U_n, m.U_n)
+    return rule.expectation_text(predicted.mean)
 
 
 def _pose_before(steps: Sequence[PlanStep], index: int) -> PlannedPose | None:
@@ -393,12 +520,30 @@ def _pose_before(steps: Sequence[PlanStep], index: int) -> PlannedPose | None:
     return posing.pose_after() if posing is not None else None
 
 
-def _model_only(steps: Sequence[PlanStep], index: int) -> tuple[float, float] | None:
-    """(scale, F_x) the planner predicted for the ramp before plan step ``index``."""
+def _at_largest(states: MotorSamples, prediction: Prediction) -> MotorSamples:
+    """The state of the largest predicted scale reading (a peak-hold reading's), as
+    ``benchrig.report.predict.largest`` picks it."""
+    finite = np.isfinite(prediction.scale_n)
+    if not finite.any():
+        return states
+    i = int(np.argmax(np.where(finite, prediction.scale_n, -np.inf)))
+    pick = slice(i, i + 1)
+    return MotorSamples(
+        states.time_ns[pick],
+        {m: v[pick] for m, v in states.position_rad.items()},
+        {m: v[pick] for m, v in states.current_a.items()},
+    )
+
+
+def _ramp_before(steps: Sequence[PlanStep], index: int) -> RampCurrentStep | None:
+    """The current ramp before plan step ``index`` (its planned prediction and currents)."""
     ramp = latest_before(steps, index, (RampCurrentStep,))
-    if not isinstance(ramp, RampCurrentStep):
-        return None
-    return ramp.params.predicted_scale_n, ramp.params.predicted_fx_n
+    return ramp if isinstance(ramp, RampCurrentStep) else None
+
+
+def _ramps(steps: Sequence[PlanStep]) -> list[RampCurrentStep]:
+    """The configuration's ramps that load the foot, in plan order."""
+    return [s for s in steps if isinstance(s, RampCurrentStep) and s.params.predicted_scale_n > 0]
 
 
 def _planned_pose(steps: Sequence[PlanStep]) -> PlannedPose | None:
@@ -467,6 +612,10 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
             "nothing was judged: the protocol asks for no expectation this log can answer "
             "(no scale samples to compare, no walking expectations)"
         )
+    warnings.extend(sensitivity_warnings(source.plan))
+    predicted_ratios, other_end_ratios = (
+        analyser.ratio_predictions(baseline.name) if baseline else ({}, {})
+    )
     return RunReport(
         label=label or source.path.name,
         log_name=source.path.name,
@@ -487,8 +636,12 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
         scale_sign=source.scale_sign,
         baseline=baseline.name if baseline else None,
         configurations=tuple(configs),
-        ratios=tuple(ratios(configs, baseline)) if baseline else (),
+        ratios=tuple(ratios(configs, baseline, predicted_ratios, other_end_ratios))
+        if baseline
+        else (),
         warnings=tuple(warnings),
         integrity=tuple(source.integrity),
         traces=tuple(traces),
+        ordering=ordering(configs),
+        budget=tuple(source.plan.uncertainty.describe()),
     )

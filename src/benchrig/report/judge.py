@@ -1,19 +1,27 @@
 """Judge: a configuration's verdict and the words that explain it, ratios to the baseline, the
-cross-check of the recomputed prediction against the live one, and the run's warnings."""
+cross-check of the recomputed prediction against the live one, and the run's warnings.
+
+``judge_force`` is the force check as a small pure function: measured against predicted on
+E_n or on the tolerance, whichever the configuration's rule is.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from benchrig.model import Propagated
 from benchrig.plan import PlanStep, SampleScaleStep
 from benchrig.report.checks import Check
 from benchrig.report.results import ConfigurationResult, CrossCheck, RatioRow
 from benchrig.report.source import Lifecycle
 from benchrig.report.stats import Ratio, Summary, ratio
-from benchrig.report.verdict import Tolerance, Verdict
+from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
+
+#: A configuration's rule: the normalised error or the tolerance.
+Rule = Tolerance | NormalisedErrorRule
 
 #: The recomputed and the live prediction agree within max(this, CROSS_CHECK_REL x |live|).
 CROSS_CHECK_ABS_N = 0.05
@@ -22,8 +30,16 @@ CROSS_CHECK_REL = 0.005
 CUT_SHORT = "the log ends without the end of the run (cut short?)"
 
 
+def judge_force(rule: Rule, measured_n: float, predicted_n: float, en: float | None) -> Verdict:
+    """PASS, MARGINAL or FAIL of a measured mean force against its prediction: on ``en`` (the
+    normalised error; None fails) or within the tolerance."""
+    if isinstance(rule, NormalisedErrorRule):
+        return rule.judge(math.nan if en is None else en)
+    return rule.judge(measured_n, predicted_n)
+
+
 def verdict(
-    tolerance: Tolerance,
+    rule: Rule,
     run_outcome: str | None,
     *,
     started: bool,
@@ -31,6 +47,7 @@ def verdict(
     measured: Summary,
     predicted: Summary,
     repeats: tuple[int, int],
+    en: float | None = None,
 ) -> tuple[Verdict, str]:
     """The verdict of one configuration and why (``repeats``: complete of planned)."""
     if not finished:
@@ -39,7 +56,9 @@ def verdict(
         return Verdict.SKIPPED, "no scale samples: the protocol samples nothing here"
     if predicted.mean is None:
         return Verdict.FAIL, "no prediction: no motor states were reported in the windows"
-    return tolerance.judge(measured.mean, predicted.mean), ""
+    if isinstance(rule, NormalisedErrorRule) and en is None:
+        return Verdict.FAIL, "no normalised error: the uncertainties could not be propagated"
+    return judge_force(rule, measured.mean, predicted.mean, en), ""
 
 
 def force_check(config: ConfigurationResult) -> Check:
@@ -75,6 +94,7 @@ def finding(
     measured: Summary,
     difference: float | None,
     relative: float | None,
+    en: float | None = None,
 ) -> str:
     """What was measured, in words, against the prediction."""
     if measured.mean is None:
@@ -85,6 +105,8 @@ def finding(
         if relative is not None:
             text += f" ({relative * 100:+.1f} %)"
         text += " from the prediction"
+    if en is not None and math.isfinite(en):
+        text += f", E_n = {en:+.2f}"
     if judgement in (Verdict.ABORTED, Verdict.SKIPPED) or reason:
         text += f"; {judgement.value}: {reason}"
     return text
@@ -110,7 +132,7 @@ def cross_check(live: np.ndarray, recomputed: np.ndarray) -> CrossCheck:
     return CrossCheck(len(live), worst, limit)
 
 
-def _baseline_row(config: ConfigurationResult) -> RatioRow:
+def _baseline_row(config: ConfigurationResult, other_end: Propagated | None) -> RatioRow:
     """The baseline against itself: 1 wherever it has a value."""
 
     def one(value: float | None) -> Ratio:
@@ -124,18 +146,29 @@ def _baseline_row(config: ConfigurationResult) -> RatioRow:
         one(config.published_force_n),
         config.published_force_n,
         config.published_uncertainty_n,
+        one(other_end.value if other_end else None),
     )
 
 
-def _ratio_row(config: ConfigurationResult, base: ConfigurationResult) -> RatioRow:
+def _propagated(value: Ratio, found: Propagated | None) -> Ratio:
+    """The ratio of the means with the uncertainty propagated jointly through the model."""
+    if value.value is None or found is None:
+        return Ratio(value.value, None)
+    return Ratio(value.value, found.u)
+
+
+def _ratio_row(
+    config: ConfigurationResult,
+    base: ConfigurationResult,
+    predicted: Propagated | None,
+    other_end: Propagated | None,
+) -> RatioRow:
     return RatioRow(
         configuration=config.name,
         measured=ratio(
             config.measured.mean, base.measured.mean, config.measured.sem, base.measured.sem
         ),
-        predicted=ratio(
-            config.predicted.mean, base.predicted.mean, config.predicted.sem, base.predicted.sem
-        ),
+        predicted=_propagated(ratio(config.predicted.mean, base.predicted.mean), predicted),
         model_only=ratio(config.model_only_n, base.model_only_n),
         published=ratio(
             config.published_force_n,
@@ -145,12 +178,25 @@ def _ratio_row(config: ConfigurationResult, base: ConfigurationResult) -> RatioR
         ),
         published_force_n=config.published_force_n,
         published_uncertainty_n=config.published_uncertainty_n,
+        predicted_other_end=Ratio(other_end.value, other_end.u) if other_end else Ratio(None, None),
     )
 
 
-def ratios(configs: Sequence[ConfigurationResult], baseline: ConfigurationResult) -> list[RatioRow]:
-    """Every configuration against the baseline: measured, predicted and published ratios."""
-    return [_baseline_row(c) if c is baseline else _ratio_row(c, baseline) for c in configs]
+def ratios(
+    configs: Sequence[ConfigurationResult],
+    baseline: ConfigurationResult,
+    predicted: Mapping[str, Propagated],
+    other_end: Mapping[str, Propagated],
+) -> list[RatioRow]:
+    """Every configuration against the baseline: measured, predicted (with the uncertainties
+    propagated jointly, ``predicted``; at the stance's other end, ``other_end``) and published
+    ratios."""
+    return [
+        _baseline_row(c, other_end.get(c.name))
+        if c is baseline
+        else _ratio_row(c, baseline, predicted.get(c.name), other_end.get(c.name))
+        for c in configs
+    ]
 
 
 def run_outcome(life: Lifecycle) -> tuple[str, str]:

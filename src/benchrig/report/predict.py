@@ -93,10 +93,20 @@ def predict(
     scale_sign: int,
     states: MotorSamples,
     branch: AssemblyBranch = "down",
+    friction_nm: Mapping[str, float] | None = None,
 ) -> Prediction:
-    """F = J^-T(q) tau for every paired state, and the scale reading it implies."""
+    """F = J^-T(q) tau for every paired state, and the scale reading it implies.
+
+    ``friction_nm``: each joint's static friction (the rig's budget); a clamped foot at stall
+    receives sign(tau) * max(|tau| - f, 0) of each motor's torque (``benchrig.model.uncertainty``).
+    """
     q = {m: motors[m].link_angle(states.position_rad[m]) for m in MOTORS}
     tau = {m: motors[m].link_torque_nm(states.current_a[m]) for m in MOTORS}
+    if friction_nm:
+        tau = {
+            m: np.sign(t) * np.maximum(np.abs(t) - friction_nm.get(m, 0.0), 0.0)
+            for m, t in tau.items()
+        }
     if len(states) == 0:
         empty = np.empty(0)
         return Prediction(q, tau, empty, empty, empty, empty)

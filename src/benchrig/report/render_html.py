@@ -14,6 +14,7 @@ from benchrig import __version__
 from benchrig.report import text
 from benchrig.report.figures import Figure, FigureMaker
 from benchrig.report.html_build import Html, el, join
+from benchrig.report.render_markdown import allowed_n
 from benchrig.report.results import (
     SCHEMA_VERSION,
     ConfigurationResult,
@@ -87,6 +88,7 @@ def _facts(run: RunReport) -> Html:
         ("software", " ".join(v for v in (run.software_version, run.git_describe) if v) or "–"),
         ("baseline", run.baseline or "–"),
         ("marginal band", f"{run.marginal_band * 100:g} % of the tolerance"),
+        ("uncertainty budget", "; ".join(run.budget) or "–"),
     ]
     return el(
         "table",
@@ -98,6 +100,7 @@ def _facts(run: RunReport) -> Html:
 def _results(run: RunReport, index: int) -> Html:
     rows = []
     for c in run.configurations:
+        p, m = c.comparison.prediction, c.comparison.measurement
         rows.append(
             [
                 el("td", c.name),
@@ -105,12 +108,15 @@ def _results(run: RunReport, index: int) -> Html:
                 _num(str(c.measured.n)),
                 _num(text.interval(c.measured)),
                 _num(text.force(c.measured.sd, 2)),
+                _num(text.force(m.U_n if m else None, 2)),
                 _num(text.force(c.predicted.mean)),
+                _num(text.force(p.U_n if p else None, 2)),
+                _num(text.signed(c.comparison.en)),
                 _num(text.force(c.model_only_n)),
                 _num(text.force(c.live_n)),
                 _num(text.signed_force(c.difference_n)),
                 _num(text.percent(c.relative_error)),
-                _num(text.force(c.limit_n)),
+                _num(text.force(allowed_n(c))),
                 _num(
                     text.force(c.published_force_n, 0)
                     + (
@@ -127,12 +133,15 @@ def _results(run: RunReport, index: int) -> Html:
         "n",
         "measured (95 % CI)",
         "sd",
+        "U_m",
         "predicted",
+        "U_p",
+        "E_n",
         "model only",
         "live prediction",
         "difference",
         "rel. error",
-        "tolerance",
+        "allowed",
         "published",
     ]
     return _table(header, rows, class_="results", id=f"results-{index}")
@@ -195,6 +204,7 @@ def _ratios(run: RunReport) -> Html | None:
             el("td", r.configuration),
             _num(text.ratio_text(r.measured)),
             _num(text.ratio_text(r.predicted)),
+            _num(text.ratio_text(r.predicted_other_end)),
             _num(text.ratio_text(r.model_only)),
             _num(text.ratio_text(r.published)),
             _num(
@@ -208,9 +218,11 @@ def _ratios(run: RunReport) -> Html | None:
         el("h3", "Ratios to the baseline configuration ", el("em", run.baseline or "")),
         el(
             "p",
-            "Informational, not judged: each configuration's force over the baseline's, "
-            "± the standard uncertainty from the standard errors; published values from the "
-            "protocol.",
+            "Informational, not judged: each configuration's force over the baseline's, ± the "
+            "standard uncertainty: measured from the standard errors; predicted at the stance "
+            "end the protocol chose (from the motor states) and at its other end (planned), "
+            "both propagated jointly through the model (a torque-constant error common to both "
+            "motors cancels); published values from the protocol.",
             class_="muted",
         ),
         _table(
@@ -218,6 +230,7 @@ def _ratios(run: RunReport) -> Html | None:
                 "configuration",
                 "measured",
                 "predicted",
+                "predicted, other end",
                 "model only",
                 "published ratio",
                 "published force",
@@ -225,7 +238,41 @@ def _ratios(run: RunReport) -> Html | None:
             rows,
             class_="ratios",
         ),
+        el("p", run.ordering.words, class_="ordering") if run.ordering else None,
     )
+
+
+def _budget(config: ConfigurationResult) -> Html | None:
+    """u_p and u_m by source, largest first: what limits the comparison."""
+    p, m = config.comparison.prediction, config.comparison.measurement
+    rows: list[list[Html]] = []
+    if p is not None:
+        rows += [
+            [el("td", "prediction"), el("td", name), _num(text.force(u, 3))]
+            for name, u in p.contributions.items()
+        ]
+        rows.append(
+            [
+                el("td", el("strong", "prediction")),
+                el("td", f"u_p ({p.method}); U_p = {p.k:g} u_p = {p.U_n:.2f} N"),
+                _num(text.force(p.u_n, 3)),
+            ]
+        )
+    if m is not None:
+        rows += [
+            [el("td", "measurement"), el("td", name), _num(text.force(u, 3))]
+            for name, u in m.contributions.items()
+        ]
+        rows.append(
+            [
+                el("td", el("strong", "measurement")),
+                el("td", f"u_m; U_m = {m.k:.2f} u_m = {m.U_n:.2f} N"),
+                _num(text.force(m.u_n, 3)),
+            ]
+        )
+    if not rows:
+        return None
+    return _table(["side", "source", "standard uncertainty"], rows, class_="budget")
 
 
 def _cross_check(run: RunReport) -> Html:
@@ -273,6 +320,7 @@ def _repeats(config: ConfigurationResult) -> Html:
                 _num(text.force(r.model_only_scale_n, 2)),
                 _num(text.force(r.live_scale_n, 2)),
                 _num(str(r.motor_states)),
+                el("td", r.torque_bound.text() if r.torque_bound else "–"),
             ]
         )
     return _table(
@@ -287,6 +335,7 @@ def _repeats(config: ConfigurationResult) -> Html:
             "model only",
             "live prediction",
             "motor states",
+            "torque bound by",
         ],
         rows,
         class_="repeats",
@@ -301,6 +350,7 @@ def _configuration(run: RunReport, config: ConfigurationResult, maker: FigureMak
         el("p", f"Preset {config.preset or '–'}: {lengths}.", class_="muted"),
         el("p", config.expectation, ": ", config.finding, class_="expectation"),
         _checks(config),
+        _budget(config),
         _repeats(config) if config.repeats else None,
         _figure(maker.ramps(run, config), class_="ramps"),
         _figure(maker.force_map(config), class_="forcemap"),
@@ -322,9 +372,13 @@ def _run(run: RunReport, index: int, maker: FigureMaker) -> Html:
         el(
             "p",
             "measured: the mean over repeats of each repeat's kept scale samples, ± the 95 % "
-            "Student-t interval; predicted: F = J^-T(q) τ from the motor states reported in the "
-            "sampled windows (what is judged); model only: the commanded current at the planned "
-            "pose; live prediction: what the runner logged on /model/prediction.",
+            "Student-t interval; U_m its expanded uncertainty (repeat scatter, the scale's "
+            "display step and accuracy); predicted: F = J^-T(q) τ from the motor states "
+            "reported in the sampled windows, less the rig's stated joint friction (what is "
+            "judged), U_p its expanded uncertainty propagated through the model; E_n = "
+            "(measured − predicted) / √(U_m² + U_p²); allowed: the largest difference the "
+            "rule accepts; model only: the commanded current at the planned pose; live "
+            "prediction: what the runner logged on /model/prediction.",
             class_="muted",
         ),
         _expectations(run),
@@ -406,8 +460,8 @@ def render_html(report: Report, maker: FigureMaker | None = None) -> bytes:
             "Measured F_x at the crane scale against the model's F = J",
             el("sup", "−T"),
             "(q) τ, q from the reported motor positions through the rig calibration and τ from "
-            "the reported currents and torque constants. Verdicts against the protocol's "
-            "tolerances; rebuilt from the log alone with ",
+            "the reported currents and torque constants. Verdicts on the normalised error E_n or "
+            "the protocol's tolerances, as it says; rebuilt from the log alone with ",
             el("code", "benchrig report LOG"),
             ".",
             class_="muted",

@@ -11,10 +11,14 @@ import math
 from typing import Any
 
 from benchrig import __version__
+from benchrig.model import Measured, Propagated
+from benchrig.plan import StanceInfo
 from benchrig.report.checks import Check
 from benchrig.report.results import (
     SCHEMA_VERSION,
+    Comparison,
     ConfigurationResult,
+    Ordering,
     RatioRow,
     RepeatResult,
     Report,
@@ -22,6 +26,7 @@ from benchrig.report.results import (
     Trend,
 )
 from benchrig.report.stats import Ratio, Summary
+from benchrig.report.supply import TorqueBound
 from benchrig.report.text import iso_utc
 from benchrig.report.verdict import Verdict
 
@@ -53,6 +58,65 @@ def _ratio(value: Ratio) -> dict[str, Any]:
     return {"value": _num(value.value), "uncertainty": _num(value.uncertainty)}
 
 
+def _contributions(values: dict[str, float]) -> dict[str, float | None]:
+    return {name: _num(u) for name, u in values.items()}
+
+
+def _prediction_u(found: Propagated | None) -> dict[str, Any] | None:
+    if found is None:
+        return None
+    return {
+        "u_n": _num(found.u_n),
+        "U_n": _num(found.U_n),
+        "k": _num(found.k),
+        "method": found.method,
+        "contributions": _contributions(found.contributions),
+    }
+
+
+def _measurement_u(found: Measured | None) -> dict[str, Any] | None:
+    if found is None:
+        return None
+    return {
+        "u_n": _num(found.u_n),
+        "U_n": _num(found.U_n),
+        "k": _num(found.k),
+        "dof": _num(found.dof),
+        "contributions": _contributions(found.contributions),
+    }
+
+
+def _other_end(comparison: Comparison, stance: StanceInfo | None) -> dict[str, Any] | None:
+    found = comparison.other_end
+    if found is None or stance is None:
+        return None
+    return {
+        "foot_m": [_num(stance.x_end_m), _num(stance.y_m)],
+        "predicted_scale_n": _num(found.value_n),
+        "u_n": _num(found.u_n),
+        "U_n": _num(found.U_n),
+    }
+
+
+def _stance(stance: StanceInfo | None) -> dict[str, Any] | None:
+    if stance is None:
+        return None
+    return {k: _num(v) if isinstance(v, float) else v for k, v in stance.model_dump().items()}
+
+
+def _torque_bound(bound: TorqueBound | None) -> dict[str, Any] | None:
+    if bound is None:
+        return None
+    return {
+        "bound_by": bound.bound_by,
+        "commanded_current_a": {k: _num(v) for k, v in bound.commanded_current_a.items()},
+        "reported_current_a": {k: _num(v) for k, v in bound.reported_current_a.items()},
+        "supply_current_a": _num(bound.supply_current_a),
+        "supply_limit_a": _num(bound.supply_limit_a),
+        "text": bound.text(),
+    }
+
+
 def _repeat(repeat: RepeatResult) -> dict[str, Any]:
     return {
         "repeat": repeat.repeat,
@@ -68,6 +132,7 @@ def _repeat(repeat: RepeatResult) -> dict[str, Any]:
         "motor_states": repeat.motor_states,
         "readings_missing": repeat.readings_missing,
         "q_rad": None if repeat.q_rad is None else {k: _num(v) for k, v in repeat.q_rad.items()},
+        "torque_bound": _torque_bound(repeat.torque_bound),
         "windows": [
             {
                 "step_index": w.step_index,
@@ -115,8 +180,13 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
             if prediction is not None
             else None,
         },
+        "criterion": config.criterion,
         "measured": _summary(config.measured),
         "predicted": {**_summary(config.predicted), "fx_n": _num(config.predicted_fx_n)},
+        "prediction_uncertainty": _prediction_u(config.comparison.prediction),
+        "measurement_uncertainty": _measurement_u(config.comparison.measurement),
+        "en": _num(config.comparison.en),
+        "other_end": _other_end(config.comparison, pose.stance if pose else None),
         "model_only_scale_n": _num(config.model_only_n),
         "live_prediction_scale_n": _num(config.live_n),
         "difference_n": _num(config.difference_n),
@@ -140,6 +210,8 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
             "q_rad": {k: _num(v) for k, v in pose.q_rad.items()},
             "condition_number": _num(pose.condition_number),
             "max_fx_per_nm": _num(pose.max_fx_per_nm),
+            "sensitivity_per_mm": _num(pose.sensitivity_per_mm),
+            "stance": _stance(pose.stance),
         },
         "cross_check": {
             "samples": config.cross_check.samples,
@@ -161,7 +233,26 @@ def _ratio_row(row: RatioRow) -> dict[str, Any]:
         "published": _ratio(row.published),
         "published_force_n": _num(row.published_force_n),
         "published_uncertainty_n": _num(row.published_uncertainty_n),
+        "predicted_other_end": _ratio(row.predicted_other_end),
     }
+
+
+def _ordering(order: Ordering | None) -> dict[str, Any] | None:
+    if order is None:
+        return None
+    data: dict[str, Any] = {"published": list(order.published)} if order.published else {}
+    data.update(
+        {
+            "predicted": list(order.predicted),
+            "measured": list(order.measured),
+            "reproduced_by_prediction": order.reproduced_by_prediction,
+            "reproduced_by_measurement": order.reproduced_by_measurement,
+            "predicted_other_end": list(order.predicted_other_end),
+            "reproduced_at_other_end": order.reproduced_at_other_end,
+            "words": order.words,
+        }
+    )
+    return data
 
 
 def _run(run: RunReport) -> dict[str, Any]:
@@ -187,6 +278,8 @@ def _run(run: RunReport) -> dict[str, Any]:
         "counts": {v.value: run.count(v) for v in Verdict},
         "configurations": [_configuration(c) for c in run.configurations],
         "ratios": [_ratio_row(r) for r in run.ratios],
+        "ordering": _ordering(run.ordering),
+        "uncertainty_budget": list(run.budget),
         "integrity": list(run.integrity),
         "warnings": list(run.warnings),
     }

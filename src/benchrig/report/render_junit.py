@@ -33,7 +33,7 @@ def _classname(run: RunReport, config: ConfigurationResult) -> str:
 
 
 def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult, check: Check) -> None:
-    rule = config.tolerance.rule_text() if check.name == "force" else check.rule
+    rule = config.judged_by.rule_text() if check.name == "force" else check.rule
     case = ET.SubElement(
         suite,
         "testcase",

@@ -7,6 +7,7 @@ neither break a table nor inject HTML into a renderer that allows it.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 
@@ -41,17 +42,20 @@ _CONFIG_HEADER = (
     "verdict",
     "n",
     "measured (95 % CI)",
-    "sd",
+    "U_m",
     "predicted",
+    "U_p",
+    "E_n",
     "model only",
     "difference",
     "rel. error",
-    "tolerance",
+    "allowed",
 )
 _RATIO_HEADER = (
     "configuration",
     "measured",
     "predicted",
+    "predicted, other end",
     "model only",
     "published",
     "published force",
@@ -72,18 +76,53 @@ def _heading(run: RunReport) -> list[str]:
 
 
 def _config_row(c: ConfigurationResult) -> list[str]:
+    p, m = c.comparison.prediction, c.comparison.measurement
     return [
         md(c.name),
         f"**{c.verdict.value}**",
         str(c.measured.n),
         text.interval(c.measured),
-        text.force(c.measured.sd),
+        text.force(m.U_n if m else None, 2),
         text.force(c.predicted.mean),
+        text.force(p.U_n if p else None, 2),
+        text.signed(c.comparison.en),
         text.force(c.model_only_n),
         text.signed_force(c.difference_n),
         text.percent(c.relative_error),
-        text.force(c.limit_n),
+        text.force(allowed_n(c)),
     ]
+
+
+def allowed_n(c: ConfigurationResult) -> float | None:
+    """The largest |measured - predicted| the configuration's rule accepts, N."""
+    if c.criterion != "en":
+        return c.limit_n
+    p, m = c.comparison.prediction, c.comparison.measurement
+    return None if p is None or m is None else math.hypot(p.U_n, m.U_n)
+
+
+def _budgets(run: RunReport) -> list[str]:
+    """Each prediction's uncertainty budget (u_p by source, largest first), the measurement's,
+    and what bounded the torque."""
+    lines = ["", "Uncertainties (standard, u; expanded U = k u):", ""]
+    for c in run.configurations:
+        p, m = c.comparison.prediction, c.comparison.measurement
+        if p is not None:
+            lines.append(
+                f"- {md(c.name)}: u_p = {p.u_n:.2f} N ({md(p.method)}, k = {p.k:g}): "
+                f"{md(text.budget(p.contributions))}"
+            )
+        if m is not None:
+            lines.append(
+                f"- {md(c.name)}: u_m = {m.u_n:.2f} N (k = {m.k:.2f}): "
+                f"{md(text.budget(m.contributions))}"
+            )
+        bounds = [r.torque_bound.bound_by for r in c.repeats if r.torque_bound is not None]
+        if bounds:
+            lines.append(f"- {md(c.name)}: torque bound by {text.torque_bounds(bounds)}")
+    if run.budget:
+        lines += ["", "The rig's budget: " + md("; ".join(run.budget))]
+    return lines
 
 
 def _published(r: RatioRow) -> str:
@@ -98,6 +137,7 @@ def _ratio_row(r: RatioRow) -> list[str]:
         md(r.configuration),
         text.ratio_text(r.measured),
         text.ratio_text(r.predicted),
+        text.ratio_text(r.predicted_other_end),
         text.ratio_text(r.model_only),
         text.ratio_text(r.published),
         _published(r),
@@ -108,12 +148,16 @@ def _ratios(run: RunReport) -> list[str]:
     pulls = any(check.name == "force" for c in run.configurations for check in c.checks)
     if not run.ratios or not pulls:
         return []
-    return [
+    lines = [
         "",
-        f"Ratios to the baseline configuration “{md(run.baseline or '')}” (informational):",
+        f"Ratios to the baseline configuration “{md(run.baseline or '')}” (informational; "
+        "± standard uncertainty, the predicted ones propagated jointly):",
         "",
         *_table(_RATIO_HEADER, [_ratio_row(r) for r in run.ratios]),
     ]
+    if run.ordering is not None:
+        lines += ["", md(run.ordering.words)]
+    return lines
 
 
 def _checks(run: RunReport) -> list[str]:
@@ -136,6 +180,7 @@ def _run(run: RunReport) -> list[str]:
         for c in run.configurations
     ]
     lines += _checks(run)
+    lines += _budgets(run)
     lines += _ratios(run)
     notes = [*run.integrity, *run.warnings]
     if notes:

@@ -8,11 +8,12 @@ from enum import StrEnum
 
 import numpy as np
 
-from benchrig.model import LinkLengths
+from benchrig.model import LinkLengths, Measured, Propagated
 from benchrig.plan import PlannedPose
 from benchrig.report.checks import Check
 from benchrig.report.stats import Ratio, Summary
-from benchrig.report.verdict import Tolerance, Verdict
+from benchrig.report.supply import TorqueBound
+from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
 from benchrig.report.walk_gather import WalkSeries
 
 #: Version of the JSON report; bump on any change that is not a pure addition.
@@ -69,6 +70,7 @@ class RepeatResult:
     motor_states: int
     q_rad: dict[str, float] | None  # mean link angles A and D over the windows
     readings_missing: int = 0  # typed readings planned but skipped or not asked
+    torque_bound: TorqueBound | None = None  # what bounded the torque (None: no states)
 
     @property
     def samples_n(self) -> tuple[float, ...]:
@@ -90,6 +92,20 @@ class CrossCheck:
         if self.samples == 0 or self.max_abs_difference_n is None:
             return None
         return self.max_abs_difference_n <= self.limit_n
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Both uncertainties of one configuration's comparison and its normalised error
+    E_n = (measured - predicted) / √(U_m² + U_p²) (None where they could not be had)."""
+
+    prediction: Propagated | None  # u_p of the judged prediction and its budget
+    measurement: Measured | None  # u_m of the measured mean and its budget
+    en: float | None
+    other_end: Propagated | None = None  # the planned prediction at the stance's other end
+
+
+NO_COMPARISON = Comparison(None, None, None)
 
 
 @dataclass(frozen=True)
@@ -124,6 +140,18 @@ class ConfigurationResult:
     #: the configuration samples the scale, the walking checks where it walks.
     checks: tuple[Check, ...] = ()
     walks: tuple[WalkSeries, ...] = field(default=(), repr=False)
+    criterion: str = "tolerance"  # en | tolerance: what the verdict is on
+    rule: Tolerance | NormalisedErrorRule | None = None  # None: the tolerance
+    comparison: Comparison = NO_COMPARISON
+
+    @property
+    def judged_by(self) -> Tolerance | NormalisedErrorRule:
+        """The rule the verdict applied."""
+        return self.rule or self.tolerance
+
+
+#: A ratio that could not be had.
+NO_RATIO = Ratio(None, None)
 
 
 @dataclass(frozen=True)
@@ -137,6 +165,23 @@ class RatioRow:
     published: Ratio
     published_force_n: float | None
     published_uncertainty_n: float | None
+    predicted_other_end: Ratio = NO_RATIO  # planned, at the stance's other end
+
+
+@dataclass(frozen=True)
+class Ordering:
+    """The configurations in increasing force, published, predicted (at the stance's chosen
+    end, and at its other end) and measured, and whether the published order is reproduced
+    (None: nothing published to compare with)."""
+
+    published: tuple[str, ...]
+    predicted: tuple[str, ...]
+    predicted_other_end: tuple[str, ...]
+    measured: tuple[str, ...]
+    reproduced_by_prediction: bool | None
+    reproduced_by_measurement: bool | None
+    reproduced_at_other_end: bool | None
+    words: str
 
 
 @dataclass(frozen=True)
@@ -192,6 +237,9 @@ class RunReport:
         if not self.simulated:
             return "hardware"
         return "simulated, rehearsal: a person at the twin" if self.rehearsal else "simulated"
+
+    ordering: Ordering | None = None
+    budget: tuple[str, ...] = ()  # the rig's uncertainty budget in words
 
     @property
     def duration_s(self) -> float:

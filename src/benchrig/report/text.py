@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from datetime import UTC, datetime
 
 from benchrig.report.stats import Ratio, Summary
@@ -94,3 +95,23 @@ def check_value(value: float | None, unit: str, bound: str = "") -> str:
     factor, shown, digits = _CHECK_UNITS.get(unit, (1.0, unit, 3))
     sign = {"max": "<= ", "min": ">= ", "tolerance": "± "}.get(bound, "")
     return f"{sign}{value * factor:.{digits}f} {shown}".rstrip()
+
+
+def signed(value: float | None, digits: int = 2) -> str:
+    """``+0.42`` or a dash (E_n)."""
+    if value is None or not math.isfinite(value):
+        return DASH
+    return f"{value:+.{digits}f}"
+
+
+def budget(contributions: dict[str, float], digits: int = 2) -> str:
+    """``length C 1.20 N, torque constant 0.90 N, ...``: each source's share, largest first."""
+    return ", ".join(f"{name} {u:.{digits}f} N" for name, u in contributions.items()) or DASH
+
+
+def torque_bounds(bounds: Sequence[str]) -> str:
+    """``command (5 of 5 repeats)``: what bounded the torque, counted over repeats."""
+    if not bounds:
+        return DASH
+    counted = {b: list(bounds).count(b) for b in dict.fromkeys(bounds)}
+    return ", ".join(f"{b} ({n} of {len(bounds)} repeats)" for b, n in counted.items())

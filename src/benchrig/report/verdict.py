@@ -1,7 +1,9 @@
 """Verdicts: how one measured force is judged against its prediction, and said in words.
 
-A measured F_x passes when it is within max(abs, rel x |prediction|) of the prediction; it is
-MARGINAL when the error uses more than (1 - marginal_band) of that tolerance (still within it).
+Two criteria. ``en``: the normalised error E_n = (measured - predicted) / √(U_m² + U_p²) with
+expanded uncertainties (ISO/IEC 17043): |E_n| <= 1 passes, MARGINAL when |E_n| > 1 -
+marginal_band (still within). ``tolerance``: within max(abs, rel x |prediction|) of the
+prediction, MARGINAL when the error uses more than (1 - marginal_band) of that tolerance.
 """
 
 from __future__ import annotations
@@ -66,4 +68,33 @@ class Tolerance:
             f"F_x at the scale within max({self.abs_n:g} N, {self.rel * 100:g} % of "
             f"{prediction_n:.1f} N) = {self.limit_n(prediction_n):.1f} N of the prediction "
             f"{prediction_n:.1f} N"
+        )
+
+
+@dataclass(frozen=True)
+class NormalisedErrorRule:
+    """|E_n| <= 1 passes; MARGINAL when |E_n| is above 1 - marginal_band (still within)."""
+
+    marginal_band: float
+    k: float = 2.0
+
+    def judge(self, en: float) -> Verdict:
+        """PASS, MARGINAL or FAIL for one normalised error (NaN fails)."""
+        if math.isnan(en) or abs(en) > 1.0:
+            return Verdict.FAIL
+        if abs(en) > 1.0 - self.marginal_band:
+            return Verdict.MARGINAL
+        return Verdict.PASS
+
+    def rule_text(self) -> str:
+        """The rule without numbers (a JUnit test-case name)."""
+        return f"F_x at the scale within |E_n| <= 1 of the prediction (k = {self.k:g})"
+
+    def expectation_text(self, prediction_n: float, u_p: float, u_m: float) -> str:
+        """The rule with this comparison's numbers."""
+        allowed = math.hypot(u_p, u_m)
+        return (
+            f"|E_n| = |measured - {prediction_n:.1f} N| / √(U_m² + U_p²) <= 1 with "
+            f"U_p = {u_p:.2f} N and U_m = {u_m:.2f} N (k = {self.k:g}): within "
+            f"{allowed:.1f} N of the prediction"
         )

@@ -139,6 +139,11 @@ def sim_world_params(rig: Rig) -> WorldParams:
     _refuse_unknown("sim", given, world_keys, SIM_KEYS_BESIDE_WORLD)
     values = {k: v for k, v in given.items() if k in world_keys}
     values.setdefault("scale_sign", rig.scale.sign)
+    if rig.supply is not None:  # the twin's supply is the rig's, unless its sim section says
+        values.setdefault("supply_voltage_v", rig.supply.voltage)
+        values.setdefault("bus_current_limit_a", rig.supply.current_limit)
+        values.setdefault("phase_resistance_ohm", rig.supply.phase_resistance)
+        values.setdefault("driver_quiescent_w", rig.supply.quiescent_power)
     try:
         return WorldParams(**values)
     except TypeError as err:

@@ -370,6 +370,12 @@ class SimulatedBench:
     def _torque_constant_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
         self.world.set_torque_constant_error(float(value or 1.0))
 
+    def _length_error(self, value: float | None, at_s: float, links: list[str]) -> None:
+        self.world.set_length_error(links[0], float(value or 0.0))
+
+    def _offset_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
+        self.world.set_offset_error(motors[0], float(value or 0.0))
+
     def _motor_silent(self, value: float | None, at_s: float, motors: list[str]) -> None:
         self.twins[motors[0]].silent_from_s = at_s
 
@@ -417,6 +423,8 @@ _FAULT_ACTIONS: dict[str, Callable[[SimulatedBench, float | None, float, list[st
     "friction": SimulatedBench._friction,
     "foot_friction": SimulatedBench._foot_friction,
     "torque_constant_error": SimulatedBench._torque_constant_error,
+    "length_error": SimulatedBench._length_error,
+    "offset_error": SimulatedBench._offset_error,
     "motor_silent": SimulatedBench._motor_silent,
     "scale_disconnect": SimulatedBench._scale_disconnect,
     "bus_errors": SimulatedBench._bus_errors,

@@ -3,8 +3,11 @@
 ``weak_motor=0.7`` or ``weak_motor=A:0.7``; ``motor_silent=A@2.0``; ``scale_disconnect=3.0``;
 ``over_temperature=D@1.0``; ``bus_errors=20@1.5`` (a burst of 20 error frames);
 ``torque_constant_error=0.9``; ``friction=0.05`` or ``friction=D:0.05`` (N·m);
-``foot_friction=0.1`` (a slippery foot on the rail's carriage). Times are seconds after the bench
-starts, or after the fault is armed.
+``foot_friction=0.1`` (a slippery foot on the rail's carriage). As-built twins:
+``length_error=C:+2mm`` (any link, signed, with units as in protocols: the link is that much
+longer than it is set to) and ``offset_error=A:0.5deg`` (the motor's true calibration offset is
+that much more than the rig file says). Times are seconds after the bench starts, or after the
+fault is armed.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from benchrig.errors import InputError
+from benchrig.model import LINK_NAMES
+from benchrig.units import UnitError, parse_quantity
 
 MOTORS: tuple[str, ...] = ("A", "D")
 
@@ -28,6 +33,8 @@ FAULTS: dict[str, tuple[str, str]] = {
     "torque_constant_error": ("FACTOR", "actual Kt = FACTOR x the firmware's Kt, both motors"),
     "friction": ("[A:|D:]NEWTON_METRES", "Coulomb friction per joint"),
     "foot_friction": ("MU", "friction coefficient of the foot on the carriage, both kinds"),
+    "length_error": ("LINK:±LENGTH", "the link as built is LENGTH longer (e.g. C:+2mm)"),
+    "offset_error": ("A|D:±ANGLE", "the motor's true calibration offset is ANGLE more"),
 }
 
 
@@ -37,7 +44,7 @@ class FaultSpecError(InputError, ValueError):
 
 @dataclass(frozen=True)
 class Fault:
-    """One parsed fault: which motor (None: both or not a motor fault), value and time."""
+    """One parsed fault: which motor or link (None: both or neither), value (SI) and time."""
 
     name: str
     motor: str | None = None
@@ -123,6 +130,25 @@ def _coefficient(name: str, value: str, spec: str) -> Fault:
     return Fault(name, None, number, 0.0, spec)
 
 
+def _item_quantity(name: str, value: str, spec: str) -> Fault:
+    """``ITEM:±QUANTITY`` (length_error: a link and a length; offset_error: a motor and an
+    angle), units as in protocols (bare numbers are SI)."""
+    items, dimension = (LINK_NAMES, "length") if name == "length_error" else (MOTORS, "angle")
+    head, colon, tail = value.partition(":")
+    item = head.strip().upper()
+    if not colon or item not in items:
+        raise FaultSpecError(
+            f"fault {spec!r}: give {'a link' if dimension == 'length' else 'a motor'} and a "
+            f"signed {dimension}, {name}={FAULTS[name][0]}; "
+            f"{'links' if dimension == 'length' else 'motors'} are {', '.join(items)}"
+        )
+    try:
+        number = parse_quantity(tail.strip(), dimension)
+    except UnitError as err:
+        raise FaultSpecError(f"fault {spec!r}: {err}") from None
+    return Fault(name, item, number, 0.0, spec)
+
+
 #: How the value of each fault is read.
 _PARSERS: dict[str, Callable[[str, str, str], Fault]] = {
     "weak_motor": _per_motor_value,
@@ -133,6 +159,8 @@ _PARSERS: dict[str, Callable[[str, str, str], Fault]] = {
     "scale_disconnect": _seconds,
     "torque_constant_error": _factor,
     "foot_friction": _coefficient,
+    "length_error": _item_quantity,
+    "offset_error": _item_quantity,
 }
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from benchrig.devices.ak60.codec import ZERO_COMMAND, MitCommand
 from benchrig.errors import DeviceError, RigError, UnreachablePose
 from benchrig.model import (
+    LINK_NAMES,
     Calibration,
     LinkLengths,
     foot_force,
@@ -77,9 +78,11 @@ class WorldParams:
     supply_voltage_v: float = 24.0
     bus_current_limit_a: float | None = None
     """Supply current limit (the paper's "1 A"), shared by both motors; None: unlimited."""
-    winding_resistance_ohm: float = 0.26
-    """Effective resistance of the bus-power balance at stall: P = R I² per motor."""
-    driver_quiescent_w: float = 0.0
+    phase_resistance_ohm: float = 0.3
+    """Per-phase resistance of each motor: its copper loss is 3/2 R I² with I the q-axis
+    current (I_d = 0), what the motor reports (an assumed AK60-6 figure, see the rig schema)."""
+    driver_quiescent_w: float = 2.4
+    """Each driver's own draw from the supply (the manual's standby <= 50 mA at 48 V)."""
     scale_sign: int = 1
     """The scale reads max(scale_sign * F_x, 0)."""
     max_step_s: float = 5e-4
@@ -173,7 +176,9 @@ class SimWorld:
         self._foot_line: _FootLine | None = None
         self._clock = clock
         self._lock = threading.RLock()
-        self._lengths = preset(lengths) if isinstance(lengths, str) else lengths
+        self._setting = preset(lengths) if isinstance(lengths, str) else lengths
+        self._length_errors: dict[str, float] = {}
+        self._lengths = self._setting
         self.calibration = dict(calibration or DEFAULT_CALIBRATION)
         kts = dict(torque_constants or {})
         for given in (self.calibration, kts):
@@ -312,13 +317,15 @@ class SimWorld:
             return self._lengths
 
     def set_lengths(self, **lengths_m: float) -> LinkLengths:
-        """Change link lengths (the stage, the capstans, or the operator's holes)."""
+        """Change link lengths (the stage, the capstans, or the operator's holes): the links
+        are set to these, and are as built (each set length plus its length error)."""
         with self._lock:
             if self._clamp is not None:
                 raise DeviceError("the foot is clamped: release it before changing link lengths")
             if self.ground is not None:
                 raise DeviceError("the foot is on the carriage: lift the leg off it first")
-            self._lengths = self._lengths.with_overrides(**lengths_m)
+            self._setting = self._setting.with_overrides(**lengths_m)
+            self._lengths = self._as_built()
             self._foot_line = None
             return self._lengths
 
@@ -360,6 +367,38 @@ class SimWorld:
                 last, self._ground_last = self._ground_last, None
                 return last
             return self.ground.reading(), self.ground.drain_events()
+
+    def set_length_error(self, link: str, error_m: float) -> None:
+        """The link as built is ``error_m`` longer than whatever it is set to (an as-built
+        twin: a hole drilled off, a stage zeroed off); the model and the rig file do not know."""
+        with self._lock:
+            if self._clamp is not None:
+                raise DeviceError("the foot is clamped: release it before changing link lengths")
+            if self.ground is not None:
+                raise DeviceError("the foot is on the carriage: lift the leg off it first")
+            if link not in LINK_NAMES:
+                raise RigError(f"no link {link!r}; links are {', '.join(LINK_NAMES)}")
+            self._length_errors[link] = error_m
+            self._lengths = self._as_built()
+            self._foot_line = None
+
+    def _as_built(self) -> LinkLengths:
+        built = {k: v + self._length_errors.get(k, 0.0) for k, v in self._setting.as_dict().items()}
+        short = [k for k, v in built.items() if v < 0.0]
+        if short:
+            raise RigError(
+                f"link {short[0]} as built would be {built[short[0]] * 1000:.1f} mm long: "
+                "its length error is larger than the link"
+            )
+        return LinkLengths(**built)
+
+    def set_offset_error(self, joint: str, error_rad: float) -> None:
+        """The motor's true calibration offset is ``error_rad`` more than the rig file says:
+        the twin reports the same motor angle while the link sits ``error_rad`` further."""
+        with self._lock:
+            self.advance()
+            cal = self.calibration[joint]
+            self.calibration[joint] = Calibration(cal.offset_rad + error_rad, cal.direction)
 
     @property
     def clamped(self) -> bool:
@@ -549,15 +588,18 @@ class SimWorld:
         s.velocity_rad_s = 0.0
 
     def _supply_limit(self) -> None:
-        """Scale both currents down when the supply's bus current would exceed its limit."""
+        """Scale both currents down when the supply's current would exceed its limit: the
+        power balance is each motor's copper loss 3/2 R I² plus its mechanical power, and each
+        driver's quiescent draw (at stall no mechanical power: copper loss and quiescent)."""
         p = self.params
         if p.bus_current_limit_a is None:
             return
-        available_w = p.supply_voltage_v * p.bus_current_limit_a - p.driver_quiescent_w
+        quiescent_w = p.driver_quiescent_w * len(self.joints)
+        available_w = p.supply_voltage_v * p.bus_current_limit_a - quiescent_w
         demand_w = 0.0
         for s in self.joints.values():
             mech = s.current_a * s.torque_constant_nm_per_a * self._gain(s) * s.velocity_rad_s
-            demand_w += max(p.winding_resistance_ohm * s.current_a**2 + mech, 0.0)
+            demand_w += max(1.5 * p.phase_resistance_ohm * s.current_a**2 + mech, 0.0)
         if demand_w > available_w:
             scale = math.sqrt(max(available_w, 0.0) / demand_w)
             for s in self.joints.values():
