@@ -99,11 +99,12 @@ def _yes(text: str, action: str | None) -> str:
     return "yes"
 
 
-def twin_runner(out_dir: Path):
-    """A function running a fixture protocol on the built-in simulated rig."""
+def twin_runner(out_dir: Path, rig_path: Path | None = None):
+    """A function running a fixture protocol on the built-in simulated rig (or ``rig_path``,
+    a simulated rig file)."""
 
     def run(name: str, faults: list[str] | None = None, **options: Any) -> TwinRun:
-        protocol, rig = load_protocol(FIXTURES / name), load_rig(None)
+        protocol, rig = load_protocol(FIXTURES / name), load_rig(rig_path)
         plan = make_plan(protocol, rig)
         seen: dict[str, Any] = {}
         result = run_plan(
@@ -182,3 +183,15 @@ def cli_twin_run(tmp_path_factory: pytest.TempPathFactory) -> CliRun:
         os.umask(old_umask)
     summary = json.loads(stdout.getvalue())
     return CliRun(code, summary, stderr.getvalue(), Path(summary["log"]))
+
+
+@pytest.fixture(scope="module")
+def twin_runs(tmp_path_factory: pytest.TempPathFactory):
+    """``twin_runs(name, faults=[...], rig_path=None)`` -> TwinRun: runs for module fixtures."""
+
+    def make(
+        name: str, faults: list[str] | None = None, rig_path: Path | None = None, **options: Any
+    ) -> TwinRun:
+        return twin_runner(tmp_path_factory.mktemp("twin"), rig_path)(name, faults, **options)
+
+    return make

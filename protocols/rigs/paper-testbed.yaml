@@ -37,4 +37,18 @@ limits:
   condition_number_max: 10
   foot_force_max: 200 N
   hold_while_prompting: 60 s    # longest a current is held waiting for a person (thermal)
+  prediction_sensitivity_max: 5 %   # warn when 1 mm of foot error moves a prediction more
+# The paper: "A 24 V power supply is used for the AK60-6 V3.0 motors", bus current limited to 1 A.
+supply: {voltage: 24 V, current_limit: 1 A}
+# What this bench knows of its own errors, as standard uncertainties (these are the defaults:
+# replace them with measured ones; `benchrig calibrate` writes fitted values into the motors and
+# their uncertainties here, per motor). Per item: link_length: {B: 2 mm}, torque_constant:
+# {A: 3 %, D: 4 %} (independent), friction: {A: {value: .., u: ..}, D: ...}.
+uncertainty:
+  method: linear                 # or monte-carlo
+  link_length: 1 mm              # holes drilled by hand: each link ± 1 mm
+  calibration_offset: 0.5 deg    # each motor's zero against its link
+  torque_constant: 5 %           # one datasheet value for both motors: common, cancels in ratios
+  friction: {value: 0 N·m, u: 0 N·m}
+  scale: {noise: 0 N, accuracy: 0 N}   # read by eye: the display step (resolution) only
 operator: null

@@ -98,11 +98,11 @@ class Synthetic:
         return float(step.params.predicted_scale_n)
 
 
-def plan_protocol(tmp_path: Path, text: str) -> Synthetic:
-    """Plan ``text`` on the built-in simulated rig."""
+def plan_protocol(tmp_path: Path, text: str, rig_path: Path | None = None) -> Synthetic:
+    """Plan ``text`` on the built-in simulated rig (or the rig file ``rig_path``)."""
     path = tmp_path / "protocol.yaml"
     path.write_text(text, encoding="utf-8")
-    protocol, rig = load_protocol(path), load_rig(None)
+    protocol, rig = load_protocol(path), load_rig(rig_path)
     return Synthetic(make_plan(protocol, rig), protocol.source.raw, rig.source.raw)
 
 

@@ -67,7 +67,7 @@ def _summary_table(result: ReportResult, several: bool) -> Table:
         ("measured", "right"),
         ("predicted", "right"),
         ("difference", "right"),
-        ("tolerance", "right"),
+        ("allowed", "right"),
     ):
         table.add_column(name, justify=justify)  # type: ignore[arg-type]
     for row in result.rows:

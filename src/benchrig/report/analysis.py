@@ -89,6 +89,7 @@ from benchrig.report.uncertainty import (
     other_end_state,
     prediction_uncertainty,
     ratios_of,
+    states_max,
 )
 from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
 from benchrig.report.walk_gather import WalkSeries, walk_series
@@ -356,6 +357,7 @@ class _RunAnalyser:
             source.scale_sign,
             pose.branch if pose else "down",
             [s for r in judged for s in r.states],
+            states_max(budget),
         )
         other = other_end_state(
             config.name, config.lengths, pose, _ramps(steps), source.motors, source.scale_sign

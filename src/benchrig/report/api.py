@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections import Counter
 from collections.abc import Sequence
@@ -48,10 +49,10 @@ class SummaryRow:
     run: str
     configuration: str
     verdict: str
-    measured: str
-    predicted: str
-    difference: str
-    tolerance: str
+    measured: str  # mean ± 95 % interval
+    predicted: str  # mean ± U_p (expanded)
+    difference: str  # and E_n
+    tolerance: str  # the largest difference the rule accepts
 
 
 @dataclass(frozen=True)
@@ -115,18 +116,24 @@ def summary_rows(report: Report) -> tuple[SummaryRow, ...]:
             measured = force(c.measured.mean)
             if c.measured.half_width is not None:
                 measured = f"{c.measured.mean:.1f} ± {c.measured.half_width:.1f} N"
+            predicted = force(c.predicted.mean)
+            found = c.comparison.prediction
+            if c.predicted.mean is not None and found is not None:
+                predicted = f"{c.predicted.mean:.1f} ± {found.U_n:.1f} N"
             difference = force(c.difference_n)
             if c.difference_n is not None:
                 difference = f"{c.difference_n:+.1f} N ({percent(c.relative_error)})"
+            if c.comparison.en is not None and math.isfinite(c.comparison.en):
+                difference += f", E_n {c.comparison.en:+.2f}"
             rows.append(
                 SummaryRow(
                     run.label,
                     c.name,
                     c.verdict.value,
                     measured,
-                    force(c.predicted.mean),
+                    predicted,
                     difference,
-                    force(c.limit_n),
+                    force(c.allowed_n),
                 )
             )
     return tuple(rows)

@@ -14,7 +14,6 @@ from benchrig import __version__
 from benchrig.report import text
 from benchrig.report.figures import Figure, FigureMaker
 from benchrig.report.html_build import Html, el, join
-from benchrig.report.render_markdown import allowed_n
 from benchrig.report.results import (
     SCHEMA_VERSION,
     ConfigurationResult,
@@ -116,7 +115,7 @@ def _results(run: RunReport, index: int) -> Html:
                 _num(text.force(c.live_n)),
                 _num(text.signed_force(c.difference_n)),
                 _num(text.percent(c.relative_error)),
-                _num(text.force(allowed_n(c))),
+                _num(text.force(c.allowed_n)),
                 _num(
                     text.force(c.published_force_n, 0)
                     + (

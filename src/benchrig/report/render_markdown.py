@@ -7,7 +7,6 @@ neither break a table nor inject HTML into a renderer that allows it.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Sequence
 
@@ -89,16 +88,8 @@ def _config_row(c: ConfigurationResult) -> list[str]:
         text.force(c.model_only_n),
         text.signed_force(c.difference_n),
         text.percent(c.relative_error),
-        text.force(allowed_n(c)),
+        text.force(c.allowed_n),
     ]
-
-
-def allowed_n(c: ConfigurationResult) -> float | None:
-    """The largest |measured - predicted| the configuration's rule accepts, N."""
-    if c.criterion != "en":
-        return c.limit_n
-    p, m = c.comparison.prediction, c.comparison.measurement
-    return None if p is None or m is None else math.hypot(p.U_n, m.U_n)
 
 
 def _budgets(run: RunReport) -> list[str]:

@@ -3,6 +3,7 @@ JUnit) and the console print. Analysis builds these; nothing here computes."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -148,6 +149,15 @@ class ConfigurationResult:
     def judged_by(self) -> Tolerance | NormalisedErrorRule:
         """The rule the verdict applied."""
         return self.rule or self.tolerance
+
+    @property
+    def allowed_n(self) -> float | None:
+        """The largest |measured - predicted| the rule accepts: √(U_m² + U_p²) on E_n, the
+        tolerance's limit otherwise (None: not known)."""
+        if self.criterion != "en":
+            return self.limit_n
+        p, m = self.comparison.prediction, self.comparison.measurement
+        return None if p is None or m is None else math.hypot(p.U_n, m.U_n)
 
 
 #: A ratio that could not be had.

@@ -5,8 +5,10 @@ model from the reported motor states with the rig's budget in the plan) and the 
 The prediction of a configuration is the mean over the motor states reported in its sampled
 windows (``benchrig.report.predict``); its uncertainty comes from the same states through
 ``benchrig.model.uncertainty`` (linear or Monte Carlo, as the rig file chose). The states of a
-hold differ by the replies' quantisation only, so at most ``PROPAGATION_STATES_MAX`` of them,
-evenly spread, carry the propagation (the mean moves by far less than its uncertainty).
+hold differ by the replies' quantisation only, so a few of them, evenly spread, carry the
+propagation (the mean moves by far less than its uncertainty): ``LINEAR_STATES_MAX`` for the
+linear method, ``MONTE_CARLO_STATES_MAX`` for Monte Carlo, which evaluates each state for every
+draw of every source (``benchmarks/bench_uncertainty.py``).
 Ratios to the baseline are propagated jointly: a source shared by the configurations (a torque
 constant common to both motors, the offsets, a link kept at its length) is one draw in all.
 """
@@ -34,7 +36,13 @@ from benchrig.plan import MOTORS, PlannedPose, PlanUncertainty, RampCurrentStep,
 from benchrig.report.predict import MotorSamples
 
 #: The most motor states a configuration's propagation evaluates (evenly spread over them).
-PROPAGATION_STATES_MAX = 48
+LINEAR_STATES_MAX = 48
+MONTE_CARLO_STATES_MAX = 4
+
+
+def states_max(budget: PlanUncertainty) -> int:
+    """How many motor states the propagation of ``budget``'s method evaluates at most."""
+    return LINEAR_STATES_MAX if budget.method == "linear" else MONTE_CARLO_STATES_MAX
 
 
 def _joined(samples: Sequence[MotorSamples]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -50,9 +58,10 @@ def configuration_state(
     scale_sign: int,
     branch: AssemblyBranch,
     samples: Sequence[MotorSamples],
+    max_states: int = LINEAR_STATES_MAX,
 ) -> ConfigurationState | None:
-    """The reported states of a configuration's windows as the propagation's input (None:
-    no finite state)."""
+    """The reported states of a configuration's windows as the propagation's input, at most
+    ``max_states`` of them evenly spread (None: no finite state)."""
     if not samples:
         return None
     position, current = _joined(samples)
@@ -62,8 +71,8 @@ def configuration_state(
     index = np.flatnonzero(finite)
     if index.size == 0:
         return None
-    if index.size > PROPAGATION_STATES_MAX:
-        index = index[np.linspace(0, index.size - 1, PROPAGATION_STATES_MAX).round().astype(int)]
+    if index.size > max_states:
+        index = index[np.linspace(0, index.size - 1, max_states).round().astype(int)]
     readings = {
         m: MotorReading(
             position_rad=position[m][index],
