@@ -165,7 +165,7 @@ def test_en_is_the_contract_arithmetic(inside_run):
     else:
         dof = m["u_n"] ** 4 / (u_a**4 / (n - 1))
         assert m["dof"] == pytest.approx(dof, rel=1e-4)
-        assert m["k"] == pytest.approx(max(2.0, student_t95(dof)), rel=1e-6)
+        assert m["k"] == pytest.approx(max(2.0, student_t95(m["dof"])), rel=1e-6)
     for side in (p, m):
         assert side["U_n"] == pytest.approx(side["k"] * side["u_n"], abs=2e-6)
     by_hand = (config["measured"]["mean_n"] - config["predicted"]["mean_n"]) / math.hypot(

@@ -48,6 +48,8 @@ def test_the_rule_in_words():
     assert "|E_n| <= 1" in RULE.rule_text()
     text = RULE.expectation_text(30.0, 1.6, 1.2)
     assert "U_p = 1.60 N" in text and "U_m = 1.20 N" in text and "within 2.0 N" in text
+    assert "(k = 2)" in text
+    assert "(k = 2 and 2.78 (Student t))" in RULE.expectation_text(30.0, 1.6, 1.2, 2.776)
 
 
 SUPPLY = PlanSupply(voltage_v=24.0, current_limit_a=0.22, phase_resistance_ohm=0.3, quiescent_w=2.4)

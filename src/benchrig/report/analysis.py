@@ -512,7 +512,7 @@ def _expectation(rule: Rule, predicted: Summary, comparison: Comparison) -> str:
         p, m = comparison.prediction, comparison.measurement
         if p is None or m is None:
             return rule.rule_text()
-        return rule.expectation_text(predicted.mean, p.U_n, m.U_n)
+        return rule.expectation_text(predicted.mean, p.U_n, m.U_n, m.k)
     return rule.expectation_text(predicted.mean)
 
 

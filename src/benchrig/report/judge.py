@@ -150,6 +150,13 @@ def _baseline_row(config: ConfigurationResult, other_end: Propagated | None) -> 
     )
 
 
+def _u_measured(config: ConfigurationResult) -> float | None:
+    """The measured mean's standard uncertainty: u_m (scatter, display step, accuracy) where
+    the report has it, else the standard error of the repeats."""
+    found = config.comparison.measurement
+    return found.u_n if found is not None else config.measured.sem
+
+
 def _propagated(value: Ratio, found: Propagated | None) -> Ratio:
     """The ratio of the means with the uncertainty propagated jointly through the model."""
     if value.value is None or found is None:
@@ -166,7 +173,7 @@ def _ratio_row(
     return RatioRow(
         configuration=config.name,
         measured=ratio(
-            config.measured.mean, base.measured.mean, config.measured.sem, base.measured.sem
+            config.measured.mean, base.measured.mean, _u_measured(config), _u_measured(base)
         ),
         predicted=_propagated(ratio(config.predicted.mean, base.predicted.mean), predicted),
         model_only=ratio(config.model_only_n, base.model_only_n),

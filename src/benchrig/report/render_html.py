@@ -218,10 +218,10 @@ def _ratios(run: RunReport) -> Html | None:
         el(
             "p",
             "Informational, not judged: each configuration's force over the baseline's, ± the "
-            "standard uncertainty: measured from the standard errors; predicted at the stance "
-            "end the protocol chose (from the motor states) and at its other end (planned), "
-            "both propagated jointly through the model (a torque-constant error common to both "
-            "motors cancels); published values from the protocol.",
+            "standard uncertainty: measured from each mean's u_m (independent); predicted at "
+            "the stance end the protocol chose (from the motor states) and at its other end "
+            "(planned), both propagated jointly through the model (a torque-constant error "
+            "common to both motors cancels); published values from the protocol.",
             class_="muted",
         ),
         _table(

@@ -13,7 +13,7 @@ import xml.etree.ElementTree as ET
 
 from benchrig.report.checks import Check
 from benchrig.report.results import ConfigurationResult, Report, RunReport
-from benchrig.report.text import iso_utc
+from benchrig.report.text import budget, iso_utc
 from benchrig.report.verdict import Verdict
 
 #: Characters XML 1.0 cannot hold at all (ElementTree would write them and break the file).
@@ -56,7 +56,22 @@ def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult, check:
     elif check.verdict is Verdict.SKIPPED:
         ET.SubElement(case, "skipped", {"message": words})
     out = ET.SubElement(case, "system-out")
-    out.text = words
+    out.text = "\n".join([words, *_budget_lines(config)])
+
+
+def _budget_lines(config: ConfigurationResult) -> list[str]:
+    """Both uncertainties and each source's share, largest first."""
+    lines = []
+    p, m = config.comparison.prediction, config.comparison.measurement
+    if p is not None:
+        lines.append(
+            f"u_p = {p.u_n:.3f} N ({p.method}, U_p = {p.U_n:.3f} N): {budget(p.contributions)}"
+        )
+    if m is not None:
+        lines.append(f"u_m = {m.u_n:.3f} N (U_m = {m.U_n:.3f} N): {budget(m.contributions)}")
+    if config.comparison.en is not None:
+        lines.append(f"E_n = {config.comparison.en:+.3f}")
+    return [_clean(line) for line in lines]
 
 
 def _suite(root: ET.Element, run: RunReport) -> dict[str, int]:

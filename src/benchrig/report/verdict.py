@@ -90,11 +90,17 @@ class NormalisedErrorRule:
         """The rule without numbers (a JUnit test-case name)."""
         return f"F_x at the scale within |E_n| <= 1 of the prediction (k = {self.k:g})"
 
-    def expectation_text(self, prediction_n: float, u_p: float, u_m: float) -> str:
-        """The rule with this comparison's numbers."""
+    def expectation_text(
+        self, prediction_n: float, u_p: float, u_m: float, k_m: float | None = None
+    ) -> str:
+        """The rule with this comparison's numbers (``u_p``, ``u_m``: expanded; ``k_m``: the
+        measurement's coverage factor when it is not the rule's k)."""
         allowed = math.hypot(u_p, u_m)
+        k_text = f"k = {self.k:g}"
+        if k_m is not None and abs(k_m - self.k) > 1e-9:
+            k_text = f"k = {self.k:g} and {k_m:.2f} (Student t)"
         return (
             f"|E_n| = |measured - {prediction_n:.1f} N| / √(U_m² + U_p²) <= 1 with "
-            f"U_p = {u_p:.2f} N and U_m = {u_m:.2f} N (k = {self.k:g}): within "
+            f"U_p = {u_p:.2f} N and U_m = {u_m:.2f} N ({k_text}): within "
             f"{allowed:.1f} N of the prediction"
         )
