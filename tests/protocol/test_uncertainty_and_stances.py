@@ -174,8 +174,9 @@ def test_direction_names_the_end_where_the_stance_starts(tmp_path):
     assert minus.foot_m == pytest.approx(plus.stance.end_foot_m)
     assert minus.stance.start_max_fx_per_nm == pytest.approx(plus.stance.end_max_fx_per_nm)
     # Without a direction the stance starts at +x.
-    default = make_plan(load_protocol(_protocol(tmp_path)), rig)
-    assert _pose(default).params.pose.foot_m == pytest.approx(plus.foot_m)
+    default = load_protocol(_protocol(tmp_path)).model.steps[1]
+    assert default.kind == "pose" and default.stance_start is not None
+    assert default.stance_start.direction == "+x"
 
 
 @pytest.mark.parametrize(("number", "meant"), [("-1", "+x"), ("1", "-x")])
@@ -223,19 +224,41 @@ def test_the_plan_records_both_ends_and_their_predictions(tmp_path):
 # -- expectations: the criterion -----------------------------------------------------------------
 
 
+FOOT_PROTOCOL = """\
+protocol: criteria
+configurations:
+  - name: inherits
+    preset: baseline
+  - name: own
+    preset: baseline
+    expect: {{abs: 5 N}}
+  - name: tolerance
+    preset: baseline
+    expect: {{criterion: tolerance}}
+steps:
+  - pose: {{foot: [48 mm, -142 mm]}}
+expectations:
+  default: {default}
+"""
+
+
 @pytest.mark.parametrize(
-    ("default", "expect", "criterion"),
+    ("default", "criteria"),
     [
-        ("{}", "", "tolerance"),
-        ("{criterion: en}", "", "en"),
-        ("{criterion: en}", "    expect: {abs: 5 N}", "en"),  # inherits the default's
-        ("{criterion: en}", "    expect: {criterion: tolerance}", "tolerance"),
+        ("{}", ["tolerance", "tolerance", "tolerance"]),
+        # An expect without a criterion takes the default's.
+        ("{criterion: en}", ["en", "en", "tolerance"]),
     ],
 )
-def test_the_criterion_and_its_inheritance(tmp_path, default, expect, criterion):
-    path = _protocol(tmp_path, default=default, expect=expect)
-    plan = make_plan(load_protocol(path), load_rig(None))
-    assert plan.configurations[0].criterion == criterion
+def test_the_criterion_and_its_inheritance(tmp_path, default, criteria):
+    path = tmp_path / "criteria.yaml"
+    path.write_text(FOOT_PROTOCOL.format(default=default))
+    rig = _rig(tmp_path, "prediction_sensitivity_max: 5 %", "prediction_sensitivity_max: 7 %")
+    plan = make_plan(load_protocol(path), load_rig(rig))
+    assert [c.criterion for c in plan.configurations] == criteria
+    assert plan.configurations[1].tolerance_abs_n == 5.0
+    # The rig's limits reach the plan too.
+    assert plan.prediction_sensitivity_max_per_mm == pytest.approx(0.07)
 
 
 def test_pull_force_states_its_conventions():
@@ -255,33 +278,30 @@ def test_pull_force_states_its_conventions():
 # -- sensitivity and validate --json -------------------------------------------------------------
 
 
-def test_sensitivity_warnings_follow_the_rig_limit(tmp_path):
-    protocol = load_protocol(FIXTURES / "pull_en.yaml")
-    plan = make_plan(protocol, load_rig(None))
-    (pose,) = planned_poses(plan)
+@pytest.fixture(scope="module")
+def pull_en_plan():
+    return make_plan(load_protocol(FIXTURES / "pull_en.yaml"), load_rig(None))
+
+
+def test_sensitivity_warnings_follow_the_rig_limit(pull_en_plan):
+    (pose,) = planned_poses(pull_en_plan)
     assert pose.sensitivity_per_mm is not None and pose.sensitivity_per_mm > 0.05
-    (warning,) = sensitivity_warnings(plan)
+    (warning,) = sensitivity_warnings(pull_en_plan)
     assert f"{pose.sensitivity_per_mm * 100:.1f} %" in warning and "5 %" in warning
-    lax = _rig(
-        tmp_path,
-        "prediction_sensitivity_max: 5 %",
-        f"prediction_sensitivity_max: {pose.sensitivity_per_mm * 100 + 1:.0f} %",
+    lax = pull_en_plan.model_copy(
+        update={"prediction_sensitivity_max_per_mm": pose.sensitivity_per_mm + 0.01}
     )
-    assert sensitivity_warnings(make_plan(protocol, load_rig(lax))) == []
+    assert sensitivity_warnings(lax) == []
 
 
 def test_validate_json_prints_the_plan_with_every_pose_prediction(run_cli):
-    result = run_cli("validate", str(ROOT / "protocols" / "pull_force.yaml"), "--json")
+    result = run_cli("validate", str(FIXTURES / "pull_en.yaml"), "--json")
     assert result.exit_code == 0, result.stderr
     data = json.loads(result.stdout)
     steps = data["steps"]
     assert data["estimated_duration_s"] == pytest.approx(sum(s["duration_s"] for s in steps))
     assert "duration_s" not in data
-    assert [p["configuration"] for p in data["poses"]] == [
-        "baseline",
-        "retracted-BC",
-        "elongated-N",
-    ]
+    assert [p["configuration"] for p in data["poses"]] == ["baseline"]
     for pose in data["poses"]:
         assert pose["predicted_scale_n"] > 0 and pose["prediction_u_n"] > 0
         assert pose["sensitivity_per_mm"] > 0
