@@ -240,6 +240,8 @@ class RunReport:
     integrity: tuple[str, ...]
     traces: tuple[RepeatTrace, ...] = field(repr=False, default=())
     rehearsal: bool = False  # a person answered the prompts of a simulated rig
+    ordering: Ordering | None = None
+    budget: tuple[str, ...] = ()  # the rig's uncertainty budget in words
 
     @property
     def rig_kind(self) -> str:
@@ -247,9 +249,6 @@ class RunReport:
         if not self.simulated:
             return "hardware"
         return "simulated, rehearsal: a person at the twin" if self.rehearsal else "simulated"
-
-    ordering: Ordering | None = None
-    budget: tuple[str, ...] = ()  # the rig's uncertainty budget in words
 
     @property
     def duration_s(self) -> float:
