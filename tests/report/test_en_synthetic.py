@@ -144,3 +144,25 @@ def test_monte_carlo_when_the_rig_asks_agrees_with_linear(synthetic, report, tmp
         assert p_mc.u_n == pytest.approx(p_lin.u_n, rel=0.10)
     rows = {r.configuration: r.predicted.uncertainty for r in run.ratios}
     assert rows["wide"] is not None and rows["wide"] > 0.0
+
+
+def test_a_stated_friction_is_subtracted_from_each_torque(synthetic, report, tmp_path):
+    """A rig that states its joints' friction f: the judged prediction is F = J^-T tau with
+    each |tau| less f (a clamped foot at stall), and its uncertainty counts f's."""
+    text = load_rig(None).source.raw.decode()
+    old = "friction: {value: 0 N·m, u: 0.02 N·m}"
+    assert old in text
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(text.replace(old, "friction: {value: 0.1 N·m, u: 0.05 N·m}"))
+    rubbing = plan_protocol(tmp_path, synthetic.protocol_raw.decode(), rig)
+    rubbing.samples.update(synthetic.samples)
+    (run,) = build_report([write_log(tmp_path / "friction.mcap", rubbing)]).runs
+    (free,) = report.runs
+    kt = synthetic.plan.torque_constant_nm_per_a["A"]
+    for ours, theirs in zip(run.configurations, free.configurations, strict=True):
+        assert ours.predicted.mean is not None and theirs.predicted.mean is not None
+        # Both motors carry k_t x 1 A: the force scales with (k_t - f) / k_t.
+        assert ours.predicted.mean == pytest.approx(theirs.predicted.mean * (kt - 0.1) / kt)
+        assert ours.cross_check.agrees is True  # the live prediction has no friction: neither
+        p = ours.comparison.prediction
+        assert p is not None and "friction A" in p.contributions

@@ -148,13 +148,6 @@ def test_currents_other_than_the_live_prediction_raise_a_warning(synthetic, tmp_
     log = write_log(tmp_path / "halved.mcap", halved)
     (run,) = build_report([log]).runs
     base = run.configurations[0]
-    # Both motors carry the same torque magnitude k_t x 1 A; the rig's stated joint friction
-    # f is subtracted from each before the foot: halving the current scales the force by
-    # (k_t / 2 - f) / (k_t - f), not by 1/2.
-    kt = synthetic.plan.torque_constant_nm_per_a["A"]
-    (f,) = set(synthetic.plan.uncertainty.friction_nm.values())
-    factor = (0.5 * kt - f) / (kt - f)
-    assert f > 0.0
-    assert base.predicted.mean == pytest.approx(factor * synthetic.predicted_scale_n("baseline"))
+    assert base.predicted.mean == pytest.approx(0.5 * synthetic.predicted_scale_n("baseline"))
     assert base.cross_check.agrees is False
     assert any("differs from the log's /model/prediction" in w for w in run.warnings)

@@ -54,7 +54,8 @@ supply: {voltage: 24 V, current_limit: 1 A}
 # What the bench knows of its own errors (standard uncertainties; the defaults of a rig file
 # without this block, except friction and noise): link lengths 1 mm each, each motor's
 # calibration offset 0.5 deg, the torque constant 5 % common to both motors (it cancels in ratios
-# to the baseline), the gearboxes' static friction known to lie in [0, 0.04] N·m (0.02 ± 0.01:
+# to the baseline), the gearboxes' static friction not measured (no correction, u = 0.02 N·m:
+# the prediction stays J^-T tau of the reported currents; a calibrated rig states its value and
 # the prediction subtracts it), and the scale: one reading's noise (its display step, 0.1 kg, is
 # the scale's resolution above) and no stated accuracy beyond it.
 uncertainty:
@@ -62,7 +63,7 @@ uncertainty:
   link_length: 1 mm
   calibration_offset: 0.5 deg
   torque_constant: 5 %
-  friction: {value: 0.02 N·m, u: 0.01 N·m}
+  friction: {value: 0 N·m, u: 0.02 N·m}
   scale: {noise: 0.3 N, accuracy: 0 N}
 # Twin physics (benchrig.sim.WorldParams): gearbox Coulomb friction and viscous damping of a
 # real AK60-6; the twin's true torque constant and calibration are the rig's own by default.
