@@ -65,6 +65,7 @@ from benchrig.report.predict import (
     MotorSamples,
     Prediction,
     largest,
+    largest_at,
     pair_states,
     predict,
     states_at,
@@ -523,13 +524,10 @@ def _pose_before(steps: Sequence[PlanStep], index: int) -> PlannedPose | None:
 
 
 def _at_largest(states: MotorSamples, prediction: Prediction) -> MotorSamples:
-    """The state of the largest predicted scale reading (a peak-hold reading's), as
-    ``benchrig.report.predict.largest`` picks it."""
-    finite = np.isfinite(prediction.scale_n)
-    if not finite.any():
+    """The state of the largest predicted scale reading (a peak-hold reading's)."""
+    pick = largest_at(prediction)
+    if pick is None:
         return states
-    i = int(np.argmax(np.where(finite, prediction.scale_n, -np.inf)))
-    pick = slice(i, i + 1)
     return MotorSamples(
         states.time_ns[pick],
         {m: v[pick] for m, v in states.position_rad.items()},

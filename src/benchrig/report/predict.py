@@ -117,14 +117,22 @@ def predict(
     return Prediction(q, tau, fx, fy, scale, force.condition)
 
 
+def largest_at(prediction: Prediction) -> slice | None:
+    """Where its largest finite scale reading is (what a peak-hold display holds), as a slice
+    of one state; None when it has no finite value."""
+    finite = np.isfinite(prediction.scale_n)
+    if not finite.any():
+        return None
+    i = int(np.argmax(np.where(finite, prediction.scale_n, -np.inf)))
+    return slice(i, i + 1)
+
+
 def largest(prediction: Prediction) -> Prediction:
     """The prediction at the state of its largest scale reading (what a peak-hold display
     holds); unchanged when it has no finite value."""
-    finite = np.isfinite(prediction.scale_n)
-    if not finite.any():
+    pick = largest_at(prediction)
+    if pick is None:
         return prediction
-    i = int(np.argmax(np.where(finite, prediction.scale_n, -np.inf)))
-    pick = slice(i, i + 1)
     return Prediction(
         {m: v[pick] for m, v in prediction.q_rad.items()},
         {m: v[pick] for m, v in prediction.tau_nm.items()},

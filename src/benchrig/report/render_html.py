@@ -246,32 +246,25 @@ def _budget(config: ConfigurationResult) -> Html | None:
     p, m = config.comparison.prediction, config.comparison.measurement
     rows: list[list[Html]] = []
     if p is not None:
-        rows += [
-            [el("td", "prediction"), el("td", name), _num(text.force(u, 3))]
-            for name, u in p.contributions.items()
-        ]
-        rows.append(
-            [
-                el("td", el("strong", "prediction")),
-                el("td", f"u_p ({p.method}); U_p = {p.k:g} u_p = {p.U_n:.2f} N"),
-                _num(text.force(p.u_n, 3)),
-            ]
-        )
+        total = f"u_p ({p.method}); U_p = {p.k:g} u_p = {p.U_n:.2f} N"
+        rows += _budget_rows("prediction", p.contributions, total, p.u_n)
     if m is not None:
-        rows += [
-            [el("td", "measurement"), el("td", name), _num(text.force(u, 3))]
-            for name, u in m.contributions.items()
-        ]
-        rows.append(
-            [
-                el("td", el("strong", "measurement")),
-                el("td", f"u_m; U_m = {m.k:.2f} u_m = {m.U_n:.2f} N"),
-                _num(text.force(m.u_n, 3)),
-            ]
-        )
+        total = f"u_m; U_m = {m.k:.2f} u_m = {m.U_n:.2f} N"
+        rows += _budget_rows("measurement", m.contributions, total, m.u_n)
     if not rows:
         return None
     return _table(["side", "source", "standard uncertainty"], rows, class_="budget")
+
+
+def _budget_rows(
+    side: str, contributions: dict[str, float], total: str, u_n: float
+) -> list[list[Html]]:
+    rows = [
+        [el("td", side), el("td", name), _num(text.force(u, 3))]
+        for name, u in contributions.items()
+    ]
+    rows.append([el("td", el("strong", side)), el("td", total), _num(text.force(u_n, 3))])
+    return rows
 
 
 def _cross_check(run: RunReport) -> Html:

@@ -58,32 +58,18 @@ def _ratio(value: Ratio) -> dict[str, Any]:
     return {"value": _num(value.value), "uncertainty": _num(value.uncertainty)}
 
 
-def _contributions(values: dict[str, float]) -> dict[str, float | None]:
-    return {name: _num(u) for name, u in values.items()}
-
-
-def _prediction_u(found: Propagated | None) -> dict[str, Any] | None:
+def _uncertainty(found: Propagated | Measured | None) -> dict[str, Any] | None:
+    """u, U = k u, k and the budget (largest first); a prediction's method, a measurement's
+    degrees of freedom."""
     if found is None:
         return None
-    return {
-        "u_n": _num(found.u_n),
-        "U_n": _num(found.U_n),
-        "k": _num(found.k),
-        "method": found.method,
-        "contributions": _contributions(found.contributions),
-    }
-
-
-def _measurement_u(found: Measured | None) -> dict[str, Any] | None:
-    if found is None:
-        return None
-    return {
-        "u_n": _num(found.u_n),
-        "U_n": _num(found.U_n),
-        "k": _num(found.k),
-        "dof": _num(found.dof),
-        "contributions": _contributions(found.contributions),
-    }
+    data: dict[str, Any] = {"u_n": _num(found.u_n), "U_n": _num(found.U_n), "k": _num(found.k)}
+    if isinstance(found, Propagated):
+        data["method"] = found.method
+    else:
+        data["dof"] = _num(found.dof)
+    data["contributions"] = {name: _num(u) for name, u in found.contributions.items()}
+    return data
 
 
 def _other_end(comparison: Comparison, stance: StanceInfo | None) -> dict[str, Any] | None:
@@ -183,8 +169,8 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
         "criterion": config.criterion,
         "measured": _summary(config.measured),
         "predicted": {**_summary(config.predicted), "fx_n": _num(config.predicted_fx_n)},
-        "prediction_uncertainty": _prediction_u(config.comparison.prediction),
-        "measurement_uncertainty": _measurement_u(config.comparison.measurement),
+        "prediction_uncertainty": _uncertainty(config.comparison.prediction),
+        "measurement_uncertainty": _uncertainty(config.comparison.measurement),
         "en": _num(config.comparison.en),
         "other_end": _other_end(config.comparison, pose.stance if pose else None),
         "model_only_scale_n": _num(config.model_only_n),
