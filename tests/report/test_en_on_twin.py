@@ -167,7 +167,8 @@ def test_en_is_the_contract_arithmetic(inside_run):
         assert m["dof"] == pytest.approx(dof, rel=1e-4)
         assert m["k"] == pytest.approx(max(2.0, student_t95(m["dof"])), rel=1e-6)
     for side in (p, m):
-        assert side["U_n"] == pytest.approx(side["k"] * side["u_n"], abs=2e-6)
+        # Both rounded to 6 decimals in the file: k x (u ± 5e-7) ± 5e-7.
+        assert side["U_n"] == pytest.approx(side["k"] * side["u_n"], abs=(side["k"] + 1) * 5e-7)
     by_hand = (config["measured"]["mean_n"] - config["predicted"]["mean_n"]) / math.hypot(
         m["U_n"], p["U_n"]
     )

@@ -79,3 +79,25 @@ def test_a_shortfall_the_supply_does_not_explain_is_said_so():
     assert torque_bound({"A": 1.0}, {"A": 0.7}, roomy).bound_by == "unexplained"
     assert torque_bound({"A": 1.0}, {"A": 0.7}, None).bound_by == "unexplained"
     assert torque_bound({"A": 1.0}, {"A": 0.7}, None).supply_current_a is None
+
+
+def test_the_measured_mean_by_hand_with_student_t():
+    """Three repeat means on a 0.1 kg display, two alike and one half a step up (two readings
+    each): s² = d²/12, u_A² = s²/3 = d²/36, u_B² = d²/12 (the display step), u² = d²/9, and
+    Welch-Satterthwaite gives exactly 2 (u / u_A)^4 = 32 degrees of freedom: k = t_95(32)."""
+    from benchrig.plan import PlanUncertainty
+    from benchrig.report.uncertainty import measured_uncertainty
+
+    d = 0.1 * 9.80665
+    found = measured_uncertainty([27.0, 27.0, 27.0 + d / 2], PlanUncertainty())
+    assert found is not None
+    assert found.u_n == pytest.approx(d / 3)
+    assert found.contributions == pytest.approx(
+        {"display step": d / math.sqrt(12), "repeatability": d / 6}
+    )
+    assert found.dof == 32.0  # an integer exactly, though float arithmetic lands beside it
+    t_32 = 2.042 + (1 / 30 - 1 / 32) / (1 / 30 - 1 / 40) * (2.021 - 2.042)  # GUM table G.2
+    assert found.k == pytest.approx(t_32)
+    # Never below the prediction's k = 2: the display step alone (no scatter) gives k = 2.
+    alike = measured_uncertainty([27.0, 27.0, 27.0], PlanUncertainty())
+    assert alike is not None and alike.k == 2.0

@@ -16,6 +16,7 @@ constant common to both motors, the offsets, a link kept at its length) is one d
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -32,6 +33,7 @@ from benchrig.model import (
     ratio_uncertainties,
 )
 from benchrig.model.kinematics import AssemblyBranch
+from benchrig.model.uncertainty import student_t95
 from benchrig.plan import MOTORS, PlannedPose, PlanUncertainty, RampCurrentStep, planned_state
 from benchrig.report.predict import MotorSamples
 
@@ -105,7 +107,10 @@ def measured_uncertainty(values_n: Sequence[float], budget: PlanUncertainty) -> 
         noise_n=budget.scale_noise_n,
         k=None,
     )
-    return dataclasses.replace(found, k=max(found.k, budget.k))
+    # GUM truncates the degrees of freedom to an integer; displayed readings often give an
+    # integer exactly (e.g. 32), which floating point lands either side of: round first.
+    dof = round(found.dof, 9) if math.isfinite(found.dof) else found.dof
+    return dataclasses.replace(found, dof=dof, k=max(student_t95(dof), budget.k))
 
 
 def ratios_of(
