@@ -114,12 +114,13 @@ def test_bad_walking_input_names_the_file_line_and_field(tmp_path, own, load, me
 
 def test_a_drag_against_the_scale_is_refused_before_anything_moves(tmp_path):
     path = tmp_path / "walking.yaml"
-    text = BASE.format(own="", load="      load: {mass: 1 kg}", friction=", direction: 1")
+    # direction -x: the stance starts at its -x end and sweeps towards +x, against the scale.
+    text = BASE.format(own="", load="      load: {mass: 1 kg}", friction=", direction: -x")
     path.write_text(text, encoding="utf-8")
     with pytest.raises(ProtocolError) as caught:
         make_plan(load_protocol(path), load_rig(None))
     assert "follow_path.stance.direction: a walk dragging a load" in str(caught.value)
-    assert "direction -1" in str(caught.value)
+    assert "starting at its +x end (direction: +x)" in str(caught.value)
     assert f"{path}:8:" in str(caught.value)  # the step
 
 

@@ -30,8 +30,11 @@ from benchrig.model.uncertainty import DEFAULT_OFFSET_U_RAD
 from benchrig.plan import MOTORS, PlanSupply, PlanUncertainty
 from benchrig.plan.uncertainty import DEFAULT_LINK_U_M, DEFAULT_TORQUE_CONSTANT_U_REL
 from benchrig.protocol.quantities import (
+    Angle,
     Current,
+    Length,
     Power,
+    Ratio,
     Resistance,
     StrictModel,
     Torque,
@@ -73,9 +76,17 @@ def _non_negative(text: Any, dimension: str, item: str | None) -> float:
     return value
 
 
-LinkUncertainty = Annotated[PerItem, BeforeValidator(_per_item("length", LINK_NAMES, "link"))]
-OffsetUncertainty = Annotated[PerItem, BeforeValidator(_per_item("angle", MOTORS, "motor"))]
-TorqueConstantUncertainty = Annotated[PerItem, BeforeValidator(_per_item("ratio", MOTORS, "motor"))]
+# The validator parses and checks the items; the types inside say, for the file schema, that a
+# value is a quantity or a mapping of them.
+LinkUncertainty = Annotated[
+    Length | dict[str, Length], BeforeValidator(_per_item("length", LINK_NAMES, "link"))
+]
+OffsetUncertainty = Annotated[
+    Angle | dict[str, Angle], BeforeValidator(_per_item("angle", MOTORS, "motor"))
+]
+TorqueConstantUncertainty = Annotated[
+    Ratio | dict[str, Ratio], BeforeValidator(_per_item("ratio", MOTORS, "motor"))
+]
 
 
 class FrictionSpec(StrictModel):
@@ -117,7 +128,9 @@ class UncertaintySpec(StrictModel):
         DEFAULT_TORQUE_CONSTANT_U_REL,
         description="Relative; one number: common to both motors; per motor: independent.",
     )
-    friction: Annotated[dict[str, FrictionSpec], BeforeValidator(_friction_per_motor)] = Field(
+    friction: Annotated[
+        FrictionSpec | dict[str, FrictionSpec], BeforeValidator(_friction_per_motor)
+    ] = Field(
         default_factory=lambda: {m: FrictionSpec() for m in MOTORS},
         description="Static friction ± u, both joints or per motor.",
     )
@@ -125,7 +138,8 @@ class UncertaintySpec(StrictModel):
 
     def plan_model(self, display_step_n: float) -> PlanUncertainty:
         """The budget as the plan carries it, every item filled in."""
-        friction = {m: self.friction.get(m, FrictionSpec()) for m in MOTORS}
+        given = self.friction if isinstance(self.friction, dict) else {}
+        friction = {m: given.get(m, FrictionSpec()) for m in MOTORS}
         return PlanUncertainty(
             method=self.method,
             link_length_m=_filled(self.link_length, LINK_NAMES, DEFAULT_LINK_U_M),
