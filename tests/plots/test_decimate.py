@@ -30,7 +30,9 @@ def test_every_column_keeps_its_first_last_lowest_and_highest(steps, data, colum
     nan = np.isnan(y)
     assert len(keep) <= 4 * columns + nan.sum()
     assert set(np.flatnonzero(nan)) <= set(keep.tolist())  # gaps stay gaps
-    column = np.clip(((t - lo) * (columns / (hi - lo))).astype(np.int64), 0, columns - 1)
+    with np.errstate(over="ignore"):  # a subnormal span: the fraction saturates at the edge
+        fraction = np.clip((t - lo) / (hi - lo), 0.0, 1.0)
+    column = np.minimum((fraction * columns).astype(np.int64), columns - 1)
     kept = np.zeros(len(t), dtype=bool)
     kept[keep] = True
     for c in np.unique(column):

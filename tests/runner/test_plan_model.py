@@ -15,6 +15,7 @@ from benchrig.protocol.planner import make_plan
 from benchrig.report import Verdict, report_for_run
 from benchrig.runner import RunOptions, run_plan
 from benchrig.runner.bench import as_operator
+from benchrig.runner.rigs import sim_scale_params
 from benchrig.runner.operator import Answer, Prompt
 
 FIXTURES = Path(__file__).resolve().parents[2] / "fixtures" / "protocols"
@@ -69,8 +70,12 @@ def test_motors_with_their_own_torque_constants_run_on_the_twin_and_pass(tmp_pat
     marker = "    id: 105\n    protocol: mit-v3\n    torque_constant: 0.78 N·m/A"
     assert marker in text
     rig_path = tmp_path / "two-kt-rig.yaml"
-    rig_path.write_text(text.replace(marker, marker.replace("0.78 N·m/A", "0.9 N·m/A")))
+    # The indicator settles at once: one_pull's 0.2 s hold is shorter than the shipped scale's
+    # 0.3 s settling, which would read a few per cent low (that is the scale, not k_t).
+    two_kt = text.replace(marker, marker.replace("0.78 N·m/A", "0.9 N·m/A"))
+    rig_path.write_text(two_kt.rstrip("\n") + "\n  scale: {settle_time_constant_s: 0.0}\n")
     protocol, rig = load_protocol(FIXTURES / "one_pull.yaml"), load_rig(rig_path)
+    assert sim_scale_params(rig.model).settle_time_constant_s == 0.0
     plan = make_plan(protocol, rig)
     assert plan.torque_constant_nm_per_a == {"A": 0.78, "D": 0.9}
     result, sim = _run(tmp_path, plan, protocol, rig)

@@ -23,7 +23,9 @@ def m4_indices(t: np.ndarray, y: np.ndarray, t_lo: float, t_hi: float, columns: 
     span = t_hi - t_lo
     if count <= 4 * columns or columns < 1 or not span > 0 or np.any(np.diff(t) < 0):
         return every
-    column = np.clip(((t - t_lo) * (columns / span)).astype(np.int64), 0, columns - 1)
+    with np.errstate(over="ignore"):  # a tiny span overflows to inf, clipped to the edge
+        fraction = np.clip((t - t_lo) / span, 0.0, 1.0)
+    column = np.minimum((fraction * columns).astype(np.int64), columns - 1)
     first = np.flatnonzero(np.concatenate(([True], column[1:] != column[:-1])))
     last = np.concatenate((first[1:], [count])) - 1
     nan = np.isnan(y)
