@@ -106,7 +106,8 @@ def _mutate(text: str, rng: random.Random) -> str:
     return "\n".join(lines) + "\n"
 
 
-@FUZZ
+# Fewer examples: a mutation that still loads is planned whole (stance searches, uncertainty).
+@settings(FUZZ, max_examples=25)
 @given(seed=st.integers(0, 2**32 - 1), which=st.sampled_from(range(len(SHIPPED))))
 def test_mutated_shipped_protocols_plan_or_are_refused_cleanly(tmp_path, seed, which):
     path = tmp_path / "mutated.yaml"

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from benchrig.errors import UnreachablePose
@@ -82,7 +82,8 @@ def test_ik_of_fk_returns_the_joint_angles(lengths, q_a, q_d, branch):
     assert float(wrap_angle(back.q_c - state.q_c)) == pytest.approx(0.0, abs=1e-7)
 
 
-@settings(max_examples=300, deadline=None)
+# Most random feet are out of reach of a random leg: the filtering is the point of the test.
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
     lengths=lengths_st,
     x=st.floats(-0.4, 0.5),

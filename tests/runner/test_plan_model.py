@@ -15,8 +15,8 @@ from benchrig.protocol.planner import make_plan
 from benchrig.report import Verdict, report_for_run
 from benchrig.runner import RunOptions, run_plan
 from benchrig.runner.bench import as_operator
-from benchrig.runner.rigs import sim_scale_params
 from benchrig.runner.operator import Answer, Prompt
+from benchrig.runner.rigs import sim_scale_params
 
 FIXTURES = Path(__file__).resolve().parents[2] / "fixtures" / "protocols"
 QUANTUM_NM = 2 * ranges_for("AK60-6", "mit-v3").t_max_nm / 4095
