@@ -96,7 +96,8 @@ def test_a_position_jump_without_any_frame_is_a_fault(bench, bus, protocol):
         time.sleep(0.002)
     assert a.state.position_rad == pytest.approx(1.2, abs=0.05)
     bench.world.set_zero("A")  # the encoder's zero moves (a brown-out, a slipped encoder)
-    jumped = r"motor A \(CAN ID 1\): position jumped from 1\.[12]\d* rad to -?0\.00\d rad"
+    # The next reply: near the new zero (the twin keeps turning for the ms until it is read).
+    jumped = r"motor A \(CAN ID 1\): position jumped from 1\.[12]\d* rad to -?0\.0\d\d rad"
     with pytest.raises(DeviceError, match=jumped):
         a.command(position_rad=1.2, kp=40.0, kd=1.0)
     assert "re-zeroed or an encoder fault" in str(a.fault)

@@ -38,6 +38,9 @@ scale:
 stage:
   port: auto
   baudrate: 115200
+  # The board answers in milliseconds (0.5 s is the default wait); the twin answers from a
+  # thread of this same process, which a loaded host can starve for longer.
+  reply_timeout: 2 s
   axes:
     N: {steps_per_mm: 640, travel: [0 mm, 200 mm], speed: 60 mm/s}
     B: {steps_per_mm: 100, travel: [64 mm, 273 mm], speed: 50 mm/s}

@@ -182,6 +182,9 @@ class StageSpec(StrictModel):
     baudrate: int = Field(115200, gt=0)
     axes: dict[str, AxisSpec] = Field(min_length=1, description="Axes N, B, C by link.")
     timeout: Duration = Field(30.0, gt=0.0, description="A move taking longer is a fault.")
+    reply_timeout: Duration = Field(
+        0.5, gt=0.0, description="Wait this long for the board's answer to each request."
+    )
 
 
 class RigLimitsSpec(StrictModel):

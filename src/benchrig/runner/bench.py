@@ -266,4 +266,11 @@ def _stage(rig: Rig, sink: Sink, endpoints: dict[str, Any]) -> Esp32Stage | None
     ]
     port = str(endpoints.get("stage_port", rig.stage.port))
     speeds = {name: spec.speed * 1000.0 for name, spec in rig.stage.axes.items()}
-    return Esp32Stage(port, axes, baudrate=rig.stage.baudrate, speeds_mm_s=speeds, on_status=record)
+    return Esp32Stage(
+        port,
+        axes,
+        baudrate=rig.stage.baudrate,
+        reply_timeout_s=rig.stage.reply_timeout,
+        speeds_mm_s=speeds,
+        on_status=record,
+    )
