@@ -7,12 +7,14 @@ the process start here. Figures (``python benchmarks/run.py --only run``):
 - ``first_frame_s``: process start to the first CAN frame sent (the log's first ``/can/tx``),
   target <= 1.5 s; beside it ``plan_printed_s`` (the plan line: loading and planning done) and
   ``recording_s`` (the rig open, just before the first frame);
-- ``plan_estimate_s`` (the plan's ``duration_s``, the one ``benchrig validate`` shows) against
-  ``run_span_s`` (first step start to last step end in the log): ``estimate_error_ratio``
+- ``plan_estimate_s`` (the plan's ``estimated_duration_s``, as ``benchrig validate`` shows it)
+  against ``run_span_s`` (first step start to last step end in the log): ``estimate_error_ratio``
   (estimate / span - 1, target within +-0.05), and per step kind the estimate and the time
   taken (``steps``);
-- ``summary_after_last_frame_s``: the last CAN frame to the report summary printed (its
-  ``report:`` line), target <= 1.5 s; ``exit_after_summary_s``;
+- ``summary_after_last_frame_s``: the last CAN frame to the report summary's first line
+  (printed once the verdicts are known, before the report's files are drawn), target <= 1.5 s;
+  ``report_line_after_last_frame_s`` to its ``report:`` line (the files written);
+  ``exit_after_summary_s``;
 - ``wall_s`` and ``wall_vs_estimate_ratio`` (target within 10 %).
 """
 
@@ -55,6 +57,14 @@ def _first(lines: list[tuple[float, str]], prefix: str) -> float | None:
     return next((t for t, line in lines if line.lstrip().startswith(prefix)), None)
 
 
+def _after(lines: list[tuple[float, str]], prefix: str) -> float | None:
+    """When the line after the first one starting with ``prefix`` was printed."""
+    found = [i for i, (_, line) in enumerate(lines) if line.lstrip().startswith(prefix)]
+    if not found or found[0] + 1 >= len(lines):
+        return None
+    return lines[found[0] + 1][0]
+
+
 def _steps(log: Any, plan: dict[str, Any]) -> tuple[float, dict[str, dict[str, float]]]:
     """The run's span (first step start to last step end) and, per step kind, estimated and
     measured seconds."""
@@ -94,8 +104,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         first_frame_s = (int(tx.min()) - started_ns) / 1e9
         last_frame_s = (int(tx.max()) - started_ns) / 1e9
         span_s, kinds = _steps(log, plan)
-    summary = _first(lines, "report:")
-    estimate = float(plan["duration_s"])
+    summary = _after(lines, "log:")  # the summary's first line follows the run's log line
+    files = _first(lines, "report:")
+    estimate = float(plan.get("estimated_duration_s", plan.get("duration_s", 0.0)))
     return {
         "protocol": protocol.name,
         "exit_code": code,
@@ -107,6 +118,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "estimate_error_ratio": round(estimate / span_s - 1.0, 4),
         "last_frame_s": round(last_frame_s, 2),
         "summary_after_last_frame_s": None if summary is None else round(summary - last_frame_s, 3),
+        "report_line_after_last_frame_s": None if files is None else round(files - last_frame_s, 3),
         "exit_after_summary_s": None if summary is None else round(wall_s - summary, 3),
         "wall_s": round(wall_s, 2),
         "wall_vs_estimate_ratio": round(wall_s / estimate, 3),

@@ -114,10 +114,13 @@ def _print_run_notes(run: RunReport, several: bool, out: Console, run_notes: boo
         warn(warning)
 
 
-def print_summary(result: ReportResult, out: Console = console, run_notes: bool = True) -> None:
-    """The console summary of a written report: one row per configuration, the outcome, the
-    files (also used by ``benchrig run`` after its report, without repeating how the run
-    ended)."""
+def print_files(result: ReportResult, out: Console = console) -> None:
+    """Where the report's HTML is (once it is written)."""
+    say(f"report: {escape(str(result.paths.html))}", to=out)
+
+
+def print_verdicts(result: ReportResult, out: Console = console, run_notes: bool = True) -> None:
+    """The summary's rows, notes and outcome: all known before the report's files are drawn."""
     several = len(result.report.runs) > 1
     print_table(_summary_table(result, several), to=out)
     checks = _checks_table(result, several)
@@ -131,7 +134,6 @@ def print_summary(result: ReportResult, out: Console = console, run_notes: bool 
     if failed:
         line += f": configurations failed: {escape(', '.join(dict.fromkeys(failed)))}"
     say(line, to=out)
-    say(f"report: {escape(str(result.paths.html))}", to=out)
 
 
 def report_json(result: ReportResult) -> dict[str, Any]:
@@ -158,8 +160,9 @@ def report_cmd(
     """Judge run logs against the model; write HTML, Markdown, JSON and JUnit XML."""
     from benchrig.report import report_logs
 
-    result = report_logs(logs, out)
-    print_summary(result, out=err_console if as_json else console)
+    shown = err_console if as_json else console
+    result = report_logs(logs, out, on_judged=lambda judged: print_verdicts(judged, shown))
+    print_files(result, shown)
     if as_json:
         print_json(report_json(result))
     raise typer.Exit(result.exit_code)

@@ -184,16 +184,20 @@ def _close_view(sink: RerunSink) -> None:
 def _report(result: RunResult, out: Console) -> tuple[ReportResult | None, int]:
     """The report from the log just closed, and the exit code (the run's own wins when it is
     not 0)."""
-    from benchrig.cli.report_cmd import print_summary
+    from benchrig.cli.report_cmd import print_files, print_verdicts
     from benchrig.errors import LogError
     from benchrig.report import report_for_run
 
     try:
-        report = report_for_run(result.log_path, result.run_dir)
+        report = report_for_run(
+            result.log_path,
+            result.run_dir,
+            on_judged=lambda judged: print_verdicts(judged, out=out, run_notes=False),
+        )
     except LogError as err:
         err_console.print(f"[bold red]no report:[/] {err}", soft_wrap=True)
         return None, result.exit_code or 1
-    print_summary(report, out=out, run_notes=False)
+    print_files(report, out=out)
     return report, result.exit_code or report.exit_code
 
 

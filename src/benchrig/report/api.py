@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +15,7 @@ from benchrig.report.results import Outcome, Report
 from benchrig.report.source import read_run
 from benchrig.report.text import check_value, force, percent
 from benchrig.report.trend import trends
-from benchrig.report.writer import ReportPaths, write_report
+from benchrig.report.writer import ReportPaths, report_paths, write_report
 
 
 def _labels(paths: Sequence[Path]) -> list[str]:
@@ -139,20 +139,38 @@ def summary_rows(report: Report) -> tuple[SummaryRow, ...]:
     return tuple(rows)
 
 
+#: Called with the judged report before its files are drawn and written (to print verdicts).
+OnJudged = Callable[[ReportResult], None]
+
+
 def report_logs(
-    log_paths: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str] | None = None
+    log_paths: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str] | None = None,
+    *,
+    on_judged: OnJudged | None = None,
 ) -> ReportResult:
     """Build the report of ``log_paths`` and write it to ``out_dir`` (default: the folder of the
-    first log). Raises ``LogError``/``InputError`` (exit code 2) for an unreadable log."""
+    first log). Raises ``LogError``/``InputError`` (exit code 2) for an unreadable log.
+
+    ``on_judged`` sees the result as soon as every verdict is known, before the figures are
+    drawn and the files written (most of the time a report takes): the summary comes first."""
     report = build_report(log_paths)
     folder = Path(out_dir) if out_dir is not None else Path(log_paths[0]).parent
-    paths = write_report(report, folder)
-    return ReportResult(report.outcome, report.exit_code, paths, summary_rows(report), report)
+    result = ReportResult(
+        report.outcome, report.exit_code, report_paths(folder), summary_rows(report), report
+    )
+    if on_judged is not None:
+        on_judged(result)
+    write_report(report, folder)
+    return result
 
 
 def report_for_run(
-    log_path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None
+    log_path: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str] | None = None,
+    *,
+    on_judged: OnJudged | None = None,
 ) -> ReportResult:
     """The report ``benchrig run`` writes at the end of a run, from the log it has just closed
     (byte-identical to ``benchrig report LOG`` on the same log)."""
-    return report_logs([log_path], out_dir)
+    return report_logs([log_path], out_dir, on_judged=on_judged)

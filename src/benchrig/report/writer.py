@@ -36,6 +36,14 @@ class ReportPaths:
         return (self.html, self.markdown, self.json, self.junit)
 
 
+def report_paths(out_dir: str | os.PathLike[str]) -> ReportPaths:
+    """Where ``write_report`` puts the files of a report written into ``out_dir``."""
+    folder = Path(out_dir)
+    return ReportPaths(
+        folder, folder / HTML_NAME, folder / MARKDOWN_NAME, folder / JSON_NAME, folder / JUNIT_NAME
+    )
+
+
 def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths:
     """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created)."""
     folder = Path(out_dir)
@@ -47,9 +55,7 @@ def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths
         ) from err
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
-    paths = ReportPaths(
-        folder, folder / HTML_NAME, folder / MARKDOWN_NAME, folder / JSON_NAME, folder / JUNIT_NAME
-    )
+    paths = report_paths(folder)
     contents = (
         render_html(report, FigureMaker()),
         render_markdown(report),
