@@ -80,6 +80,7 @@ class _State:
     """What the bench will be like at this point of the plan."""
 
     lengths: LinkLengths
+    q_rad: dict[str, float]  # link angles A, D where the motors hold the leg (the estimate's)
     pose: PlannedPose | None = None
     clamped: bool = False
     current_a: dict[str, float] = field(default_factory=lambda: dict.fromkeys(MOTORS, 0.0))
@@ -144,7 +145,9 @@ class Planner:
 
     def plan(self) -> Plan:
         """The plan, or ``ProtocolError`` listing every problem found."""
-        state = _State(lengths=LinkLengths(**self.rig.geometry))
+        # The motors start at their zero (the twin's start; a calibrated motor's power-up).
+        start = {m: float(self.motors[m].calibration.link_angle(0.0)) for m in MOTORS}
+        state = _State(lengths=LinkLengths(**self.rig.geometry), q_rad=start)
         for ci, config in enumerate(self.protocol.configurations):
             planned = self._configuration(ci, config, state.lengths)
             if planned is None:
@@ -431,15 +434,14 @@ class Planner:
         stance, info = found
         return stance.start_xy_m, info
 
-    def _approach_distance(
+    def _check_approach(
         self, state: _State, pose: PlannedPose, speed: float, mode: WorkingMode, at: _At
-    ) -> float:
-        """Distance of the straight approach from the last pose (checked to stay usable)."""
+    ) -> None:
+        """The straight approach from the last pose must stay in the usable workspace."""
         if state.pose is None:
-            return FIRST_APPROACH_DISTANCE_M
+            return
         start = state.pose.foot_m
-        distance = math.dist(start, pose.foot_m)
-        if distance > 1e-6:
+        if math.dist(start, pose.foot_m) > 1e-6:
             line = approach_path(state.lengths, start, pose.foot_m, speed, 50.0, mode)
             if not line.feasible or not line.state.usable.all():
                 self.problem(
@@ -448,7 +450,6 @@ class Planner:
                     f"the straight approach from ({start[0]:.3f}, {start[1]:.3f}) m "
                     "leaves the usable workspace",
                 )
-        return distance
 
     def _pose(self, step: spec.PoseStep, at: _At, state: _State) -> None:
         name = "pose"
@@ -461,11 +462,25 @@ class Planner:
         pose = self._solve_pose(target[0], step.mode, state.lengths, at, source, target[1], name)
         if pose is None:
             return
-        distance = self._approach_distance(state, pose, step.speed, step.mode, at)
+        self._check_approach(state, pose, step.speed, step.mode, at)
+        goal = {
+            m: float(self.motors[m].calibration.link_angle(pose.motor_position_rad[m]))
+            for m in MOTORS
+        }
+        duration = estimate.approach_s(
+            state.lengths,
+            state.q_rad,
+            pose.foot_m,
+            goal,
+            step.mode,
+            step.speed,
+            self.rig.limits.joint_speed_max,
+        )
         label = f"foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m"
-        header = self._header(at, label, estimate.pose_s(distance, step.speed))
+        header = self._header(at, label, duration)
         self.steps.append(PoseStep(**header, params=PoseParams(pose=pose, speed_m_s=step.speed)))
         state.pose = pose
+        state.q_rad = goal
 
     # -- clamp, prompts, waits -----------------------------------------------------------------
 
@@ -712,6 +727,7 @@ class Planner:
         header = self._header(at, label, duration)
         self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
+        state.q_rad = {m: pose.q_rad[m] for m in MOTORS}  # a cycle ends where it starts
 
 
 def _load(load: spec.LoadSpec | None, start: Point) -> LoadParams | None:

@@ -29,7 +29,7 @@ from benchrig.model import (
     wrap_angle,
 )
 from benchrig.model.kinematics import AssemblyBranch
-from benchrig.model.paths import JointPath, approach_path, min_jerk, walk_cycle
+from benchrig.model.paths import JointPath, min_jerk, walk_cycle
 from benchrig.plan import (
     MOTORS,
     ClampStep,
@@ -48,7 +48,12 @@ from benchrig.plan import (
     SetGeometryStep,
     WaitStep,
 )
-from benchrig.protocol.estimate import POSE_SETTLE_S
+from benchrig.protocol.estimate import (
+    PATH_RATE_HZ,
+    POSE_SETTLE_S,
+    joint_move_s,
+    speed_limited_line,
+)
 from benchrig.protocol.rig_schema import MotorSpec
 from benchrig.runner import prompts
 from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
@@ -63,8 +68,6 @@ log = logging.getLogger(__name__)
 
 #: Window over which CAN error frames are counted for the bus-fault interlock.
 ERROR_WINDOW_S = 0.5
-#: Rate at which trajectories are sampled (the streamer interpolates between samples).
-PATH_RATE_HZ = 200.0
 #: Foot speed of the approach to a walk's start (m/s).
 WALK_APPROACH_SPEED_M_S = 0.1
 #: Below this current (A) on both motors a clamped foot pushes on nothing worth checking.
@@ -433,15 +436,7 @@ class StepExecutor:
         singularity a modest foot speed is a fast joint); None if infeasible or still too fast
         after three tries."""
         limit = self.bench.rig.limits.joint_speed_max
-        for _ in range(3):
-            line = approach_path(self.lengths, start, target_foot, speed, PATH_RATE_HZ, mode)
-            if not line.feasible:
-                return None
-            fastest = float(max(np.abs(line.q_a_dot).max(), np.abs(line.q_d_dot).max()))
-            if fastest <= limit:
-                return line
-            speed *= 0.95 * limit / fastest
-        return None
+        return speed_limited_line(self.lengths, start, target_foot, mode, speed, limit)
 
     def _check_windows(self, path: JointPath) -> None:
         for m, q in (("A", path.q_a), ("D", path.q_d)):
@@ -675,8 +670,7 @@ def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
 def _joint_move(lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, float]) -> JointPath:
     """A min-jerk joint-space move to ``goal`` (link angles on the turn to reach; peak joint
     speed 1.5 rad/s), checked to assemble on the way."""
-    span = max(abs(goal[m] - q_now[m]) for m in MOTORS)
-    duration = max(0.5, 1.875 * span / 1.5)
+    duration = joint_move_s(max(abs(goal[m] - q_now[m]) for m in MOTORS))
     t = np.arange(0.0, duration + 0.5 / PATH_RATE_HZ, 1.0 / PATH_RATE_HZ)
     s, ds = min_jerk(t, duration)
     q_a = q_now["A"] + s * (goal["A"] - q_now["A"])
