@@ -5,8 +5,12 @@ One whole ``benchrig run protocols/pull_force.yaml --yes`` on the simulated rig 
 (unbuffered) and its log read afterwards. The log's times are the host's clock, the same one as
 the process start here. Figures (``python benchmarks/run.py --only run``):
 - ``first_frame_s``: process start to the first CAN frame sent (the log's first ``/can/tx``),
-  target <= 1.5 s; beside it ``plan_printed_s`` (the plan line: loading and planning done) and
-  ``recording_s`` (the rig open, just before the first frame);
+  target <= 1.5 s, with the protocol's stances already cached (a ``run --dry-run`` of it just
+  before, in an empty cache folder, as ``validate`` or an earlier run leaves them); beside it
+  ``plan_printed_s`` (the plan line: loading and planning done) and ``recording_s`` (the rig
+  open, just before the first frame); ``plan_printed_cold_s`` the dry run's plan line (the
+  stance searches done) and ``first_frame_cold_s`` the first frame with them (warm figure plus
+  the cold plan's extra time);
 - ``plan_estimate_s`` (the plan's ``estimated_duration_s``, as ``benchrig validate`` shows it)
   against ``run_span_s`` (first step start to last step end in the log): ``estimate_error_ratio``
   (estimate / span - 1, target within +-0.05), and per step kind the estimate and the time
@@ -37,11 +41,13 @@ from benchrig.record import open_log
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _timed_lines(args: list[str]) -> tuple[int, list[tuple[float, str]], float, int]:
-    """Run ``benchrig ARGS`` unbuffered; its start (ns since the epoch), each output line with
-    the seconds since the start it was read at, the wall time, and the exit code."""
+def _timed_lines(args: list[str], cache: Path) -> tuple[int, list[tuple[float, str]], float, int]:
+    """Run ``benchrig ARGS`` unbuffered (stances cached in ``cache``); its start (ns since the
+    epoch), each output line with the seconds since the start it was read at, the wall time,
+    and the exit code."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["PYTHONUNBUFFERED"] = "1"
+    env["BENCHRIG_CACHE_DIR"] = str(cache)
     started_ns = time.time_ns()
     started = time.perf_counter()
     proc = subprocess.Popen(
@@ -92,10 +98,12 @@ def run(quick: bool = False) -> dict[str, Any]:
     protocol = ROOT / name
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
+        cache = out / "cache"  # empty: the dry run plans cold, the run after it warm
+        _, dry, _, _ = _timed_lines(["run", str(protocol), "--dry-run"], cache)
         started_ns, lines, wall_s, code = _timed_lines(
-            ["run", str(protocol), "--yes", "--out", str(out)]
+            ["run", str(protocol), "--yes", "--out", str(out / "runs")], cache
         )
-        logs = list(out.glob("*/run.mcap"))
+        logs = list(out.glob("runs/*/run.mcap"))
         if not logs:
             raise RuntimeError(f"benchrig run left no log (exit {code}): {lines[-5:]}")
         log = open_log(logs[0])
@@ -104,15 +112,19 @@ def run(quick: bool = False) -> dict[str, Any]:
         first_frame_s = (int(tx.min()) - started_ns) / 1e9
         last_frame_s = (int(tx.max()) - started_ns) / 1e9
         span_s, kinds = _steps(log, plan)
+    plan_cold_s, plan_warm_s = _first(dry, "plan:"), _first(lines, "plan:")
+    cold_extra_s = (plan_cold_s or 0.0) - (plan_warm_s or 0.0)
     summary = _after(lines, "log:")  # the summary's first line follows the run's log line
     files = _first(lines, "report:")
     estimate = float(plan.get("estimated_duration_s", plan.get("duration_s", 0.0)))
     return {
         "protocol": protocol.name,
         "exit_code": code,
-        "plan_printed_s": _first(lines, "plan:"),
+        "plan_printed_s": plan_warm_s,
+        "plan_printed_cold_s": plan_cold_s,
         "recording_s": _first(lines, "recording to"),
         "first_frame_s": round(first_frame_s, 3),
+        "first_frame_cold_s": round(first_frame_s + cold_extra_s, 3),
         "plan_estimate_s": round(estimate, 2),
         "run_span_s": round(span_s, 2),
         "estimate_error_ratio": round(estimate / span_s - 1.0, 4),

@@ -24,6 +24,20 @@ FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "protocols"
 _PERSISTENT_THREAD_PREFIXES = ("rerun", "pydevd", "asyncio_")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _stance_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Stances kept for this session only (nothing written to the user's cache folder)."""
+    from benchrig.protocol.stance_cache import CACHE_ENV
+
+    before = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("stance-cache"))
+    yield
+    if before is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = before
+
+
 @dataclass
 class CliResult:
     """Exit code and captured output of one in-process `benchrig` invocation."""

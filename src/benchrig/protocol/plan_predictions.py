@@ -34,6 +34,7 @@ from benchrig.plan import (
     stance_sweep,
 )
 from benchrig.protocol import schema as spec
+from benchrig.protocol.stance_cache import cached_stance
 
 
 def _finite(value: float) -> float | None:
@@ -99,15 +100,13 @@ class PlanPredictor:
         ``UnreachablePose`` when none fits."""
         key = (lengths, target, mode, kappa_max, clearance_m)
         if key not in self._stances:
-            self._stances[key] = best_stance(
-                lengths,
-                target.stride,
-                target.resolution,
-                mode,
-                stance_sweep(target.direction),
-                kappa_max=kappa_max,
-                clearance_m=clearance_m,
-                friction=target.friction,
+            sweep = stance_sweep(target.direction)
+            inputs = (lengths, target.stride, target.resolution, mode, sweep)
+            self._stances[key] = cached_stance(
+                (*inputs, kappa_max, clearance_m, target.friction),
+                lambda: best_stance(
+                    *inputs, kappa_max=kappa_max, clearance_m=clearance_m, friction=target.friction
+                ),
             )
         return self._stances[key]
 

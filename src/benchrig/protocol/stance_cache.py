@@ -1,0 +1,75 @@
+"""Stances found once per machine: the best-stance search (about a second a configuration) kept on
+disk, so that planning a protocol again (``benchrig run`` after ``validate``, a rerun) starts the
+bench at once.
+
+A stance is a pure function of its inputs and of the model's code: the key hashes both (every
+source file of ``benchrig.model``), so an edited model or another input never reads an old
+result. Entries are pickles written atomically into a folder of this user's
+(``$BENCHRIG_CACHE_DIR``, else ``$XDG_CACHE_HOME/benchrig``, else ``~/.cache/benchrig``); one that
+cannot be read is computed again, and a folder that cannot be written leaves planning as it was.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pickle
+from collections.abc import Callable
+from pathlib import Path
+
+from benchrig.files import write_atomic
+from benchrig.model import Stance
+
+#: Environment variable naming the cache folder; ``off`` turns the cache off.
+CACHE_ENV = "BENCHRIG_CACHE_DIR"
+_FORMAT = b"benchrig-stance-1"
+
+
+def cache_dir() -> Path | None:
+    """The folder stances are kept in (None: the cache is off)."""
+    named = os.environ.get(CACHE_ENV)
+    if named:
+        return None if named == "off" else Path(named)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "benchrig"
+
+
+@functools.cache
+def _model_digest() -> bytes:
+    """A digest of the model's code: a stance depends on it as much as on its inputs."""
+    import benchrig.model
+
+    digest = hashlib.sha256(_FORMAT)
+    for path in sorted(Path(benchrig.model.__file__).parent.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.digest()
+
+
+def stance_key(inputs: tuple[object, ...]) -> str:
+    """The file name of a stance: its inputs (as ``repr``) and the model's code, hashed."""
+    digest = hashlib.sha256(_model_digest())
+    digest.update(repr(inputs).encode())
+    return digest.hexdigest()
+
+
+def cached_stance(inputs: tuple[object, ...], compute: Callable[[], Stance]) -> Stance:
+    """The stance of ``inputs`` from the cache, or ``compute()`` (then kept for next time)."""
+    folder = cache_dir()
+    if folder is None:
+        return compute()
+    path = folder / f"stance-{stance_key(inputs)}.pickle"
+    try:
+        found = pickle.loads(path.read_bytes())  # this user's own cache folder
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError):
+        found = None
+    if isinstance(found, Stance):
+        return found
+    stance = compute()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, pickle.dumps(stance, protocol=pickle.HIGHEST_PROTOCOL))
+    except OSError:
+        pass  # a read-only home: plan without keeping it
+    return stance

@@ -1,0 +1,76 @@
+"""Stances kept on disk: the same inputs read back the very stance, other inputs or a damaged
+entry compute it again, and the key follows the model's code."""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import numpy as np
+import pytest
+
+from benchrig.model import LinkLengths, best_stance
+from benchrig.protocol import stance_cache
+
+LENGTHS = LinkLengths(A=0.1, B=0.2, C=0.2, D=0.1, E=0.05, N=0.1)
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    monkeypatch.setenv(stance_cache.CACHE_ENV, str(tmp_path))
+    return tmp_path
+
+
+def _same(a, b) -> bool:
+    """Field by field, arrays by value (a stance holds leg states of numpy arrays)."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(
+            _same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        )
+    if isinstance(a, np.ndarray | np.generic):
+        return bool(np.array_equal(a, b, equal_nan=True))
+    return a == b or (a != a and b != b)  # NaN equals NaN here
+
+
+def _counted(calls, stride):
+    def compute():
+        calls.append(stride)
+        return best_stance(LENGTHS, stride, 0.004, kappa_max=6.0)
+
+    return compute
+
+
+def test_the_same_inputs_read_the_stance_back_without_searching(folder):
+    calls = []
+    first = stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    again = stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    assert calls == [0.06]
+    assert _same(again, first) and not _same(again, dataclasses.replace(first, y_m=0.0))
+    other = stance_cache.cached_stance((LENGTHS, 0.04), _counted(calls, 0.04))
+    assert calls == [0.06, 0.04] and other.stride_m == pytest.approx(0.04, abs=0.005)
+    assert len(list(folder.glob("stance-*.pickle"))) == 2
+
+
+def test_a_damaged_entry_is_computed_again(folder):
+    calls = []
+    stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    (entry,) = folder.glob("stance-*.pickle")
+    entry.write_bytes(b"not a pickle")
+    found = stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    assert calls == [0.06, 0.06]
+    assert _same(pickle.loads(entry.read_bytes()), found)
+
+
+def test_off_computes_every_time(monkeypatch, tmp_path):
+    monkeypatch.setenv(stance_cache.CACHE_ENV, "off")
+    calls = []
+    stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06))
+    assert calls == [0.06, 0.06] and stance_cache.cache_dir() is None
+
+
+def test_the_key_depends_on_the_inputs_and_the_model_code(monkeypatch):
+    key = stance_cache.stance_key((LENGTHS, 0.06))
+    assert key != stance_cache.stance_key((LENGTHS, 0.0600001))
+    monkeypatch.setattr(stance_cache, "_model_digest", lambda: b"another model")
+    assert stance_cache.stance_key((LENGTHS, 0.06)) != key
