@@ -10,6 +10,11 @@ Figures (printed by ``python benchmarks/run.py --only record``):
   ``iter_messages`` over the same file without decoding (``iter_raw_msgs_per_s``,
   ``read_vs_iter_raw_ratio``, target >= 5) and with a ``json.loads`` per message
   (``iter_json_msgs_per_s``, ``read_vs_iter_json_ratio``).
+- Bounded memory: a fresh process opens the same log and reads its motor states (as a report
+  of a long log does) with 32 MB of decompressed chunks at most (``bounded_read_peak_rss_mb``,
+  peak RSS above its imports; the chunks let go are decompressed again) against a budget
+  holding the whole log decompressed, as every open did before (``whole_read_peak_rss_mb``;
+  ``decompressed_mb``), and both times.
 - The recorder and the bare writer run alternately, three times each (one with ``--quick``);
   the ratio is the median of the three pairs' ratios (the machine is shared and noisy).
 """
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import threading
@@ -182,6 +188,57 @@ def _iter_raw_rate(path: Path) -> float:
     return rows / (time.perf_counter() - started)
 
 
+_MEMORY_PROBE = """
+import resource, sys, time
+from benchrig.record import open_log
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+started = time.perf_counter()
+log = open_log(sys.argv[1], cache_bytes=int(sys.argv[2]))
+rows = len(log.table("/motor/A/state"))
+elapsed = time.perf_counter() - started
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(base, peak, elapsed, rows, log.scan.cache.held_bytes, log.scan.cache.decompressed)
+"""
+
+
+def _memory_probe(path: Path, cache_bytes: int) -> dict[str, float]:
+    """A fresh process opens the log with ``cache_bytes`` of decompressed chunks at most and
+    reads the motor states (a fifth of the messages, as a report reads a long log): its peak
+    RSS above the interpreter with its imports, and the time."""
+    done = subprocess.run(
+        [sys.executable, "-c", _MEMORY_PROBE, str(path), str(cache_bytes)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    base_kb, peak_kb, elapsed, rows, held, again = done.stdout.split()
+    return {
+        "peak_rss_mb": round((int(peak_kb) - int(base_kb)) / 1024, 1),
+        "s": round(float(elapsed), 3),
+        "rows": int(rows),
+        "held_mb": round(int(held) / 2**20, 1),
+        "chunks_decompressed_again": int(again),
+    }
+
+
+def _bounded(path: Path) -> dict[str, Any]:
+    """Reading in bounded memory: a 32 MB chunk budget against one that holds the whole log
+    decompressed (what every open did before)."""
+    size = sum(chunk.uncompressed_bytes for chunk in open_log(path).scan.chunks)
+    bounded = _memory_probe(path, 32 << 20)
+    whole = _memory_probe(path, 4 * size)
+    return {
+        "decompressed_mb": round(size / 2**20, 1),
+        "bounded_read_peak_rss_mb": bounded["peak_rss_mb"],
+        "bounded_read_s": bounded["s"],
+        "bounded_chunks_decompressed_again": bounded["chunks_decompressed_again"],
+        "whole_read_peak_rss_mb": whole["peak_rss_mb"],
+        "whole_read_s": whole["s"],
+        "bounded_vs_whole_rss_ratio": round(bounded["peak_rss_mb"] / whole["peak_rss_mb"], 3),
+        "bounded_vs_whole_time_ratio": round(bounded["s"] / whole["s"], 3),
+    }
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Measure and return the figures (see the module docstring)."""
     write_total = 60_000 if quick else 300_000
@@ -215,6 +272,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         figures["read_vs_iter_raw_ratio"] = round(read / raw, 2)
         figures["iter_json_msgs_per_s"] = round(baseline)
         figures["read_vs_iter_json_ratio"] = round(read / baseline, 2)
+        figures.update(_bounded(mixed))
     return figures
 
 

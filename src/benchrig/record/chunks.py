@@ -8,7 +8,9 @@ chunks are located on a thread pool (the codecs, the CRC and numpy release the G
 
 from __future__ import annotations
 
+import threading
 import zlib
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -51,19 +53,90 @@ HEADER_DTYPE = np.dtype(
 Definition = SchemaRecord | ChannelRecord
 
 
+class ChunkCache:
+    """Decompressed chunks of one open log, the most recently used kept up to a byte budget.
+
+    A log is located once when it is opened; its chunks' records are then read again only for
+    the tables asked for. Beyond the budget the oldest are let go and decompressed again when
+    needed, so a day-long log is read in bounded memory (its compressed chunks, the budget,
+    and the tables built) instead of about five times its size decompressed.
+    """
+
+    def __init__(self, budget_bytes: int) -> None:
+        self.budget_bytes = budget_bytes
+        self.held_bytes = 0
+        self.decompressed = 0  # chunks decompressed again after being let go
+        self._held: OrderedDict[int, bytes] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def keep(self, chunk: ChunkRecord, records: bytes) -> None:
+        """Hold a chunk's records as the most recently used (letting the oldest go)."""
+        with self._lock:
+            if chunk.offset not in self._held:
+                self.held_bytes += len(records)
+            self._held[chunk.offset] = records
+            self._held.move_to_end(chunk.offset)
+            while self.held_bytes > self.budget_bytes and len(self._held) > 1:
+                _, dropped = self._held.popitem(last=False)
+                self.held_bytes -= len(dropped)
+
+    def records(self, chunk: ChunkRecord) -> bytes:
+        """A chunk's records, held or decompressed again (its CRC was checked when located)."""
+        with self._lock:
+            held = self._held.get(chunk.offset)
+            if held is not None:
+                self._held.move_to_end(chunk.offset)
+                return held
+        records = chunk_records(chunk, check_crc=False)
+        self.decompressed += 1
+        self.keep(chunk, records)
+        return records
+
+
+@dataclass(frozen=True)
+class ChunkBuffer:
+    """Where a block's bytes come from once its chunk may have been let go."""
+
+    cache: ChunkCache
+    chunk: ChunkRecord
+
+    def records(self) -> bytes:
+        """The chunk's decompressed records."""
+        return self.cache.records(self.chunk)
+
+
 @dataclass
 class MessageBlock:
     """Messages of one channel from one chunk: payload ``buf[start:end]``, times in ns."""
 
-    buf: bytes
+    source: bytes | ChunkBuffer
     start: np.ndarray
     end: np.ndarray
     log_time: np.ndarray
     publish_time: np.ndarray
     sequence: np.ndarray
 
+    @property
+    def buf(self) -> bytes:
+        """The bytes the payloads are in (a chunk's records, decompressed again if let go)."""
+        source = self.source
+        return source if isinstance(source, bytes) else source.records()
+
+    @property
+    def held_bytes(self) -> int:
+        """Bytes held while the block is read: its chunk's records (or its own bytes)."""
+        source = self.source
+        return len(source) if isinstance(source, bytes) else source.chunk.uncompressed_size
+
+    @property
+    def held_key(self) -> int:
+        """One key per chunk (blocks of one chunk share its bytes)."""
+        source = self.source
+        return id(source) if isinstance(source, bytes) else source.chunk.offset
+
     def messages(self) -> Iterator[tuple[int, int, int, bytes]]:
         """``(log_time_ns, publish_time_ns, sequence, payload)`` of each message, in order."""
+        buf = self.buf
         for start, end, log_time, publish, seq in zip(
             self.start.tolist(),
             self.end.tolist(),
@@ -72,7 +145,7 @@ class MessageBlock:
             self.sequence.tolist(),
             strict=True,
         ):
-            yield log_time, publish, seq, self.buf[start:end]
+            yield log_time, publish, seq, buf[start:end]
 
 
 @dataclass

@@ -91,7 +91,7 @@ class ChunkRecord:
     uncompressed_size: int
     crc: int
     compression: str
-    compressed: bytes
+    compressed: bytes | memoryview
 
 
 class Cursor:
@@ -219,7 +219,9 @@ def read_chunk(cursor: Cursor, offset: int) -> ChunkRecord:
     uncompressed_size = cursor.u64()
     crc = cursor.u32()
     compression = cursor.string()
-    compressed = cursor.raw(cursor.u64())
+    size = cursor.u64()
+    at = cursor.need(size)
+    compressed = memoryview(cursor.data)[at : at + size]  # no copy: a long file is held once
     return ChunkRecord(
         offset,
         cursor.end - offset,

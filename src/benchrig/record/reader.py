@@ -362,11 +362,15 @@ class _Tables(Mapping[str, pd.DataFrame]):
         return len(self._log.topics)
 
 
-def open_log(path: str | os.PathLike[str], *, salvage: bool = False) -> BenchLog:
+def open_log(
+    path: str | os.PathLike[str], *, salvage: bool = False, cache_bytes: int | None = None
+) -> BenchLog:
     """Open a benchrig MCAP log; ``LogError`` (exit 2) if it is not one or is damaged.
 
     A log cut short (no footer) opens with every complete chunk; ``log.integrity`` says what
     was lost. ``salvage=True`` also skips damaged chunks instead of refusing the file.
+    ``cache_bytes`` bounds the decompressed chunks held (``scan_bytes``): a longer log's
+    tables decompress their chunks again, a batch at a time.
     """
     target = Path(path)
     try:
@@ -378,7 +382,7 @@ def open_log(path: str | os.PathLike[str], *, salvage: bool = False) -> BenchLog
     except OSError as err:
         raise LogError(f"{target}: cannot read the log ({err.strerror or err})") from err
     try:
-        scan = scan_bytes(data, salvage=salvage)
+        scan = scan_bytes(data, salvage=salvage, cache_bytes=cache_bytes)
     except CorruptLog as err:
         hint = ""
         if data.startswith(MAGIC) and not salvage:

@@ -23,7 +23,14 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 
 from benchrig.errors import CorruptLog
-from benchrig.record.chunks import ChunkContents, MessageBlock, locate, loose_message
+from benchrig.record.chunks import (
+    ChunkBuffer,
+    ChunkCache,
+    ChunkContents,
+    MessageBlock,
+    locate,
+    loose_message,
+)
 from benchrig.record.framing import (
     KNOWN_OPCODES,
     MAGIC,
@@ -79,6 +86,9 @@ __all__ = [
 #: Smaller files are located in the calling thread (a pool would cost more than it saves).
 _POOL_MIN_FILE_BYTES = 16 << 20
 _POOL_MAX_WORKERS = 4
+#: Decompressed chunk bytes an open log holds by default (``BENCHRIG_CHUNK_CACHE_MB``).
+DEFAULT_CACHE_BYTES = 256 << 20
+CACHE_ENV = "BENCHRIG_CHUNK_CACHE_MB"
 
 
 @dataclass
@@ -105,6 +115,7 @@ class Scan:
     cut_chunk_uncompressed_bytes: int | None = None
     problems: list[str] = field(default_factory=list)  # damage skipped in salvage mode
     orphan_messages: int = 0  # messages whose channel record is missing (salvage mode)
+    cache: ChunkCache = field(default_factory=lambda: ChunkCache(DEFAULT_CACHE_BYTES))
 
     @property
     def truncated(self) -> bool:
@@ -139,10 +150,13 @@ _Found = _PendingChunk | dict[int, MessageBlock]  # a chunk to locate, or loose 
 
 
 class _Scanner:
-    def __init__(self, data: bytes, salvage: bool) -> None:
+    def __init__(self, data: bytes, salvage: bool, cache_bytes: int) -> None:
         self.data = data
         self.salvage = Salvage(data, salvage)
-        self.scan = Scan(file_bytes=len(data), problems=self.salvage.problems)
+        self.scan = Scan(
+            file_bytes=len(data), problems=self.salvage.problems, cache=ChunkCache(cache_bytes)
+        )
+        self.window = 2  # chunks located ahead of the one taken (memory: that many at once)
         self.found: list[_Found] = []  # in file order
         self.pending: _PendingChunk | None = None  # the last chunk, still taking its indexes
         self.first = True  # no record read yet: the next must be the Header
@@ -172,6 +186,7 @@ class _Scanner:
             from concurrent.futures import ThreadPoolExecutor
 
             self.pool = ThreadPoolExecutor(workers, thread_name_prefix="benchrig-scan")
+            self.window = 2 * workers
         try:
             self._walk(strict_end=finished and not self.salvage.enabled, finished=finished)
         except CorruptLog:
@@ -319,21 +334,36 @@ class _Scanner:
             item.outcome = _attempt(item, check_crc)
         else:
             item.outcome = self.pool.submit(_attempt, item, check_crc)
+        self._take_ready()
+
+    def _take_ready(self) -> None:
+        """Take the oldest chunks while more than ``window`` wait: a long file is never held
+        decompressed whole (a chunk's damage raised here is the first in file order)."""
+        while len(self.found) > self.window:
+            item = self.found.pop(0)
+            try:
+                self._take_item(item)
+            except CorruptLog:
+                self.found.clear()  # what follows the first damage is not read
+                raise
 
     def _take_found(self) -> None:
         """Take what the chunks located so far hold, in file order."""
         self._end_pending()
         found, self.found = self.found, []
         for item in found:
-            if isinstance(item, dict):
-                self._add_blocks(item)
-                continue
-            outcome = item.outcome
-            if outcome is None:  # pragma: no cover - every chunk in found has ended
-                raise RuntimeError("a chunk was taken before it was located")
-            if not isinstance(outcome, ChunkContents | CorruptLog):
-                outcome = outcome.result()  # a future of the pool
-            self._take_chunk(item.chunk, outcome)
+            self._take_item(item)
+
+    def _take_item(self, item: _Found) -> None:
+        if isinstance(item, dict):
+            self._add_blocks(item)
+            return
+        outcome = item.outcome
+        if outcome is None:  # pragma: no cover - every chunk in found has ended
+            raise RuntimeError("a chunk was taken before it was located")
+        if not isinstance(outcome, ChunkContents | CorruptLog):
+            outcome = outcome.result()  # a future of the pool
+        self._take_chunk(item.chunk, outcome)
 
     def _take_chunk(self, chunk: ChunkRecord, outcome: ChunkContents | CorruptLog) -> None:
         if isinstance(outcome, RecordDamaged):
@@ -347,6 +377,10 @@ class _Scanner:
         except CorruptLog as err:
             self.scan.chunks.append(self.salvage.damaged_chunk(chunk, err))
             return
+        self.scan.cache.keep(chunk, outcome.records)
+        source = ChunkBuffer(self.scan.cache, chunk)
+        for block in outcome.blocks.values():
+            block.source = source
         self._add_blocks(outcome.blocks)
         self.scan.chunks.append(
             ChunkInfo(
@@ -419,6 +453,13 @@ def _attempt(item: _PendingChunk, check_crc: bool) -> ChunkContents | CorruptLog
         return err
 
 
-def scan_bytes(data: bytes, *, salvage: bool = False) -> Scan:
-    """Scan a whole MCAP file held in memory; raises ``CorruptLog`` on damage unless salvaging."""
-    return _Scanner(data, salvage).run()
+def scan_bytes(data: bytes, *, salvage: bool = False, cache_bytes: int | None = None) -> Scan:
+    """Scan a whole MCAP file held in memory; raises ``CorruptLog`` on damage unless salvaging.
+
+    The located chunks stay decompressed up to ``cache_bytes`` (default: the
+    ``BENCHRIG_CHUNK_CACHE_MB`` environment variable, else 256 MB); past that the tables read
+    them again (bounded memory for day-long logs)."""
+    if cache_bytes is None:
+        named = os.environ.get(CACHE_ENV, "")
+        cache_bytes = int(float(named) * (1 << 20)) if named else DEFAULT_CACHE_BYTES
+    return _Scanner(data, salvage, cache_bytes).run()

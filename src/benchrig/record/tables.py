@@ -27,6 +27,8 @@ INDEX_NAME = "log_time"
 _NEWLINE = 0x0A
 #: Bytes of NDJSON per parse task: big enough to amortise a task, small enough to share out.
 _PARSE_BLOCK_BYTES = 4 << 20
+#: Decompressed chunk bytes a batch holds at once (its payloads are parsed together).
+_BATCH_HELD_BYTES = 32 << 20
 #: Arrow's binary-view layout: length, first four bytes, buffer index, offset (16 bytes each).
 _VIEW = np.dtype([("length", "<i4"), ("prefix", "<u4"), ("buffer", "<i4"), ("offset", "<i4")])
 _VIEW_INLINE_MAX = 12  # shorter values live inside the view itself
@@ -70,34 +72,36 @@ def arrow_schema(json_schema: dict[str, Any] | None) -> pa.Schema | None:
     return pa.schema(list(typed))
 
 
-def _join_payloads(blocks: Sequence[MessageBlock]) -> tuple[pa.Buffer, bool, int]:
-    """All payloads in file order as one buffer; whether each ends in a newline; longest."""
-    used = [block for block in blocks if len(block.start)]
-    if not used:
-        return pa.py_buffer(b""), True, 0
+def _join_payloads(
+    used: Sequence[MessageBlock], bufs: Sequence[bytes]
+) -> tuple[pa.Buffer, bool, int]:
+    """All payloads of blocks with messages, in file order, as one buffer; whether each ends
+    in a newline; the longest. ``bufs`` are the blocks' bytes (fetched once)."""
     lengths = [block.end - block.start for block in used]
     longest = max(int(length.max()) for length in lengths)
     terminated = all(
         not np.any(length == 0)
-        and bool(np.all(np.frombuffer(block.buf, dtype=np.uint8)[block.end - 1] == _NEWLINE))
-        for block, length in zip(used, lengths, strict=True)
+        and bool(np.all(np.frombuffer(buf, dtype=np.uint8)[block.end - 1] == _NEWLINE))
+        for block, buf, length in zip(used, bufs, lengths, strict=True)
     )
     if min(int(length.min()) for length in lengths) <= _VIEW_INLINE_MAX:
-        joined = b"".join(piece for block in used for piece in _pieces(block))
+        joined = b"".join(
+            piece for block, buf in zip(used, bufs, strict=True) for piece in _pieces(block, buf)
+        )
         return pa.py_buffer(joined), terminated, longest
     views = np.empty(sum(map(len, lengths)), dtype=_VIEW)
     at = 0
-    for index, (block, length) in enumerate(zip(used, lengths, strict=True)):
+    for index, (block, buf, length) in enumerate(zip(used, bufs, lengths, strict=True)):
         part = views[at : at + len(length)]
         part["length"] = length
-        part["prefix"] = _prefixes(block.buf, block.start)
+        part["prefix"] = _prefixes(buf, block.start)
         part["buffer"] = index
         part["offset"] = block.start
         at += len(length)
     array = pa.Array.from_buffers(
         pa.binary_view(),
         len(views),
-        [None, pa.py_buffer(views), *(pa.py_buffer(block.buf) for block in used)],
+        [None, pa.py_buffer(views), *(pa.py_buffer(buf) for buf in bufs)],
     )
     contiguous = array.cast(pa.large_binary())
     size = int(np.frombuffer(contiguous.buffers()[1], dtype=np.int64)[len(views)])
@@ -111,11 +115,31 @@ def _prefixes(buf: bytes, starts: np.ndarray) -> np.ndarray:
     return prefixes
 
 
-def _pieces(block: MessageBlock) -> list[bytes]:
+def _pieces(block: MessageBlock, buf: bytes | None = None) -> list[bytes]:
+    data = block.buf if buf is None else buf
     return [
-        block.buf[start:end]
-        for start, end in zip(block.start.tolist(), block.end.tolist(), strict=True)
+        data[start:end] for start, end in zip(block.start.tolist(), block.end.tolist(), strict=True)
     ]
+
+
+def _batches(blocks: Sequence[MessageBlock]) -> list[list[MessageBlock]]:
+    """The blocks with messages in file order, grouped so that a batch's chunks hold about
+    ``_BATCH_HELD_BYTES`` decompressed: that many are held at once, no more."""
+    batches: list[list[MessageBlock]] = []
+    size = 0
+    held: set[int] = set()
+    for block in blocks:
+        if not len(block.start):
+            continue
+        if not batches or size + block.held_bytes > _BATCH_HELD_BYTES:
+            batches.append([])
+            size = 0
+            held.clear()
+        batches[-1].append(block)
+        if block.held_key not in held:
+            held.add(block.held_key)
+            size += block.held_bytes
+    return batches
 
 
 def _slow_table(blob_pieces: list[bytes]) -> pa.Table:
@@ -165,12 +189,25 @@ def _parse_ndjson(blob: pa.Buffer, schema: pa.Schema | None, longest: int) -> pa
 
 
 def payload_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | None) -> pa.Table:
-    """The JSON payloads of one channel as an Arrow table, one row per message, file order."""
-    count = sum(len(block.start) for block in blocks)
-    if count == 0:
+    """The JSON payloads of one channel as an Arrow table, one row per message, file order
+    (parsed a batch of chunks at a time, so memory holds one batch's chunks)."""
+    batches = _batches(blocks)
+    if not batches:
         schema = arrow_schema(json_schema)
         return schema.empty_table() if schema is not None else pa.table({})
-    blob, terminated, longest = _join_payloads(blocks)
+    tables = [_batch_table(batch, json_schema) for batch in batches]
+    if len(tables) == 1:
+        return tables[0]
+    try:
+        return pa.concat_tables(tables, promote_options="permissive")
+    except (pa.ArrowInvalid, pa.ArrowTypeError):  # batches that inferred clashing types
+        return _slow_table([piece for block in blocks for piece in _pieces(block)])
+
+
+def _batch_table(used: Sequence[MessageBlock], json_schema: dict[str, Any] | None) -> pa.Table:
+    count = sum(len(block.start) for block in used)
+    bufs = [block.buf for block in used]
+    blob, terminated, longest = _join_payloads(used, bufs)
     if terminated:
         for schema in (arrow_schema(json_schema), None):
             try:
@@ -179,7 +216,9 @@ def payload_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | 
                 continue
             if table.num_rows == count:
                 return table
-    return _slow_table([piece for block in blocks for piece in _pieces(block)])
+    return _slow_table(
+        [piece for block, buf in zip(used, bufs, strict=True) for piece in _pieces(block, buf)]
+    )
 
 
 def _flatten(table: pa.Table) -> pa.Table:
