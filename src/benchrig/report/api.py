@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 from collections import Counter
@@ -161,7 +162,14 @@ def report_logs(
     )
     if on_judged is not None:
         on_judged(result)
-    write_report(report, folder)
+    # The tables and the analysis outlive the drawing: frozen, the collector does not walk
+    # them again at every collection matplotlib's many small objects set off (a quarter of the
+    # drawing time on a pull_force log).
+    gc.freeze()
+    try:
+        write_report(report, folder)
+    finally:
+        gc.unfreeze()
     return result
 
 
