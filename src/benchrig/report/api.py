@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 import math
 import os
 from collections import Counter
@@ -162,14 +161,7 @@ def report_logs(
     )
     if on_judged is not None:
         on_judged(result)
-    # The tables and the analysis outlive the drawing: frozen, the collector does not walk
-    # them again at every collection matplotlib's many small objects set off (a quarter of the
-    # drawing time on a pull_force log).
-    gc.freeze()
-    try:
-        write_report(report, folder)
-    finally:
-        gc.unfreeze()
+    write_report(report, folder)
     return result
 
 
