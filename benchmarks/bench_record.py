@@ -188,16 +188,21 @@ def _iter_raw_rate(path: Path) -> float:
     return rows / (time.perf_counter() - started)
 
 
+# VmHWM, not ru_maxrss: the latter keeps the high-water mark of the process before its exec
+# (the benchmark's own, with a million-message log in it).
 _MEMORY_PROBE = """
-import resource, sys, time
+import sys, time
 from benchrig.record import open_log
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+import benchrig.record.tables  # pandas and pyarrow: imports are not the reading
+def hwm_kb():
+    with open("/proc/self/status") as status:
+        return next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
+base = hwm_kb()
 started = time.perf_counter()
 log = open_log(sys.argv[1], cache_bytes=int(sys.argv[2]))
 rows = len(log.table("/motor/A/state"))
 elapsed = time.perf_counter() - started
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(base, peak, elapsed, rows, log.scan.cache.held_bytes, log.scan.cache.decompressed)
+print(base, hwm_kb(), elapsed, rows, log.scan.cache.held_bytes, log.scan.cache.decompressed)
 """
 
 
