@@ -3,21 +3,14 @@
 One ``FigureMaker`` renders every figure of one report. It computes each geometry's workspace
 grid once and draws every configuration's ramps, and every force map, on one reused figure
 each (building a figure costs as much as drawing it); what a figure shows is set in full on
-every draw, so a figure's bytes depend on its data alone. ``draw_ahead`` has a forked process
-draw the force maps (grids included) while this one draws the rest: the same bytes, on the
-machine's second core; where no fork is safe (other threads running, no ``fork``) they are
-drawn here.
+every draw, so a figure's bytes depend on its data alone.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing
-import threading
-from collections.abc import Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Mapping
 from dataclasses import dataclass
-from types import TracebackType
 
 import numpy as np
 
@@ -59,45 +52,6 @@ class FigureMaker:
         self._grids: dict[LinkLengths, WorkspaceGrid] = {}
         self._ramps: RampCanvas | None = None
         self._maps: ForceMapCanvas | None = None
-        self._pool: ProcessPoolExecutor | None = None
-        self._ahead: list[tuple[ConfigurationResult, Future[bytes | None]]] = []
-
-    def __enter__(self) -> FigureMaker:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        trace: TracebackType | None,
-    ) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """End the process drawing ahead, if there is one (nothing is left running)."""
-        pool, self._pool = self._pool, None
-        self._ahead = []
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
-
-    def draw_ahead(self, configurations: Sequence[ConfigurationResult]) -> None:
-        """Have a forked process draw these configurations' force maps now (``force_map``
-        then takes its bytes); nothing happens where forking is not safe."""
-        if self._pool is not None or not configurations or not _fork_is_safe():
-            return
-        self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
-        future = self._pool.submit(_draw_maps, self.image_format, list(configurations))
-        for index, config in enumerate(configurations):
-            self._ahead.append((config, _part(future, index)))
-
-    def _drawn_ahead(self, config: ConfigurationResult) -> bytes | None:
-        for ahead, future in self._ahead:
-            if ahead is config:
-                try:
-                    return future.result()
-                except Exception:  # a failed helper: draw the map here instead
-                    return None
-        return None
 
     def _figure(self, title: str, alt: str, data: bytes) -> Figure:
         return Figure(title, alt, data, MEDIA_TYPES[self.image_format])
@@ -175,22 +129,19 @@ class FigureMaker:
         kappa = pose.condition_number
         kappa_text = f", κ {kappa:.1f}" if kappa is not None and math.isfinite(kappa) else ""
         title = f"{config.name}: foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m{kappa_text}"
-        data = self._drawn_ahead(config)
-        if data is None:
-            if self._maps is None:
-                self._maps = ForceMapCanvas()
-            data = self._maps.draw(
+        if self._maps is None:
+            self._maps = ForceMapCanvas()
+        return self._figure(
+            f"Force map of {config.name}",
+            f"Largest |F_x| per N·m over the usable workspace of {config.name}, with the leg at "
+            "its planned pose.",
+            self._maps.draw(
                 self._grid(config.lengths),
                 title,
                 planned,
                 _measured_foot(config),
                 self.image_format,
-            )
-        return self._figure(
-            f"Force map of {config.name}",
-            f"Largest |F_x| per N·m over the usable workspace of {config.name}, with the leg at "
-            "its planned pose.",
-            data,
+            ),
         )
 
     def trend(self, trend: Trend) -> Figure:
@@ -213,36 +164,6 @@ class FigureMaker:
             f"{trend.protocol}.",
             trend_image(labels, series, self.image_format),
         )
-
-
-def _fork_is_safe() -> bool:
-    """A fork copies only the calling thread: safe when no other Python thread runs (one that
-    holds a lock would leave it held in the child)."""
-    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-
-
-def _draw_maps(image_format: ImageFormat, configurations: list[ConfigurationResult]) -> list[bytes]:
-    """In the forked process: every force map's bytes, drawn in order on one canvas as the
-    parent would (so they are the parent's bytes); empty bytes where a configuration has none."""
-    maker = FigureMaker(image_format)
-    return [
-        figure.svg if (figure := maker.force_map(c)) is not None else b"" for c in configurations
-    ]
-
-
-def _part(future: Future[list[bytes]], index: int) -> Future[bytes | None]:
-    """The ``index``-th map of the drawing-ahead's result, as a future of its own."""
-    part: Future[bytes | None] = Future()
-
-    def done(whole: Future[list[bytes]]) -> None:
-        error = whole.exception()
-        if error is not None:
-            part.set_exception(error)
-        else:
-            part.set_result(whole.result()[index] or None)
-
-    future.add_done_callback(done)
-    return part
 
 
 def _measured_foot(config: ConfigurationResult) -> tuple[float, float] | None:

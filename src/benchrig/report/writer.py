@@ -56,14 +56,12 @@ def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
     paths = report_paths(folder)
-    with FigureMaker() as maker:
-        maker.draw_ahead([c for run in report.runs for c in run.configurations])
-        contents = (
-            render_html(report, maker),
-            render_markdown(report),
-            render_json(report),
-            render_junit(report),
-        )
+    contents = (
+        render_html(report, FigureMaker()),
+        render_markdown(report),
+        render_json(report),
+        render_junit(report),
+    )
     try:
         for path, data in zip(paths.all(), contents, strict=True):
             write_atomic(path, data)
