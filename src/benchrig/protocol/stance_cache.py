@@ -15,10 +15,10 @@ import functools
 import hashlib
 import os
 import pickle
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from benchrig.files import write_atomic
 from benchrig.model import Stance
 
 #: Environment variable naming the cache folder; ``off`` turns the cache off.
@@ -69,7 +69,19 @@ def cached_stance(inputs: tuple[object, ...], compute: Callable[[], Stance]) -> 
     stance = compute()
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(path, pickle.dumps(stance, protocol=pickle.HIGHEST_PROTOCOL))
+        _keep(path, pickle.dumps(stance, protocol=pickle.HIGHEST_PROTOCOL))
     except OSError:
         pass  # a read-only home: plan without keeping it
     return stance
+
+
+def _keep(path: Path, data: bytes) -> None:
+    """``data`` to ``path`` whole or not at all (a temporary file beside it, then a rename), so
+    a planner running beside this one reads the old entry or the new one."""
+    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=".stance-", delete=False) as temp:
+        temp.write(data)
+    try:
+        os.replace(temp.name, path)
+    except OSError:
+        os.unlink(temp.name)
+        raise
