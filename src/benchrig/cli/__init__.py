@@ -16,7 +16,7 @@ from typing import Any
 import typer
 
 from benchrig import __version__
-from benchrig.cli import can_cmd, log_cmd, report_cmd, run_cmd, schema_cmd, sim_cmd
+from benchrig.cli import calibrate, can_cmd, log_cmd, report_cmd, run_cmd, schema_cmd, sim_cmd
 from benchrig.cli.output import PipeSafeStream, fail, route_library_logs
 from benchrig.errors import BenchrigError
 
@@ -45,7 +45,7 @@ def _root(
     """Test-bench orchestration and data logging for the five-bar robotic leg."""
 
 
-for _module in (run_cmd, log_cmd, report_cmd, sim_cmd, can_cmd, schema_cmd):
+for _module in (run_cmd, log_cmd, report_cmd, calibrate, sim_cmd, can_cmd, schema_cmd):
     _module.register(app)
 
 
