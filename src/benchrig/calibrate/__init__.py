@@ -11,9 +11,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from benchrig.calibrate.api import Calibration, RigSource, calibrate, to_json
+from benchrig.calibrate.api import (
+    Calibration,
+    RigSource,
+    calibrate,
+    calibrated_text,
+    judge_logs,
+    judged_json,
+    to_json,
+)
 from benchrig.calibrate.fit import LOSSES, Fit, fit
 from benchrig.calibrate.holdout import Holdout, holdout
+from benchrig.calibrate.judge import Judged, judge_with_rig
 from benchrig.calibrate.identifiability import UnidentifiableError
 from benchrig.calibrate.parameters import BenchValues, FitRequest, Parameter, parameters
 from benchrig.calibrate.plots import write_plots
@@ -23,7 +32,7 @@ from benchrig.calibrate.samples import SampleGroup, SampleSet, gather
 
 def write_rig_file(out: Path, result: Calibration) -> str:
     """Write ``result``'s calibrated rig (its rig file with the fitted values) to ``out``."""
-    return write_rig(out, result.rig.text, result.fit, result.samples.logs, result.rig.where)
+    return write_rig(out, calibrated_text(result), result.rig.where)
 
 
 __all__ = [
@@ -33,6 +42,7 @@ __all__ = [
     "Fit",
     "FitRequest",
     "Holdout",
+    "Judged",
     "Parameter",
     "RigSource",
     "SampleGroup",
@@ -42,6 +52,10 @@ __all__ = [
     "fit",
     "gather",
     "holdout",
+    "judge_logs",
+    "judge_with_rig",
+    "judged_json",
+    "calibrated_text",
     "parameters",
     "to_json",
     "write_plots",

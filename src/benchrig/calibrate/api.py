@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -15,7 +16,9 @@ from typing import Any
 
 from benchrig.calibrate.fit import Fit, Loss, fit
 from benchrig.calibrate.holdout import Holdout, holdout
+from benchrig.calibrate.judge import Judged, judge_with_rig
 from benchrig.calibrate.parameters import BenchValues, FitRequest
+from benchrig.calibrate.rig_writer import calibrated_rig_text
 from benchrig.calibrate.samples import SampleSet, gather
 from benchrig.errors import InputError
 from benchrig.plan import PlanUncertainty
@@ -78,6 +81,23 @@ def calibrate(
     found = fit(samples, request, rig.values, loss)
     held = tuple(holdout(samples, request, rig.values, c, loss) for c in dict.fromkeys(holdouts))
     return Calibration(samples, rig, found, held)
+
+
+def calibrated_text(result: Calibration) -> str:
+    """The calibrated rig file's text (what ``--write-rig`` writes)."""
+    return calibrated_rig_text(result.rig.text, result.fit, result.samples.logs, result.rig.where)
+
+
+def judge_logs(result: Calibration, log_paths: Sequence[Path]) -> tuple[Judged, ...]:
+    """Each log judged with its own rig and with the calibrated one."""
+    text = calibrated_text(result)
+    where = f"calibrated from {result.rig.where}"
+    return tuple(j for path in log_paths for j in judge_with_rig(path, text, where))
+
+
+def judged_json(judged: Sequence[Judged]) -> list[dict[str, Any]]:
+    """``judged`` entries of the JSON: each log's configurations, before and after."""
+    return [dataclasses.asdict(j) for j in judged]
 
 
 def _number(value: float) -> float | None:

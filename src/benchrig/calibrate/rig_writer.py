@@ -132,11 +132,9 @@ def calibrated_rig_text(
     return _stamp(out.getvalue(), logs, found, when or datetime.now(UTC))
 
 
-def write_rig(
-    out: Path, rig_text: str, found: Fit, logs: Sequence[LogInfo], where: str
-) -> str:
-    """Write the calibrated rig to ``out`` once it loads as a rig; returns its text."""
-    text = calibrated_rig_text(rig_text, found, logs, where)
+def write_rig(out: Path, text: str, where: str) -> str:
+    """Write the calibrated rig ``text`` (made from ``where``) to ``out`` once it loads as a
+    rig; returns it."""
     load_rig(out, text.encode("utf-8"))  # RigError (exit 2) names the field if it would not load
     write_atomic(out, text.encode("utf-8"))
     return text

@@ -35,6 +35,10 @@ def _fmt(value: float, unit: str) -> str:
     return f"{value:.5g} {unit}"
 
 
+def _en(value: float | None) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:+.2f}"
+
+
 def _table(result: Calibration) -> Table:
     table = Table(title="calibration", title_justify="left")
     for name in ("parameter", "fitted", "95 % interval", "rig"):
@@ -93,9 +97,21 @@ def calibrate_cmd(
     plot_dir: Path | None = typer.Option(
         None, "--plot-dir", help="Write the figures (PNG) here.", metavar="DIR"
     ),
+    judge: list[Path] = typer.Option(
+        [], "--judge", help="Judge this run log (e.g. a pull_force run) with its own rig and "
+        "with the calibrated one (repeat).", metavar="LOG",
+    ),
 ) -> None:
     """Calibrate the bench from its own runs: fit, intervals, identifiability, holdout."""
-    from benchrig.calibrate import FitRequest, calibrate, to_json, write_plots, write_rig_file
+    from benchrig.calibrate import (
+        FitRequest,
+        calibrate,
+        judge_logs,
+        judged_json,
+        to_json,
+        write_plots,
+        write_rig_file,
+    )
     from benchrig.errors import InputError
 
     unknown = [q for q in fit if q not in _QUANTITIES]
@@ -111,14 +127,20 @@ def calibrate_cmd(
     if write_rig is not None:
         write_rig_file(write_rig, result)
     figures = write_plots(plot_dir, result.samples, result.fit) if plot_dir else []
+    judged = judge_logs(result, judge)
     if as_json:
         payload = to_json(result)
+        payload["judged"] = judged_json(judged)
         if write_rig is not None:
             payload["rig_written"] = str(write_rig)
         payload["figures"] = [str(p) for p in figures]
         print_json(payload)
         return
     _print(result)
+    for j in judged:
+        say(f"judged {escape(j.log)} {escape(j.configuration)}: with its rig {j.verdict_rig} "
+            f"(E_n {_en(j.en_rig)}), with the calibrated rig {j.verdict_calibrated} "
+            f"(E_n {_en(j.en_calibrated)})")
     if write_rig is not None:
         say(f"calibrated rig: {escape(str(write_rig))}")
     for path in figures:
