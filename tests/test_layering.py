@@ -24,6 +24,7 @@ ALLOWED: dict[str, set[str]] = {
     "viz": {"errors", "model", "plan", "record", "plots"},
     "report": {"errors", "files", "units", "model", "plan", "record", "protocol", "plots"},
     "design": {"errors", "units", "model"},
+    "calibrate": {"errors", "files", "model", "plan", "protocol", "report", "plots"},
 }
 #: The one runtime module allowed to start the twins (the built-in simulated rig).
 SIM_GATE = "benchrig/runner/rigs.py"

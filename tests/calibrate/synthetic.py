@@ -33,7 +33,8 @@ RIG_MOTORS = {
     "A": MotorModel(Calibration(np.radians(-90.0), 1), 0.78),
     "D": MotorModel(Calibration(np.radians(-90.0), -1), 0.78),
 }
-POSES = ((0.05, -0.25), (0.0, -0.2))
+#: The two foot targets of protocols/calibrate.yaml, m.
+POSES = ((-0.05, -0.21), (0.13, -0.17))
 CONFIGURATIONS = ("baseline", "retracted-BC", "elongated-N")
 LEVELS_A = (0.25, 0.5, 0.75, 1.0)
 
@@ -98,11 +99,27 @@ def _group(config: str, foot: tuple[float, float], true: BenchValues, design: De
     )
 
 
+def _joined(parts: list[SampleGroup]) -> SampleGroup:
+    """The poses of one configuration as one group (as the log's gather makes them)."""
+    first = parts[0]
+    return SampleGroup(
+        log=first.log,
+        configuration=first.configuration,
+        lengths=first.lengths,
+        branch=first.branch,
+        position_rad={m: np.concatenate([p.position_rad[m] for p in parts]) for m in MOTORS},
+        current_a={m: np.concatenate([p.current_a[m] for p in parts]) for m in MOTORS},
+        measured_n=np.concatenate([p.measured_n for p in parts]),
+        repeat=np.concatenate([p.repeat for p in parts]),
+    )
+
+
 def samples(true: BenchValues, seed: int, design: Design = Design()) -> SampleSet:
     """One synthetic calibration run of ``design`` on a bench with the values ``true``."""
     rng = np.random.default_rng(seed)
     groups = tuple(
-        _group(c, foot, true, design, rng) for c in design.configurations for foot in design.poses
+        _joined([_group(c, foot, true, design, rng) for foot in design.poses])
+        for c in design.configurations
     )
     budget = PlanUncertainty(
         scale_noise_n=design.noise_n, scale_display_step_n=design.display_step_kg * G

@@ -3,9 +3,18 @@
 ``scipy.optimize.least_squares`` (trust region, bounded: a torque constant > 0, friction >= 0)
 with a selectable loss (``linear`` is least squares; ``soft_l1``, ``huber``, ``cauchy`` and
 ``arctan`` are robust to outlying samples, with the scale's per-reading uncertainty as their
-scale). The covariance is s² (JᵀJ)⁻¹ at the solution with s² the residual variance on n - p
-degrees of freedom, so the intervals carry the scatter the data show, not only the one the rig
-states; 95 % intervals use Student's t on n - p.
+scale).
+
+The covariance accounts for readings that share an error: the readings of one pose at one
+current level (``SampleSet.clusters``) are one force rounded by the same display step (and, on
+a bench, seen through the same clamp), so their errors are alike. A variance component within
+such clusters and one between them are estimated from the residuals (one-way analysis of
+variance) and propagated through the Jacobian; taken as independent, the simulated bench's
+0.1 kg display left the offsets' intervals covering the truth 86 % of the time instead of 95 %
+(``tests/calibrate/test_fit_synthetic.py``). The intervals carry the scatter the data show, not
+the one the rig states; 95 % intervals use Student's t on G - p degrees of freedom (G clusters).
+A robust loss enters as its iteratively reweighted form (each reading weighted by the loss's
+derivative).
 """
 
 from __future__ import annotations
@@ -18,7 +27,11 @@ import numpy as np
 from scipy import optimize, stats
 
 from benchrig.calibrate.identifiability import (
+    LEVEL_STEP_A,
+    POSE_STEP_RAD,
     Identifiability,
+    UnidentifiableError,
+    advice_needs,
     assess,
     jacobian,
     require_identifiable,
@@ -68,6 +81,44 @@ class Fit:
         return float(math.sqrt(float(np.mean(self.residuals_n**2))))
 
 
+def loss_weights(r: FloatArray, loss: str, scale: float) -> FloatArray:
+    """Each reading's weight in the reweighted least squares of ``loss``: the derivative of
+    the loss at z = (r/scale)² (scipy's definitions; 1 for plain least squares)."""
+    z = (r / scale) ** 2
+    if loss == "soft_l1":
+        return np.asarray(1.0 / np.sqrt(1.0 + z))
+    if loss == "huber":
+        return np.where(z <= 1.0, 1.0, 1.0 / np.sqrt(np.maximum(z, 1.0)))
+    if loss == "cauchy":
+        return np.asarray(1.0 / (1.0 + z))
+    if loss == "arctan":
+        return np.asarray(1.0 / (1.0 + z**2))
+    return np.ones_like(r)
+
+
+def cluster_covariance(
+    jac: FloatArray, r: FloatArray, clusters: np.ndarray, n_parameters: int
+) -> FloatArray:
+    """The parameters' covariance when the readings of a cluster share an error: a variance
+    component within clusters (s_w², the readings' noise) and one between them (s_b², what the
+    readings of one force share), estimated from the residuals as in a one-way analysis of
+    variance, then propagated: (JᵀJ)⁻¹ Jᵀ (s_w² I + s_b² Z Zᵀ) J (JᵀJ)⁻¹."""
+    n, p = jac.shape
+    groups = int(clusters.max()) + 1
+    sizes = np.bincount(clusters, minlength=groups).astype(np.float64)
+    means = np.bincount(clusters, weights=r, minlength=groups) / np.maximum(sizes, 1.0)
+    within = float(np.sum((r - means[clusters]) ** 2)) / max(n - groups, 1)
+    between_ms = float(np.sum(sizes * means**2)) / max(groups - n_parameters, 1)
+    between = max((between_ms - within) / float(np.mean(sizes)), 0.0) if n > groups else 0.0
+    if n <= groups:  # one reading per cluster: every residual is its own
+        within = float(np.sum(r**2)) / max(n - n_parameters, 1)
+    sums = np.zeros((groups, p))
+    np.add.at(sums, clusters, jac)
+    bread = np.linalg.pinv(jac.T @ jac)
+    meat = within * (jac.T @ jac) + between * (sums.T @ sums)
+    return np.asarray(bread @ meat @ bread)
+
+
 def _bounds(free: tuple[Parameter, ...]) -> tuple[FloatArray, FloatArray]:
     lower = [1e-6 if p.quantity == "torque_constant" else (0.0 if p.quantity == "friction"
              else -np.inf) for p in free]
@@ -107,14 +158,15 @@ def fit(samples: SampleSet, request: FitRequest, start: BenchValues, loss: Loss 
     found = assess(jac, free)
     require_identifiable(found, samples, len(free))
     r = np.asarray(residuals(theta), dtype=np.float64)
-    dof = len(r) - len(free)
-    if loss == "linear":
-        s2 = float(np.sum(r**2)) / dof
-        weighted = jac
-    else:  # the robust loss's modified Jacobian and cost (scipy's Gauss-Newton approximation)
-        s2 = 2.0 * float(result.cost) / dof
-        weighted = np.asarray(result.jac, dtype=np.float64)
-    covariance = s2 * np.linalg.pinv(weighted.T @ weighted)
+    clusters = samples.clusters(LEVEL_STEP_A, POSE_STEP_RAD)
+    if int(clusters.max()) + 1 <= len(free):
+        raise UnidentifiableError(
+            f"the logs hold {int(clusters.max()) + 1} distinct pose and current level(s), too few "
+            f"for {len(free)} parameter(s): {advice_needs()}"
+        )
+    weights = np.sqrt(loss_weights(r, loss, max(u_reading, 1e-3)))
+    covariance = cluster_covariance(jac * weights[:, None], r * weights, clusters, len(free))
+    dof = max(int(clusters.max()) + 1 - len(free), 1)
     u = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     t = float(stats.t.ppf(0.975, dof))
     # An interval stops at the parameter's physical bound (a friction >= 0, a torque constant > 0).

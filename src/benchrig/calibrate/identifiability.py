@@ -112,6 +112,14 @@ def advice(found: Identifiability, samples: SampleSet) -> str:
     )
 
 
+def advice_needs() -> str:
+    """The run that separates the bench's parameters, in words."""
+    return (
+        "a run with several current levels at several well-conditioned poses and "
+        "configurations separates them: protocols/calibrate.yaml is one"
+    )
+
+
 def require_identifiable(
     found: Identifiability, samples: SampleSet, n_parameters: int
 ) -> None:

@@ -82,6 +82,22 @@ class SampleSet:
         kept = tuple(g for g in self.groups if g.configuration == configuration)
         return SampleSet(kept, self.logs, self.motors, self.budget, self.scale_sign)
 
+    def clusters(self, level_step_a: float, pose_step_rad: float) -> NDArray[np.int64]:
+        """Which readings share their true value: one id per (group, pose, current level).
+
+        The readings of one pose at one level, in every repeat, are the same force seen through
+        the same display step: their rounding errors are alike, not independent."""
+        keys: dict[tuple[int, ...], int] = {}
+        out = []
+        for index, g in enumerate(self.groups):
+            rounded = np.stack(
+                [np.round(np.abs(g.current_a[m]) / level_step_a) for m in MOTORS]
+                + [np.round(g.position_rad[m] / pose_step_rad) for m in MOTORS]
+            ).astype(np.int64)
+            for column in rounded.T.tolist():
+                out.append(keys.setdefault((index, *column), len(keys)))
+        return np.asarray(out, dtype=np.int64)
+
     def measured_n(self) -> FloatArray:
         """Every measured scale force, group after group."""
         if not self.groups:
