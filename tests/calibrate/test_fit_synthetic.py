@@ -15,7 +15,7 @@ from benchrig.calibrate import BenchValues, FitRequest, UnidentifiableError, fit
 from benchrig.calibrate.fit import Fit
 from benchrig.calibrate.samples import SampleSet
 
-from . import synthetic as syn
+import calib_synth as syn
 
 ALL = FitRequest(("torque_constant", "friction", "offset"))
 TRUE = syn.truth(kt=0.702, friction=0.05, offset_a_deg=0.5, offset_d_deg=-0.3)
