@@ -53,12 +53,13 @@ class Design:
     scale_sign: int = -1
 
 
-def truth(kt: float = 0.702, friction: float = 0.05, offset_a_deg: float = 0.5,
-          offset_d_deg: float = 0.0) -> BenchValues:
+def truth(
+    kt: float = 0.702, friction: float = 0.05, offset_a_deg: float = 0.5, offset_d_deg: float = 0.0
+) -> BenchValues:
     """A bench that differs from the rig: its torque constant, friction and offsets."""
     return BenchValues(
-        {m: kt for m in MOTORS},
-        {m: friction for m in MOTORS},
+        dict.fromkeys(MOTORS, kt),
+        dict.fromkeys(MOTORS, friction),
         {
             "A": Calibration(np.radians(-90.0 + offset_a_deg), 1),
             "D": Calibration(np.radians(-90.0 + offset_d_deg), -1),
@@ -66,8 +67,13 @@ def truth(kt: float = 0.702, friction: float = 0.05, offset_a_deg: float = 0.5,
     )
 
 
-def _group(config: str, foot: tuple[float, float], true: BenchValues, design: Design,
-           rng: np.random.Generator) -> SampleGroup:
+def _group(
+    config: str,
+    foot: tuple[float, float],
+    true: BenchValues,
+    design: Design,
+    rng: np.random.Generator,
+) -> SampleGroup:
     lengths = preset(config)
     state = inverse_kinematics(lengths, foot[0], foot[1], "-+")
     signs = design.scale_sign * max_force_per_nm(jacobian(lengths, state)).signs_x
@@ -82,8 +88,9 @@ def _group(config: str, foot: tuple[float, float], true: BenchValues, design: De
         current[m] = RIG_MOTORS[m].calibration.to_motor(link_sign * levels)
         t = true.calibration[m].to_link(true.torque_constant_nm_per_a[m] * current[m])
         tau[m] = np.sign(t) * np.maximum(np.abs(t) - true.friction_nm[m], 0.0)
-    force = foot_force_at_joints(lengths, q_true["A"], q_true["D"], tau["A"], tau["D"],
-                                 str(assembly_branch(state)))
+    force = foot_force_at_joints(
+        lengths, q_true["A"], q_true["D"], tau["A"], tau["D"], str(assembly_branch(state))
+    )
     tension = np.maximum(design.scale_sign * force.fx_n, 0.0)
     noisy_kg = (tension + rng.normal(0.0, design.noise_n, n)) / G
     shown = np.round(noisy_kg / design.display_step_kg) * design.display_step_kg * G

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import calib_synth as syn
 import numpy as np
 import pytest
 from scipy import stats
@@ -14,8 +15,6 @@ from scipy import stats
 from benchrig.calibrate import BenchValues, FitRequest, UnidentifiableError, fit
 from benchrig.calibrate.fit import Fit
 from benchrig.calibrate.samples import SampleSet
-
-import calib_synth as syn
 
 ALL = FitRequest(("torque_constant", "friction", "offset"))
 TRUE = syn.truth(kt=0.702, friction=0.05, offset_a_deg=0.5, offset_d_deg=-0.3)

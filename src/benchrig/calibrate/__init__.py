@@ -22,8 +22,8 @@ from benchrig.calibrate.api import (
 )
 from benchrig.calibrate.fit import LOSSES, Fit, fit
 from benchrig.calibrate.holdout import Holdout, holdout
-from benchrig.calibrate.judge import Judged, judge_with_rig
 from benchrig.calibrate.identifiability import UnidentifiableError
+from benchrig.calibrate.judge import Judged, judge_with_rig
 from benchrig.calibrate.parameters import BenchValues, FitRequest, Parameter, parameters
 from benchrig.calibrate.plots import write_plots
 from benchrig.calibrate.rig_writer import write_rig
@@ -49,13 +49,13 @@ __all__ = [
     "SampleSet",
     "UnidentifiableError",
     "calibrate",
+    "calibrated_text",
     "fit",
     "gather",
     "holdout",
     "judge_logs",
     "judge_with_rig",
     "judged_json",
-    "calibrated_text",
     "parameters",
     "to_json",
     "write_plots",

@@ -46,14 +46,16 @@ def rig_source(samples: SampleSet, rig_path: Path | None) -> RigSource:
             raise InputError(f"{rig_path}: cannot read the rig file ({err.strerror})") from None
         rig = load_rig(rig_path).model
         budget = rig.uncertainty.plan_model(rig.scale.resolution)
-        return RigSource(text, str(rig_path), BenchValues.of_rig(rig.motor_models(), budget),
-                         budget)
+        return RigSource(
+            text, str(rig_path), BenchValues.of_rig(rig.motor_models(), budget), budget
+        )
     first = samples.logs[0]
     if first.rig_text is None:
         raise InputError(f"{first.path}: the log has no rig.yaml attachment: name the rig, --rig")
     where = f"{first.path} (its rig.yaml)"
-    return RigSource(first.rig_text, where, BenchValues.of_rig(samples.motors, samples.budget),
-                     samples.budget)
+    return RigSource(
+        first.rig_text, where, BenchValues.of_rig(samples.motors, samples.budget), samples.budget
+    )
 
 
 @dataclass(frozen=True)
@@ -76,8 +78,9 @@ def calibrate(
     """Fit ``request`` on the logs' samples, and every holdout configuration without it."""
     samples = gather(log_paths)
     rig = rig_source(samples, rig_path)
-    samples = SampleSet(samples.groups, samples.logs, samples.motors, rig.budget,
-                        samples.scale_sign)
+    samples = SampleSet(
+        samples.groups, samples.logs, samples.motors, rig.budget, samples.scale_sign
+    )
     found = fit(samples, request, rig.values, loss)
     held = tuple(holdout(samples, request, rig.values, c, loss) for c in dict.fromkeys(holdouts))
     return Calibration(samples, rig, found, held)

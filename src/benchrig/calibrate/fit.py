@@ -120,8 +120,10 @@ def cluster_covariance(
 
 
 def _bounds(free: tuple[Parameter, ...]) -> tuple[FloatArray, FloatArray]:
-    lower = [1e-6 if p.quantity == "torque_constant" else (0.0 if p.quantity == "friction"
-             else -np.inf) for p in free]
+    lower = [
+        1e-6 if p.quantity == "torque_constant" else (0.0 if p.quantity == "friction" else -np.inf)
+        for p in free
+    ]
     return np.asarray(lower), np.full(len(free), np.inf)
 
 

@@ -70,8 +70,9 @@ def _state(group: SampleGroup, values: BenchValues, sign: int) -> ConfigurationS
         )
         for m in MOTORS
     }
-    return ConfigurationState(group.configuration, group.lengths, readings, float(sign),
-                              group.branch)
+    return ConfigurationState(
+        group.configuration, group.lengths, readings, float(sign), group.branch
+    )
 
 
 def _untouched(
@@ -140,8 +141,9 @@ def holdout(
     measured = float(np.mean(held.measured_n()))
     u_m = measured_u_n(held)
     predicted = float(np.nanmean(predicted_n(held, found.values)))
-    u_rest = propagated_u_n(held, found.values, _untouched(samples.budget, found.values,
-                                                            request.quantities))
+    u_rest = propagated_u_n(
+        held, found.values, _untouched(samples.budget, found.values, request.quantities)
+    )
     u_p = math.hypot(_fit_u_n(held, found, start), u_rest)
     rig_predicted = float(np.nanmean(predicted_n(held, start)))
     u_rig = propagated_u_n(held, start, samples.budget.budget())

@@ -75,7 +75,7 @@ def assess(jac: FloatArray, free: tuple[Parameter, ...]) -> Identifiability:
 
 
 def _levels(samples: SampleSet) -> int:
-    levels = set()
+    levels: set[int] = set()
     for g in samples.groups:
         for current in (g.current_a["A"], g.current_a["D"]):
             levels.update(np.round(np.abs(current) / LEVEL_STEP_A).astype(int).tolist())
@@ -83,7 +83,7 @@ def _levels(samples: SampleSet) -> int:
 
 
 def _poses(samples: SampleSet) -> int:
-    poses = set()
+    poses: set[tuple[str, int, int]] = set()
     for g in samples.groups:
         rounded = np.round(np.stack([g.position_rad["A"], g.position_rad["D"]]) / POSE_STEP_RAD)
         poses.update((g.configuration, a, d) for a, d in rounded.astype(int).T.tolist())
@@ -97,11 +97,15 @@ def advice(found: Identifiability, samples: SampleSet) -> str:
     involved = {name.split(".")[0] for names in found.degenerate for name in names}
     needs = []
     if {"torque_constant_nm_per_a", "friction_nm"} <= involved or levels < 2:
-        needs.append("several current levels at each pose (e.g. 0.25, 0.5, 0.75, 1.0 A: the slope "
-                     "is the torque constant, the offset the friction)")
+        needs.append(
+            "several current levels at each pose (e.g. 0.25, 0.5, 0.75, 1.0 A: the slope "
+            "is the torque constant, the offset the friction)"
+        )
     if any("." in name for names in found.degenerate for name in names) or poses < 2:
-        needs.append("several well-conditioned poses and configurations (each motor's share of "
-                     "the force, and its offset, then differ from pose to pose)")
+        needs.append(
+            "several well-conditioned poses and configurations (each motor's share of "
+            "the force, and its offset, then differ from pose to pose)"
+        )
     if not needs:
         needs.append("more poses and current levels")
     return (
@@ -120,9 +124,7 @@ def advice_needs() -> str:
     )
 
 
-def require_identifiable(
-    found: Identifiability, samples: SampleSet, n_parameters: int
-) -> None:
+def require_identifiable(found: Identifiability, samples: SampleSet, n_parameters: int) -> None:
     """Raise ``UnidentifiableError`` (exit 2) unless the data can fit the parameters."""
     if len(samples) <= n_parameters:
         raise UnidentifiableError(

@@ -52,7 +52,7 @@ class Parameter:
 
 def parameters(request: FitRequest) -> tuple[Parameter, ...]:
     """The free parameters of a request, in a fixed order (torque constant, friction, offsets)."""
-    out = []
+    out: list[Parameter] = []
     for quantity in QUANTITIES:
         if quantity not in request.quantities:
             continue

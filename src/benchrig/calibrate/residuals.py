@@ -16,9 +16,7 @@ from benchrig.report.predict import MotorSamples, predict
 
 
 def _states(group: SampleGroup) -> MotorSamples:
-    return MotorSamples(
-        np.zeros(len(group), dtype=np.int64), group.position_rad, group.current_a
-    )
+    return MotorSamples(np.zeros(len(group), dtype=np.int64), group.position_rad, group.current_a)
 
 
 def predicted_n(samples: SampleSet, values: BenchValues) -> FloatArray:
@@ -36,7 +34,7 @@ def predicted_n(samples: SampleSet, values: BenchValues) -> FloatArray:
 class Residuals:
     """measured - predicted of every sample as a function of the free parameters."""
 
-    def __init__(self, samples: SampleSet, start: BenchValues, free: tuple[Parameter, ...]):
+    def __init__(self, samples: SampleSet, start: BenchValues, free: tuple[Parameter, ...]) -> None:
         self.samples = samples
         self.start = start
         self.free = free

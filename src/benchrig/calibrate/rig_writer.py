@@ -82,24 +82,29 @@ def _set_uncertainty(doc: CommentedMap, found: Fit, where: str) -> None:
         u = _u_of(found, "torque_constant_nm_per_a") / values.torque_constant_nm_per_a["A"]
         block["torque_constant"] = f"{100 * u:.3g} %"
     elif "torque_constant_nm_per_a.A" in names:
-        block["torque_constant"] = _flow(**{
-            m: f"{100 * _u_of(found, f'torque_constant_nm_per_a.{m}') / values.torque_constant_nm_per_a[m]:.3g} %"
+        relative = {
+            m: _u_of(found, f"torque_constant_nm_per_a.{m}") / values.torque_constant_nm_per_a[m]
             for m in MOTORS
-        })
+        }
+        block["torque_constant"] = _flow(**{m: f"{100 * u:.3g} %" for m, u in relative.items()})
     if "friction_nm" in names:
         block["friction"] = _flow(
             value=f"{values.friction_nm['A']:.4g} N·m", u=f"{_u_of(found, 'friction_nm'):.3g} N·m"
         )
     elif "friction_nm.A" in names:
-        block["friction"] = CommentedMap({
-            m: _flow(value=f"{values.friction_nm[m]:.4g} N·m",
-                     u=f"{_u_of(found, f'friction_nm.{m}'):.3g} N·m")
-            for m in MOTORS
-        })
+        block["friction"] = CommentedMap(
+            {
+                m: _flow(
+                    value=f"{values.friction_nm[m]:.4g} N·m",
+                    u=f"{_u_of(found, f'friction_nm.{m}'):.3g} N·m",
+                )
+                for m in MOTORS
+            }
+        )
     if "offset_rad.A" in names:
-        block["calibration_offset"] = _flow(**{
-            m: f"{math.degrees(_u_of(found, f'offset_rad.{m}')):.3g} deg" for m in MOTORS
-        })
+        block["calibration_offset"] = _flow(
+            **{m: f"{math.degrees(_u_of(found, f'offset_rad.{m}')):.3g} deg" for m in MOTORS}
+        )
 
 
 def _stamp(text: str, logs: Sequence[LogInfo], found: Fit, when: datetime) -> str:
@@ -110,8 +115,10 @@ def _stamp(text: str, logs: Sequence[LogInfo], found: Fit, when: datetime) -> st
         if not line.startswith((CALIBRATED_PREFIX, CALIBRATED_FROM_PREFIX))
     ]
     fitted = ", ".join(p.name for p in found.free)
-    stamp = [f"{CALIBRATED_PREFIX}benchrig calibrate {when.strftime('%Y-%m-%dT%H:%M:%SZ')}: "
-             f"{fitted} fitted\n"]
+    stamp = [
+        f"{CALIBRATED_PREFIX}benchrig calibrate {when.strftime('%Y-%m-%dT%H:%M:%SZ')}: "
+        f"{fitted} fitted\n"
+    ]
     stamp += [f"{CALIBRATED_FROM_PREFIX}sha256 {log.sha256} {log.path}\n" for log in logs]
     head = 1 if lines and lines[0].startswith("#") else 0
     return "".join(lines[:head] + stamp + lines[head:])

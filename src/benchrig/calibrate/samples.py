@@ -18,7 +18,14 @@ from numpy.typing import NDArray
 from benchrig.errors import InputError, LogError
 from benchrig.model import LinkLengths, MotorModel
 from benchrig.model.kinematics import AssemblyBranch
-from benchrig.plan import MOTORS, FollowPathStep, PlanStep, PlanUncertainty, PoseStep, SampleScaleStep
+from benchrig.plan import (
+    MOTORS,
+    FollowPathStep,
+    PlanStep,
+    PlanUncertainty,
+    PoseStep,
+    SampleScaleStep,
+)
 from benchrig.report.gather import latest_before, read_tables, step_windows, window_samples
 from benchrig.report.predict import states_at
 from benchrig.report.source import RunSource, read_run
@@ -135,11 +142,11 @@ def _log_groups(source: RunSource) -> list[SampleGroup]:
                 parts.setdefault(key, []).append((np.asarray(times), np.asarray(forces), repeat))
     groups = []
     for (configuration, branch), found_parts in parts.items():
-        times = np.concatenate([t for t, _, _ in found_parts])
-        forces = np.concatenate([f for _, f, _ in found_parts])
+        at_ns = np.concatenate([t for t, _, _ in found_parts])
+        force_n = np.concatenate([f for _, f, _ in found_parts]).astype(np.float64)
         repeats = np.concatenate([np.full(len(t), r, dtype=np.int64) for t, _, r in found_parts])
-        states = states_at(tables.motors, times)
-        finite = np.isfinite(forces)
+        states = states_at(tables.motors, at_ns)
+        finite = np.isfinite(force_n)
         for m in MOTORS:
             finite &= np.isfinite(states.position_rad[m]) & np.isfinite(states.current_a[m])
         groups.append(
@@ -150,7 +157,7 @@ def _log_groups(source: RunSource) -> list[SampleGroup]:
                 branch=branch,  # type: ignore[arg-type]
                 position_rad={m: states.position_rad[m][finite] for m in MOTORS},
                 current_a={m: states.current_a[m][finite] for m in MOTORS},
-                measured_n=forces[finite].astype(np.float64),
+                measured_n=force_n[finite],
                 repeat=repeats[finite],
             )
         )
