@@ -193,3 +193,23 @@ def test_plots_are_written(run_cli: Any, twin_logs: TwinLogs, tmp_path: Path) ->
     ]
     for path in found["figures"]:
         assert Path(path).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_run_on_the_calibrated_rig_says_so_in_its_report(
+    everything: dict[str, Any], twin_logs: TwinLogs, twin_runs: Any
+) -> None:
+    import hashlib
+
+    from benchrig.report import build_report, to_json_dict
+
+    out: Path = everything["_out"]
+    run = twin_runs("one_pull.yaml", [], out)
+    (report,) = to_json_dict(build_report([run.result.log_path]))["runs"]
+    found = report["rig_calibration"]
+    assert found["rig_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
+    assert found["fitted_from"] == [
+        {"sha256": everything["logs"][0]["sha256"], "path": str(twin_logs.calibration)}
+    ]
+    assert "torque_constant_nm_per_a" in found["stamp"]
+    (uncalibrated,) = to_json_dict(build_report([twin_logs.pull]))["runs"]
+    assert uncalibrated["rig_calibration"] is None

@@ -25,10 +25,7 @@ from benchrig.errors import InputError
 from benchrig.files import write_atomic
 from benchrig.plan import MOTORS
 from benchrig.protocol import load_rig
-
-#: The comment lines a calibrated rig carries (the report reads them back).
-CALIBRATED_PREFIX = "# calibrated: "
-CALIBRATED_FROM_PREFIX = "# calibrated-from: "
+from benchrig.report.rig_calibration import CALIBRATED_FROM_PREFIX, CALIBRATED_PREFIX
 
 
 def _yaml() -> YAML:

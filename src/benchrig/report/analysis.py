@@ -80,6 +80,7 @@ from benchrig.report.results import (
     RunReport,
     Window,
 )
+from benchrig.report.rig_calibration import rig_calibration
 from benchrig.report.source import RunSource
 from benchrig.report.stats import Summary, summarise
 from benchrig.report.supply import TorqueBound, torque_bound
@@ -644,4 +645,5 @@ def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
         traces=tuple(traces),
         ordering=ordering(configs),
         budget=tuple(source.plan.uncertainty.describe()),
+        rig_calibration=rig_calibration(source),
     )

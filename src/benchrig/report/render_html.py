@@ -88,6 +88,7 @@ def _facts(run: RunReport) -> Html:
         ("baseline", run.baseline or "–"),
         ("marginal band", f"{run.marginal_band * 100:g} % of the tolerance"),
         ("uncertainty budget", "; ".join(run.budget) or "–"),
+        ("rig calibration", run.rig_calibration.words() if run.rig_calibration else "–"),
     ]
     return el(
         "table",

@@ -241,6 +241,18 @@ def _ordering(order: Ordering | None) -> dict[str, Any] | None:
     return data
 
 
+def _rig_calibration(run: RunReport) -> dict[str, Any] | None:
+    """The calibrated rig's SHA-256 and the logs it was fitted from (None: not calibrated)."""
+    found = run.rig_calibration
+    if found is None:
+        return None
+    return {
+        "rig_sha256": found.rig_sha256,
+        "stamp": found.stamp,
+        "fitted_from": [{"sha256": sha, "path": path} for sha, path in found.fitted_from],
+    }
+
+
 def _run(run: RunReport) -> dict[str, Any]:
     return {
         "label": run.label,
@@ -266,6 +278,7 @@ def _run(run: RunReport) -> dict[str, Any]:
         "ratios": [_ratio_row(r) for r in run.ratios],
         "ordering": _ordering(run.ordering),
         "uncertainty_budget": list(run.budget),
+        "rig_calibration": _rig_calibration(run),
         "integrity": list(run.integrity),
         "warnings": list(run.warnings),
     }

@@ -70,6 +70,7 @@ def _heading(run: RunReport) -> list[str]:
         f"- log {md(run.log_name)}, sha256 `{run.sha256}`",
         f"- started {text.iso_utc(run.start_ns)}, {run.duration_s:.1f} s; run "
         f"{md(run.run_outcome)}: {md(run.run_reason)}",
+        *([f"- {md(run.rig_calibration.words())}"] if run.rig_calibration else []),
         "",
     ]
 

@@ -16,6 +16,7 @@ from benchrig.report.stats import Ratio, Summary
 from benchrig.report.supply import TorqueBound
 from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
 from benchrig.report.walk_gather import WalkSeries
+from benchrig.report.rig_calibration import RigCalibration
 
 #: Version of the JSON report; bump on any change that is not a pure addition.
 SCHEMA_VERSION = "1"
@@ -242,6 +243,7 @@ class RunReport:
     rehearsal: bool = False  # a person answered the prompts of a simulated rig
     ordering: Ordering | None = None
     budget: tuple[str, ...] = ()  # the rig's uncertainty budget in words
+    rig_calibration: RigCalibration | None = None  # the rig was written by benchrig calibrate
 
     @property
     def rig_kind(self) -> str:
