@@ -12,11 +12,11 @@ import numpy as np
 from benchrig.model import LinkLengths, Measured, Propagated
 from benchrig.plan import PlannedPose
 from benchrig.report.checks import Check
+from benchrig.report.rig_calibration import RigCalibration
 from benchrig.report.stats import Ratio, Summary
 from benchrig.report.supply import TorqueBound
 from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
 from benchrig.report.walk_gather import WalkSeries
-from benchrig.report.rig_calibration import RigCalibration
 
 #: Version of the JSON report; bump on any change that is not a pure addition.
 SCHEMA_VERSION = "1"
