@@ -22,10 +22,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "calibrate"))
 
-import calib_synth as syn  # noqa: E402
+import calib_synth as syn
 
-from benchrig.calibrate import BenchValues, FitRequest, fit  # noqa: E402
-from benchrig.calibrate.residuals import predicted_n  # noqa: E402
+from benchrig.calibrate import BenchValues, FitRequest, fit
+from benchrig.calibrate.residuals import predicted_n
 
 TRUE = syn.truth(kt=0.702, friction=0.05, offset_a_deg=0.5, offset_d_deg=-0.3)
 ALL = FitRequest(("torque_constant", "friction", "offset"))
