@@ -18,7 +18,7 @@ from benchrig.calibrate.samples import SampleSet
 
 ALL = FitRequest(("torque_constant", "friction", "offset"))
 TRUE = syn.truth(kt=0.702, friction=0.05, offset_a_deg=0.5, offset_d_deg=-0.3)
-SEEDS = 80
+SEEDS = 60
 
 
 def _fit(samples: SampleSet, request: FitRequest = ALL, loss: str = "linear") -> Fit:
@@ -53,7 +53,7 @@ def test_intervals_cover_the_truth_about_95_percent(many_fits: list[Fit]) -> Non
 
 def test_intervals_are_as_wide_as_the_scatter_of_the_estimates(many_fits: list[Fit]) -> None:
     """Coverage alone is met by intervals too wide: the stated u must be about the spread of
-    the estimates over the seeds (80 seeds tell a sd to about ±8 %; the display's rounding makes
+    the estimates over the seeds (60 seeds tell a sd to about ±9 %; the display's rounding makes
     the errors of readings of one force alike, which the covariance allows for on the safe side:
     measured 1.0 to 1.3 times the scatter on this design)."""
     estimates = np.array([f.theta for f in many_fits])

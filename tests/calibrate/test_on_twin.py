@@ -1,4 +1,4 @@
-"""`benchrig calibrate` on logs of the as-built twin (conftest.FAULTS): the JSON contract, the
+"""`benchrig calibrate` on logs of the as-built twin (calib_twin.FAULTS): the JSON contract, the
 twin's true values recovered, the holdout, the calibrated rig file, the pull run judged with it,
 and the refusals (exit 2) of what the logs cannot tell."""
 
@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from calib_twin import TRUE, TwinLogs
 from ruamel.yaml import YAML
 
 from benchrig.protocol import load_rig
-from conftest import TRUE, TwinLogs
 
 
 def _calibrate(run_cli: Any, *args: str) -> dict[str, Any]:
@@ -58,7 +58,7 @@ def everything(twin_logs: TwinLogs, tmp_path_factory: pytest.TempPathFactory) ->
 
 def test_json_contract(everything: dict[str, Any], twin_logs: TwinLogs) -> None:
     assert everything["schema_version"] == 1
-    assert everything["samples"] == 2 * 2 * 3 * 3  # configurations x poses x levels x samples
+    assert everything["samples"] == 2 * 2 * 3 * 2  # configurations x poses x levels x samples
     assert [log["path"] for log in everything["logs"]] == [str(twin_logs.calibration)]
     assert len(everything["logs"][0]["sha256"]) == 64
     assert set(everything["parameters"]) == set(TRUE)
