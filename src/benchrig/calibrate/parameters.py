@@ -86,12 +86,7 @@ class BenchValues:
 
     def get(self, parameter: Parameter) -> float:
         """The value of a parameter (the first of its motors: a common one is the same)."""
-        m = parameter.motors[0]
-        if parameter.quantity == "torque_constant":
-            return self.torque_constant_nm_per_a[m]
-        if parameter.quantity == "friction":
-            return self.friction_nm[m]
-        return self.calibration[m].offset_rad
+        return self._value(parameter.quantity, parameter.motors[0])
 
     def vector(self, free: tuple[Parameter, ...]) -> FloatArray:
         """The free parameters' values, in order (a common torque constant starts at the
