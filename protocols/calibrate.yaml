@@ -6,11 +6,16 @@
 #   (condition number <= 2.5) and insensitive to a foot error (<= 1 % of the force per mm,
 #   `benchrig validate --json` gives each pose's `sensitivity_per_mm`), and far apart so that each
 #   motor's share of the pull, and the way an offset error moves it, differ between them.
-# - At each pose the current steps up through four levels, 0.25 -> 0.5 -> 0.75 -> 1 A, in the
+# - At each pose the current steps up through three levels, 0.33 -> 0.67 -> 1 A, in the
 #   direction that tensions the scale, and the scale is sampled at each level once it has
 #   settled: the force's slope against the current is the torque constant, its offset the
 #   friction. The steps only go up while the foot is loaded, so static friction opposes the
 #   torque at every sample (on unloading it would reverse).
+# - The hold before sampling is 4 time constants of the simulated scale's settling (0.3 s): a
+#   display still settling reads low by a share of the last step, the same at every level, which
+#   a fit takes for friction (at 0.8 s it moved the torque constant and friction by about one
+#   standard uncertainty). Three levels leave time for that hold within 2 minutes; four at the
+#   same hold would not.
 # - 3 repeats, each re-clamping the foot. About 2 minutes on the simulated rig.
 protocol: calibrate
 description: Current staircases at two well-conditioned poses in three geometries, for calibration.
@@ -23,26 +28,23 @@ configurations:
     preset: elongated-N
 steps:
   - set_geometry: {}
-  - pose: {foot: [-5 cm, -21 cm], speed: 0.2 m/s}
+  - pose: {foot: [-5 cm, -21 cm], speed: 0.3 m/s}
   - repeat:
       times: 3
       steps: &staircase
         - clamp: {}
-        - ramp_current: {to: 0.25 A, duration: 0.05 s}
-        - hold: {duration: 0.9 s}
+        - ramp_current: {to: 0.33 A, duration: 0.05 s}
+        - hold: {duration: 1.2 s}
         - sample_scale: {samples: 3, wait_stable: true, timeout: 3 s}
-        - ramp_current: {to: 0.5 A, duration: 0.05 s}
-        - hold: {duration: 0.9 s}
-        - sample_scale: {samples: 3, wait_stable: true, timeout: 3 s}
-        - ramp_current: {to: 0.75 A, duration: 0.05 s}
-        - hold: {duration: 0.9 s}
+        - ramp_current: {to: 0.67 A, duration: 0.05 s}
+        - hold: {duration: 1.2 s}
         - sample_scale: {samples: 3, wait_stable: true, timeout: 3 s}
         - ramp_current: {to: 1 A, duration: 0.05 s}
-        - hold: {duration: 0.9 s}
+        - hold: {duration: 1.2 s}
         - sample_scale: {samples: 3, wait_stable: true, timeout: 3 s}
         - ramp_current: {to: 0 A, duration: 0.1 s}
         - release: {}
-  - pose: {foot: [13 cm, -17 cm], speed: 0.2 m/s}
+  - pose: {foot: [13 cm, -17 cm], speed: 0.3 m/s}
   - repeat:
       times: 3
       steps: *staircase

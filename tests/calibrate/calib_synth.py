@@ -36,7 +36,7 @@ RIG_MOTORS = {
 #: The two foot targets of protocols/calibrate.yaml, m.
 POSES = ((-0.05, -0.21), (0.13, -0.17))
 CONFIGURATIONS = ("baseline", "retracted-BC", "elongated-N")
-LEVELS_A = (0.25, 0.5, 0.75, 1.0)
+LEVELS_A = (0.33, 0.67, 1.0)  # protocols/calibrate.yaml's staircase
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,8 @@ such clusters and one between them are estimated from the residuals (one-way ana
 variance) and propagated through the Jacobian; taken as independent, the simulated bench's
 0.1 kg display left the offsets' intervals covering the truth 86 % of the time instead of 95 %
 (``tests/calibrate/test_fit_synthetic.py``). The intervals carry the scatter the data show, not
-the one the rig states; 95 % intervals use Student's t on G - p degrees of freedom (G clusters).
+the one the rig states; 95 % intervals use Student's t on G - p degrees of freedom (G clusters;
+n - p when the clusters do not differ).
 A robust loss enters as its iteratively reweighted form (each reading weighted by the loss's
 derivative).
 """
@@ -98,11 +99,13 @@ def loss_weights(r: FloatArray, loss: str, scale: float) -> FloatArray:
 
 def cluster_covariance(
     jac: FloatArray, r: FloatArray, clusters: np.ndarray, n_parameters: int
-) -> FloatArray:
+) -> tuple[FloatArray, int]:
     """The parameters' covariance when the readings of a cluster share an error: a variance
     component within clusters (s_w², the readings' noise) and one between them (s_b², what the
     readings of one force share), estimated from the residuals as in a one-way analysis of
-    variance, then propagated: (JᵀJ)⁻¹ Jᵀ (s_w² I + s_b² Z Zᵀ) J (JᵀJ)⁻¹."""
+    variance, then propagated: (JᵀJ)⁻¹ Jᵀ (s_w² I + s_b² Z Zᵀ) J (JᵀJ)⁻¹. Also the degrees of
+    freedom of the variance it rests on: G - p clusters when the clusters differ, n - p
+    readings when they do not (s_b² = 0)."""
     n, p = jac.shape
     groups = int(clusters.max()) + 1
     sizes = np.bincount(clusters, minlength=groups).astype(np.float64)
@@ -116,7 +119,8 @@ def cluster_covariance(
     np.add.at(sums, clusters, jac)
     bread = np.linalg.pinv(jac.T @ jac)
     meat = within * (jac.T @ jac) + between * (sums.T @ sums)
-    return np.asarray(bread @ meat @ bread)
+    dof = groups - n_parameters if between > 0.0 else n - n_parameters
+    return np.asarray(bread @ meat @ bread), max(dof, 1)
 
 
 def _bounds(free: tuple[Parameter, ...]) -> tuple[FloatArray, FloatArray]:
@@ -167,8 +171,9 @@ def fit(samples: SampleSet, request: FitRequest, start: BenchValues, loss: Loss 
             f"for {len(free)} parameter(s): {advice_needs()}"
         )
     weights = np.sqrt(loss_weights(r, loss, max(u_reading, 1e-3)))
-    covariance = cluster_covariance(jac * weights[:, None], r * weights, clusters, len(free))
-    dof = max(int(clusters.max()) + 1 - len(free), 1)
+    covariance, dof = cluster_covariance(
+        jac * weights[:, None], r * weights, clusters, len(free)
+    )
     u = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     t = float(stats.t.ppf(0.975, dof))
     # An interval stops at the parameter's physical bound (a friction >= 0, a torque constant > 0).
