@@ -58,7 +58,7 @@ def everything(twin_logs: TwinLogs, tmp_path_factory: pytest.TempPathFactory) ->
 
 def test_json_contract(everything: dict[str, Any], twin_logs: TwinLogs) -> None:
     assert everything["schema_version"] == 1
-    assert everything["samples"] == 2 * 2 * 3 * 2  # configurations x poses x levels x samples
+    assert everything["samples"] == 2 * 2 * 3 * 3  # configurations x poses x levels x samples
     assert [log["path"] for log in everything["logs"]] == [str(twin_logs.calibration)]
     assert len(everything["logs"][0]["sha256"]) == 64
     assert set(everything["parameters"]) == set(TRUE)

@@ -171,9 +171,7 @@ def fit(samples: SampleSet, request: FitRequest, start: BenchValues, loss: Loss 
             f"for {len(free)} parameter(s): {advice_needs()}"
         )
     weights = np.sqrt(loss_weights(r, loss, max(u_reading, 1e-3)))
-    covariance, dof = cluster_covariance(
-        jac * weights[:, None], r * weights, clusters, len(free)
-    )
+    covariance, dof = cluster_covariance(jac * weights[:, None], r * weights, clusters, len(free))
     u = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     t = float(stats.t.ppf(0.975, dof))
     # An interval stops at the parameter's physical bound (a friction >= 0, a torque constant > 0).
