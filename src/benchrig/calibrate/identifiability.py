@@ -98,7 +98,7 @@ def advice(found: Identifiability, samples: SampleSet) -> str:
     needs = []
     if {"torque_constant_nm_per_a", "friction_nm"} <= involved or levels < 2:
         needs.append(
-            "several current levels at each pose (e.g. 0.25, 0.5, 0.75, 1.0 A: the slope "
+            "several current levels at each pose (e.g. 0.33, 0.67, 1 A: the slope "
             "is the torque constant, the offset the friction)"
         )
     if any("." in name for names in found.degenerate for name in names) or poses < 2:
