@@ -16,7 +16,7 @@
 #   a fit takes for friction (at 0.8 s it moved the torque constant and friction by about one
 #   standard uncertainty). Three levels leave time for that hold within 2 minutes; four at the
 #   same hold would not.
-# - 3 repeats, each re-clamping the foot. About 2 minutes on the simulated rig.
+# - 3 repeats, each re-clamping the foot. About 100 s of steps on the simulated rig.
 protocol: calibrate
 description: Current staircases at two well-conditioned poses in three geometries, for calibration.
 configurations:
