@@ -12,6 +12,7 @@ import numpy as np
 from benchrig.model import LinkLengths, Measured, Propagated
 from benchrig.plan import PlannedPose
 from benchrig.report.checks import Check
+from benchrig.report.rig_calibration import RigCalibration
 from benchrig.report.stats import Ratio, Summary
 from benchrig.report.supply import TorqueBound
 from benchrig.report.verdict import NormalisedErrorRule, Tolerance, Verdict
@@ -242,6 +243,7 @@ class RunReport:
     rehearsal: bool = False  # a person answered the prompts of a simulated rig
     ordering: Ordering | None = None
     budget: tuple[str, ...] = ()  # the rig's uncertainty budget in words
+    rig_calibration: RigCalibration | None = None  # the rig was written by benchrig calibrate
 
     @property
     def rig_kind(self) -> str:
