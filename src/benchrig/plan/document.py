@@ -48,8 +48,10 @@ class PlannedConfiguration(WithOptional):
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
-class Plan(Frozen):
+class Plan(WithOptional):
     """Everything the runner will do, resolved and checked before the first frame."""
+
+    omitted_when_none: ClassVar[tuple[str, ...]] = ("legs",)
 
     protocol: str
     rig: str
@@ -64,6 +66,7 @@ class Plan(Frozen):
     uncertainty: PlanUncertainty = Field(default_factory=PlanUncertainty)
     prediction_sensitivity_max_per_mm: PositiveFloat = DEFAULT_SENSITIVITY_MAX_PER_MM
     supply: PlanSupply | None = None
+    legs: tuple[str, ...] | None = None  # a rig with legs: their names (None: one leg, A and D)
 
     @model_validator(mode="before")
     @classmethod
@@ -96,6 +99,11 @@ class Plan(Frozen):
             name: MotorModel(self.calibration[name], kt)
             for name, kt in self.torque_constant_nm_per_a.items()
         }
+
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        """The legs of the rig (one unnamed leg ``""`` on a one-leg bench)."""
+        return self.legs or ("",)
 
     def configuration(self, name: str) -> PlannedConfiguration:
         """The planned configuration of that name."""

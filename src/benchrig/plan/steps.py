@@ -122,12 +122,16 @@ class StepHeader(Frozen):
 # -- params per kind -------------------------------------------------------------------------
 
 
-class SetGeometryParams(Frozen):
-    """The configuration's lengths, the stage moves that reach them, the operator's part."""
+class SetGeometryParams(WithOptional):
+    """The configuration's lengths, the stage moves that reach them, the operator's part; a
+    morph's the link angles every motor holds meanwhile (None: the joints go limp)."""
+
+    omitted_when_none: ClassVar[tuple[str, ...]] = ("hold_link_rad",)
 
     lengths_m: LinkLengths
     axis_moves_mm: dict[str, float]  # axis -> target position
     prompt: str | None  # what the operator sets by hand, if anything
+    hold_link_rad: PerMotor | None = None  # a morph: link angle held per motor (rig names)
 
 
 class PoseParams(Frozen):
@@ -211,7 +215,7 @@ class LoadParams(Frozen):
 class FollowPathParams(WithOptional):
     """A stance-and-swing walk from the best stance's start (on the carriage with a load)."""
 
-    omitted_when_none: ClassVar[tuple[str, ...]] = ("load",)
+    omitted_when_none: ClassVar[tuple[str, ...]] = ("load", "phases")
 
     stance_start_m: Point
     stance_end_m: Point
@@ -222,6 +226,7 @@ class FollowPathParams(WithOptional):
     mode: WorkingMode
     start_pose: PlannedPose
     load: LoadParams | None = None  # None: the foot walks in the air
+    phases: dict[str, float] | None = None  # a gait: each leg's share of a cycle (None: one leg)
 
 
 # -- the steps -------------------------------------------------------------------------------

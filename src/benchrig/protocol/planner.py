@@ -28,7 +28,8 @@ from benchrig.model import (
     max_force_per_nm,
     preset,
 )
-from benchrig.model.kinematics import WorkingMode
+from benchrig.model.kinematics import WorkingMode, forward_kinematics
+from benchrig.model.legs import LEG_JOINTS, joint_map, split_name
 from benchrig.model.paths import JointPath, approach_path, walk_cycle
 from benchrig.plan import (
     MOTORS,
@@ -62,6 +63,8 @@ from benchrig.plan import (
     stance_sweep,
 )
 from benchrig.protocol import estimate
+from benchrig.protocol.bus_budget import bus_problem
+from benchrig.protocol.morph_pose import morph_geometries, morph_hold_angles
 from benchrig.protocol import schema as spec
 from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.loader import Loaded
@@ -115,6 +118,10 @@ class Planner:
         self.rig = rig.model
         self.rig_name = str(rig.path)
         self.motors: dict[str, MotorModel] = self.rig.motor_models()
+        self.legs: tuple[str, ...] = self.rig.leg_names() or ("",)
+        #: The leg whose calibration a pose's motor positions are given through (every leg's
+        #: windows are checked).
+        self.first = joint_map(self.legs[0])
         self.problems: list[tuple[str, str]] = []  # (position, message)
         self.steps: list[PlanStep] = []
         self.configurations: list[PlannedConfiguration] = []
@@ -145,12 +152,16 @@ class Planner:
     def plan(self) -> Plan:
         """The plan, or ``ProtocolError`` listing every problem found."""
         state = _State(lengths=LinkLengths(**self.rig.geometry))
+        self._check_bus()
         for ci, config in enumerate(self.protocol.configurations):
             planned = self._configuration(ci, config, state.lengths)
             if planned is None:
                 continue
             self.configurations.append(planned)
-            self._walk(self.protocol.steps, ("steps",), planned, state, None)
+            if config.steps:
+                self._walk(config.steps, ("configurations", ci, "steps"), planned, state, None)
+            else:
+                self._walk(self.protocol.steps, ("steps",), planned, state, None)
             if planned.lengths != state.lengths:
                 self.problem(
                     ("configurations", ci),
@@ -168,12 +179,19 @@ class Planner:
             marginal_band=self.protocol.expectations.marginal_band,
             control_rate_hz=self.rig.control_rate,
             scale_sign=self.rig.scale.sign,
-            torque_constant_nm_per_a={m: self.motors[m].torque_constant_nm_per_a for m in MOTORS},
-            calibration={m: self.motors[m].calibration for m in MOTORS},
+            torque_constant_nm_per_a={m: v.torque_constant_nm_per_a for m, v in self.motors.items()},
+            calibration={m: v.calibration for m, v in self.motors.items()},
             uncertainty=self.uncertainty,
             prediction_sensitivity_max_per_mm=self.rig.limits.prediction_sensitivity_max,
             supply=self.rig.supply.plan_model() if self.rig.supply else None,
+            legs=self.rig.leg_names() or None,
         )
+
+    def _check_bus(self) -> None:
+        """The control loop's frames fit on the bus (a problem naming the rate that does)."""
+        problem = bus_problem(self.rig)
+        if problem is not None:
+            self.problems.append((f"{self.rig_name}: control_rate", problem))
 
     def _raise_problems(self) -> None:
         if not self.problems:
@@ -204,7 +222,19 @@ class Planner:
 
     def _step(self, step: spec.Step, at: _At, state: _State) -> None:
         """Plan one step of the protocol (repeats are unrolled by ``_walk``)."""
+        if self.rig.legs and not isinstance(step, ONE_OR_MANY_LEGS):
+            self.problem(
+                at.path,
+                step.kind,
+                f"a {step.kind} step drives one leg; rig {self.rig.rig!r} has legs "
+                f"{', '.join(self.rig.legs)}: use gait, morph, set_geometry, hold, wait, prompt",
+            )
+            return
         match step:
+            case spec.GaitStep():
+                self._follow_path(step, at, state)
+            case spec.MorphStep():
+                self._set_geometry(at, state, morph=True)
             case spec.SetGeometryStep():
                 self._set_geometry(at, state)
             case spec.PoseStep():
@@ -264,16 +294,16 @@ class Planner:
         self, ci: int, config: spec.Configuration, lengths: LinkLengths, current: LinkLengths
     ) -> tuple[dict[str, float], dict[str, float]]:
         """Stage moves (axis -> target mm) and lengths the operator sets by hand (link -> m)."""
-        axes = self.rig.stage.axes if self.rig.stage else {}
         by_prompt = isinstance(config.setup, spec.SetupPrompt)
         moves: dict[str, float] = {}
         by_hand: dict[str, float] = {}
         for link, length in lengths.as_dict().items():
             unchanged = math.isclose(length, getattr(current, link), abs_tol=1e-9)
-            axis = axes.get(link)
-            if axis is not None and not by_prompt:
-                self._check_travel(ci, config.name, link, length, axis.travel)
-                moves[link] = length * 1000.0
+            axes = self.rig.link_axes(link)
+            if axes and not by_prompt:
+                for name, axis in axes.items():
+                    self._check_travel(ci, config.name, name, length, axis.travel)
+                    moves[name] = length * 1000.0
             elif not unchanged:
                 by_hand[link] = length
         return moves, by_hand
@@ -292,30 +322,59 @@ class Planner:
 
     # -- geometry --------------------------------------------------------------------------------
 
-    def _set_geometry(self, at: _At, state: _State) -> None:
+    def _set_geometry(self, at: _At, state: _State, morph: bool = False) -> None:
         config = at.config
+        name = "morph" if morph else "set_geometry"
         if state.clamped:
-            self.problem(at.path, "set_geometry", "the foot is clamped: release it first")
+            self.problem(at.path, name, "the foot is clamped: release it first")
         axes = self.rig.stage.axes if self.rig.stage else {}
         duration = estimate.set_geometry_s(
             {
-                link: target_mm - getattr(state.lengths, link) * 1000.0
-                for link, target_mm in config.axis_moves_mm.items()
+                axis: target_mm - getattr(state.lengths, split_name(axis)[1]) * 1000.0
+                for axis, target_mm in config.axis_moves_mm.items()
             },
-            {link: axis.speed * 1000.0 for link, axis in axes.items()},
+            {axis: spec_.speed * 1000.0 for axis, spec_ in axes.items()},
         )
+        hold = self._morph_hold(at, state) if morph else None
         prompt = None
         if config.prompt_changes:
             changes = ", ".join(f"{k} to {v * 100:g} cm" for k, v in config.prompt_changes.items())
             prompt = config.setup_text or f"Set link {changes} for {config.name!r}"
             duration += estimate.PROMPT_S
         params = SetGeometryParams(
-            lengths_m=config.lengths, axis_moves_mm=dict(config.axis_moves_mm), prompt=prompt
+            lengths_m=config.lengths,
+            axis_moves_mm=dict(config.axis_moves_mm),
+            prompt=prompt,
+            hold_link_rad=hold,
         )
-        header = self._header(at, lengths_text(config.lengths), duration)
+        label = ("morph to " if morph else "") + lengths_text(config.lengths)
+        header = self._header(at, label, duration + (estimate.POSE_SETTLE_S if morph else 0.0))
         self.steps.append(SetGeometryStep(**header, params=params))
         state.lengths = config.lengths
         state.pose = None  # the foot moved with the geometry: the next pose starts from afresh
+
+    def _morph_hold(self, at: _At, state: _State) -> dict[str, float] | None:
+        """The link angles every leg holds through the morph (a problem when none stays
+        usable, below the condition ceiling and inside the motor windows all through)."""
+        speeds = {}
+        for axis, spec_ in (self.rig.stage.axes if self.rig.stage else {}).items():
+            speeds[split_name(axis)[1]] = spec_.speed
+        geometries = morph_geometries(state.lengths, at.config.lengths, speeds)
+        near = (state.pose.q_rad["A"], state.pose.q_rad["D"]) if state.pose else None
+        found = morph_hold_angles(geometries, near, self.rig.limits.condition_number_max)
+        if found is None:
+            self.problem(
+                at.path,
+                "morph",
+                f"no pose keeps the leg usable from {lengths_text(state.lengths)} to "
+                f"{lengths_text(at.config.lengths)}",
+            )
+            return None
+        q = dict(zip(LEG_JOINTS, found, strict=True))
+        if self._motor_positions(q, at, "morph") is None:
+            return None
+        state.pose = None  # the foot moves with the geometry
+        return {name: q[joint] for leg in self.legs for joint, name in joint_map(leg).items()}
 
     # -- poses ---------------------------------------------------------------------------------
 
@@ -402,16 +461,18 @@ class Planner:
         """The motor angles of link angles, each inside its window (None: a problem each)."""
         positions: dict[str, float] = {}
         inside = True
-        for motor in MOTORS:
-            low, high = self.rig.motors[motor].limits.position
-            position = _motor_turn(q[motor], self.motors[motor].calibration, (low, high))
-            positions[motor] = position
+        for leg, motor in ((leg, m) for leg in self.legs for m in MOTORS):
+            name = joint_map(leg)[motor]
+            low, high = self.rig.motors[name].limits.position
+            position = _motor_turn(q[motor], self.motors[name].calibration, (low, high))
+            if leg == self.legs[0]:
+                positions[motor] = position
             if not low <= position <= high:
                 inside = False
                 self.problem(
                     at.path,
                     name,
-                    f"motor {motor} would be at {position:+.3f} rad, outside "
+                    f"motor {name} would be at {position:+.3f} rad, outside "
                     f"its position window [{low:+.3f}, {high:+.3f}] rad",
                 )
         return positions if inside else None
@@ -648,7 +709,10 @@ class Planner:
 
     def _check_path_windows(self, cycle: JointPath, at: _At) -> None:
         """Every motor stays inside its position window along the path."""
-        for motor, q in (("A", cycle.q_a), ("D", cycle.q_d)):
+        for leg, (joint, q) in (
+            (leg, jq) for leg in self.legs for jq in (("A", cycle.q_a), ("D", cycle.q_d))
+        ):
+            motor = joint_map(leg)[joint]
             cal = self.motors[motor].calibration
             low, high = self.rig.motors[motor].limits.position
             first = _motor_turn(float(q[0]), cal, (low, high))
@@ -696,6 +760,10 @@ class Planner:
         period = step.stance_duration + step.swing_duration
         duration = estimate.follow_path_s(distance, WALK_APPROACH_SPEED_M_S, step.cycles, period)
         label = f"walk {step.cycles} cycles, stride {stance.stride_m * 1000:g} mm"
+        phases = None
+        if isinstance(step, spec.GaitStep) and self.rig.legs:
+            phases = {leg: (i * step.phase_offset) % 1.0 for i, leg in enumerate(self.rig.legs)}
+            label = f"gait of {len(phases)} legs (phase offset {step.phase_offset:g}), " + label
         params = FollowPathParams(
             stance_start_m=start,
             stance_end_m=(stance.x_end_m, stance.y_m),
@@ -706,12 +774,25 @@ class Planner:
             mode=step.mode,
             start_pose=pose,
             load=_load(step.load, start),
+            phases=phases,
         )
         if step.load is not None:
             label += f", dragging {step.load.mass:.3g} kg"
         header = self._header(at, label, duration)
         self.steps.append(FollowPathStep(**header, params=params))
         state.pose = pose
+
+
+#: Steps that plan on a rig with any number of legs (the others drive one leg and its clamp).
+ONE_OR_MANY_LEGS = (
+    spec.GaitStep,
+    spec.MorphStep,
+    spec.SetGeometryStep,
+    spec.HoldStep,
+    spec.WaitStep,
+    spec.PromptStep,
+    spec.RepeatStep,
+)
 
 
 def _load(load: spec.LoadSpec | None, start: Point) -> LoadParams | None:

@@ -12,6 +12,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, field_validator, model_validator
 
 from benchrig.model import LINK_NAMES, Calibration, MotorModel
+from benchrig.model.legs import LEG_JOINTS, LEG_NAME, motor_name, split_name
 from benchrig.plan import DEFAULT_SENSITIVITY_MAX_PER_MM
 from benchrig.protocol.quantities import (
     Angle,
@@ -167,15 +168,22 @@ class AxisSpec(StrictModel):
         return self
 
 
+#: The links an axis of the ESP32 can set: the ground link's stage and the two capstans.
+STAGE_LINKS: tuple[str, ...] = ("N", "B", "C")
+
+
 class StageSpec(StrictModel):
     """The ESP32 driving the ground-link stage and the capstans (one serial line protocol)."""
 
     @field_validator("axes")
     @classmethod
     def _known_axes(cls, value: dict[str, AxisSpec]) -> dict[str, AxisSpec]:
-        unknown = [a for a in value if a not in ("N", "B", "C")]
+        unknown = [a for a in value if split_name(a)[1] not in STAGE_LINKS]
         if unknown:
-            raise ValueError(f"unknown axis {unknown[0]!r}: axes are N (stage), B and C (capstans)")
+            raise ValueError(
+                f"unknown axis {unknown[0]!r}: axes are N (stage), B and C (capstans), "
+                "or <leg>.N, <leg>.B, <leg>.C on a rig with legs"
+            )
         return value
 
     port: str = Field(description="Serial port or pyserial URL.")
@@ -210,6 +218,31 @@ class RigLimitsSpec(StrictModel):
     )
 
 
+class LegSpec(StrictModel):
+    """One leg of a rig with several: its two motors (the axes that set its links are the
+    stage's ``<leg>.N``, ``<leg>.B``, ``<leg>.C``; without them its links are set by hand)."""
+
+    motors: dict[str, MotorSpec] = Field(description="The leg's motors A and D by joint.")
+
+    @field_validator("motors")
+    @classmethod
+    def _both_motors(cls, value: dict[str, MotorSpec]) -> dict[str, MotorSpec]:
+        return _a_and_d(value)
+
+
+def _a_and_d(value: dict[str, MotorSpec]) -> dict[str, MotorSpec]:
+    """A leg's motors are exactly A and D, on two CAN ids."""
+    unknown = [m for m in value if m not in LEG_JOINTS]
+    if unknown:
+        raise ValueError(f"unknown motor {unknown[0]!r}: the motors are A and D")
+    missing = [m for m in LEG_JOINTS if m not in value]
+    if missing:
+        raise ValueError(f"motors A and D are both required; missing {', '.join(missing)}")
+    if value["A"].id == value["D"].id:
+        raise ValueError(f"motors A and D share CAN id {value['A'].id}: ids must be unique")
+    return value
+
+
 class Rig(StrictModel):
     """A test bench."""
 
@@ -218,7 +251,16 @@ class Rig(StrictModel):
     simulated: bool = Field(False, description="True for the built-in twin rig.")
     can: CanBusSpec
     control_rate: Frequency = Field(500.0, ge=10.0, le=2000.0, description="Command loop rate.")
-    motors: dict[str, MotorSpec] = Field(description="Motors A and D by name.")
+    motors: dict[str, MotorSpec] = Field(
+        default_factory=dict,
+        description="Motors A and D by name (a one-leg bench); a rig with legs gives them per "
+        "leg, and they are named <leg>.A, <leg>.D.",
+    )
+    legs: dict[str, LegSpec] | None = Field(
+        None,
+        description="The legs of a rig with several (a biped: left, right), each with its "
+        "motors A and D; all on the rig's CAN bus.",
+    )
     scale: ScaleSpec
     stage: StageSpec | None = None
     clamp: Literal["prompt", "actuator"] = "prompt"
@@ -236,15 +278,59 @@ class Rig(StrictModel):
     @field_validator("motors")
     @classmethod
     def _both_motors(cls, value: dict[str, MotorSpec]) -> dict[str, MotorSpec]:
-        unknown = [m for m in value if m not in ("A", "D")]
-        if unknown:
-            raise ValueError(f"unknown motor {unknown[0]!r}: the motors are A and D")
-        missing = [m for m in ("A", "D") if m not in value]
-        if missing:
-            raise ValueError(f"motors A and D are both required; missing {', '.join(missing)}")
-        if value["A"].id == value["D"].id:
-            raise ValueError(f"motors A and D share CAN id {value['A'].id}: ids must be unique")
+        return _a_and_d(value) if value else value
+
+    @field_validator("legs")
+    @classmethod
+    def _leg_names(cls, value: dict[str, LegSpec] | None) -> dict[str, LegSpec] | None:
+        if value is None:
+            return None
+        if not value:
+            raise ValueError("legs: name at least one leg, or give motors A and D instead")
+        bad = [name for name in value if not LEG_NAME.fullmatch(name)]
+        if bad:
+            raise ValueError(
+                f"leg name {bad[0]!r}: lower-case letters, digits and _, at most 16, no dot"
+            )
         return value
+
+    @model_validator(mode="after")
+    def _legs_or_motors(self) -> Rig:
+        """A one-leg bench gives ``motors``; a rig with legs gives them per leg, and its
+        ``motors`` are then every leg's, named ``<leg>.<joint>`` (one CAN id each)."""
+        if self.legs is None:
+            if not self.motors:
+                raise ValueError("motors A and D are required (or legs, each with A and D)")
+            return self
+        if self.motors:
+            raise ValueError("give motors per leg (legs.<leg>.motors), not beside legs")
+        named = {
+            motor_name(leg, joint): spec
+            for leg, leg_spec in self.legs.items()
+            for joint, spec in leg_spec.motors.items()
+        }
+        ids: dict[int, str] = {}
+        for name, spec in named.items():
+            if spec.id in ids:
+                raise ValueError(f"motors {ids[spec.id]} and {name} share CAN id {spec.id}")
+            ids[spec.id] = name
+        self._check_leg_axes()
+        object.__setattr__(self, "motors", named)  # derived: every leg's motors by full name
+        return self
+
+    def _check_leg_axes(self) -> None:
+        assert self.legs is not None
+        for axis in self.stage.axes if self.stage else {}:
+            leg, _ = split_name(axis)
+            if leg not in self.legs:
+                raise ValueError(
+                    f"stage axis {axis!r}: on a rig with legs an axis is <leg>.<link> of one "
+                    f"of its legs ({', '.join(self.legs)})"
+                )
+
+    def leg_names(self) -> tuple[str, ...]:
+        """The rig's legs; ``()`` for a one-leg bench (its one leg is unnamed)."""
+        return tuple(self.legs) if self.legs else ()
 
     @field_validator("geometry")
     @classmethod
@@ -268,5 +354,10 @@ class Rig(StrictModel):
         return {name: spec.motor_model() for name, spec in self.motors.items()}
 
     def actuated_links(self) -> set[str]:
-        """Links whose length an axis of the stage sets."""
-        return set(self.stage.axes) if self.stage else set()
+        """Links whose length an axis of the stage sets (on every leg)."""
+        return {split_name(a)[1] for a in self.stage.axes} if self.stage else set()
+
+    def link_axes(self, link: str) -> dict[str, AxisSpec]:
+        """The stage axes that set ``link`` (one per leg on a rig with legs), by axis name."""
+        axes = self.stage.axes if self.stage else {}
+        return {name: a for name, a in axes.items() if split_name(name)[1] == link}

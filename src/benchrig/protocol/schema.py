@@ -81,6 +81,16 @@ class Configuration(StrictModel):
     expect_walking: WalkingExpectations | None = Field(
         None, description="Walking expectations of this configuration, each over the default's."
     )
+    steps: list[Step] | None = Field(
+        None,
+        description="This configuration's own steps, in place of the protocol's (a biped walks "
+        "in search mode, morphs, then drags in rescue mode).",
+    )
+
+    @field_validator("steps", mode="before")
+    @classmethod
+    def _tag(cls, value: Any) -> Any:
+        return tag_steps(value)
 
     @field_validator("preset")
     @classmethod
@@ -336,6 +346,25 @@ class FollowPathStep(StrictModel):
     load: LoadSpec | None = Field(None, description="Walk on the carriage, dragging this load.")
 
 
+class GaitStep(FollowPathStep):
+    """Walk every leg of the rig along the stance-and-swing path, each a share of a cycle
+    later than the one before (``phase_offset`` 0.5: an alternating gait). With a ``load`` the
+    body is lowered so every foot walks on its own carriage, the carriages pulling the load."""
+
+    kind: Literal["gait"] = "gait"  # type: ignore[assignment]
+    phase_offset: float = Field(
+        0.5, ge=0.0, lt=1.0, description="Each leg this share of a cycle after the previous."
+    )
+
+
+class MorphStep(StrictModel):
+    """Change every leg to the configuration's link lengths (N by the stage, B and C by the
+    capstans) while every motor holds its leg at a pose that stays assembled, usable and
+    within the motors' windows all through the change."""
+
+    kind: Literal["morph"] = "morph"
+
+
 class RepeatStep(StrictModel):
     """Run the nested steps n times (the repeat index is recorded with every event)."""
 
@@ -355,6 +384,8 @@ Step = Annotated[
     | PromptStep
     | WaitStep
     | FollowPathStep
+    | GaitStep
+    | MorphStep
     | RepeatStep,
     Field(discriminator="kind"),
 ]
@@ -370,6 +401,8 @@ STEP_KINDS: tuple[str, ...] = (
     "prompt",
     "wait",
     "follow_path",
+    "gait",
+    "morph",
     "repeat",
 )
 
@@ -431,7 +464,11 @@ class Protocol(StrictModel):
     version: Literal[1] = 1
     description: str = ""
     configurations: list[Configuration] = Field(min_length=1)
-    steps: list[Step] = Field(min_length=1, description="Run for every configuration in order.")
+    steps: list[Step] = Field(
+        default_factory=list,
+        description="Run for every configuration in order (a configuration's own steps "
+        "replace them).",
+    )
     expectations: Expectations = Field(default_factory=Expectations)
     published: dict[str, PublishedResult] = Field(
         default_factory=dict, description="Published forces by configuration name (informational)."
@@ -448,7 +485,15 @@ class Protocol(StrictModel):
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise ValueError(f"configuration names must be unique: {', '.join(duplicates)}")
+        bare = [c.name for c in self.configurations if not (c.steps or self.steps)]
+        if bare:
+            raise ValueError(
+                f"configuration {bare[0]!r} has no steps: give the protocol's steps, or its own"
+            )
         unknown = [n for n in self.published if n not in names]
         if unknown:
             raise ValueError(f"published results for unknown configurations: {', '.join(unknown)}")
         return self
+
+
+Configuration.model_rebuild()

@@ -204,7 +204,7 @@ def open_rig(
 def _sim_protocol(spec: Rig) -> str:
     protocols = {m.protocol for m in spec.motors.values()}
     if len(protocols) != 1:
-        raise RigError("the simulated rig runs both motors on one protocol variant")
+        raise RigError("the simulated rig runs all its motors on one protocol variant")
     return protocols.pop()
 
 
@@ -217,7 +217,7 @@ def _sim_ranges(spec: Rig) -> MitRanges | None:
         return None
     ranges = {ranges_for(m.model, m.protocol, **overrides[n]) for n, m in spec.motors.items()}
     if len(ranges) != 1:
-        raise RigError("the simulated rig runs both motors on the same MIT ranges")
+        raise RigError("the simulated rig runs all its motors on the same MIT ranges")
     return ranges.pop()
 
 
@@ -253,6 +253,7 @@ def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | 
         reply_latency_s=float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S)),
         scale_params=sim_scale_params(spec),
         ground=ground_params((spec.sim or {}).get("ground")),
+        legs=spec.leg_names(),
     )
     try:
         sim.start()

@@ -11,7 +11,7 @@ import itertools
 import logging
 import os
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -20,15 +20,18 @@ import can
 
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MitRanges
 from benchrig.devices.esp32_protocol import AxisConfig
-from benchrig.errors import InputError
+from benchrig.errors import InputError, RigError
 from benchrig.model import Calibration, LinkLengths
+from benchrig.model.legs import split_name
 from benchrig.sim.ak60_twin import Ak60Twin, CanTwinNode
 from benchrig.sim.esp32_twin import Esp32Twin
 from benchrig.sim.faults import Fault, parse_faults
 from benchrig.sim.ground import GroundParams, Load
 from benchrig.sim.ground_log import GroundLog, Writer
+from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.scale_twin import ScaleParams, ScaleTwin
 from benchrig.sim.slcan_twin import SlcanTwin
+from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.world import SimWorld, WorldParams
 
 log = logging.getLogger(__name__)
@@ -66,7 +69,7 @@ class SimOperator:
     READ_UPDATES = 3
     READ_TIMEOUT_S = 5.0
 
-    def __init__(self, world: SimWorld, scale: ScaleTwin) -> None:
+    def __init__(self, world: SimWorld | LegWorlds, scale: ScaleTwin) -> None:
         self.world = world
         self.scale = scale
         self.transcript: list[tuple[str, str]] = []
@@ -181,6 +184,7 @@ class SimulatedBench:
         candump_path: str | os.PathLike[str] | None = None,
         channel: str | None = None,
         ground: GroundParams | None = None,
+        legs: Sequence[str] = (),
     ) -> None:
         self.protocol = protocol
         self.motor_ids = dict(motor_ids or DEFAULT_MOTOR_IDS)
@@ -193,13 +197,23 @@ class SimulatedBench:
         self._closers: list[_Closeable] = []
         self._recorder_bus: can.BusABC | None = None
         self._recorder: can.Notifier | None = None
-        self.world = SimWorld(
-            lengths,
-            params=world_params,
-            calibration=calibration,
-            torque_constants=torque_constants,
-            ground=ground,
-        )
+        self.legs = tuple(legs)
+        #: Each leg's world (a one-leg bench: its one world, the unnamed leg "").
+        self.worlds = {
+            leg: SimWorld(
+                lengths,
+                params=world_params,
+                calibration=_of_leg(calibration, leg),
+                torque_constants=_of_leg(torque_constants, leg),
+                ground=ground,
+            )
+            for leg in self.legs or ("",)
+        }
+        self.world = next(iter(self.worlds.values()))
+        #: What the shared devices (scale, ESP32, operator) act on.
+        self.shared: SimWorld | LegWorlds = LegWorlds(self.worlds) if self.legs else self.world
+        self._check_fault_motors()
+        self.ground_logs: list[GroundLog] = []
         self.ground_log: GroundLog | None = None
         if instant and scale_params is None:
             scale_params = ScaleParams(settle_time_constant_s=0.0)
@@ -207,8 +221,8 @@ class SimulatedBench:
             zero_pause_s = 0.0 if instant else legacy_zero_pause_s
             self.twins = {
                 joint: Ak60Twin(
-                    self.world,
-                    joint,
+                    self.worlds[split_name(joint)[0]],
+                    split_name(joint)[1],
                     motor_id,
                     protocol=protocol,
                     ranges=ranges,
@@ -224,17 +238,31 @@ class SimulatedBench:
                 reply_latency_s=reply_latency_s,
             )
             self._closers.append(self.node)
-            self.scale = ScaleTwin(self.world, scale_params)
+            self.scale = ScaleTwin(self.shared, scale_params)
             self._closers.append(self.scale)
-            self.esp32 = Esp32Twin(self.world, axes, instant=instant)
+            self.esp32 = Esp32Twin(self.shared, axes, instant=instant)
             self._closers.append(self.esp32)
             self.slcan: SlcanTwin | None = SlcanTwin(self.can_channel) if slcan else None
             if self.slcan is not None:
                 self._closers.append(self.slcan)
-            self.operator = SimOperator(self.world, self.scale)
+            self.operator = SimOperator(self.shared, self.scale)
         except BaseException:
             self.close()
             raise
+
+    def _check_fault_motors(self) -> None:
+        """A fault on a motor this bench does not have is refused before anything starts."""
+        for fault in self.faults:
+            if fault.name != "length_error" and fault.motor and fault.motor not in self.motor_ids:
+                raise RigError(
+                    f"fault {fault.text!r}: this bench has no motor {fault.motor}; motors: "
+                    f"{', '.join(self.motor_ids)}"
+                )
+
+    def joint_world(self, motor: str) -> tuple[SimWorld, str]:
+        """The world a motor's joint is in and its joint there: ``right.D`` -> (right, D)."""
+        leg, joint = split_name(motor)
+        return self.worlds[leg], joint
 
     def _record_candump(self, path: Path) -> None:
         """Log every frame of the channel, both directions, to ``path`` (a listener bus opened
@@ -315,9 +343,12 @@ class SimulatedBench:
         """Write the rail's state (``/sim/ground``) and its contact and slip events
         (``/run/event``) with ``write(topic, message, log_time_ns)`` while the bench runs."""
         if self.ground_log is None:
-            self.ground_log = GroundLog(self.world, write)
-            self._closers.append(self.ground_log)
-            self.ground_log.start()
+            for leg, world in self.worlds.items():
+                ground_log = GroundLog(world, write, leg=leg)
+                self._closers.append(ground_log)
+                ground_log.start()
+                self.ground_logs.append(ground_log)
+            self.ground_log = self.ground_logs[0]
         return self.ground_log
 
     def open_bus(self) -> can.BusABC:
@@ -357,24 +388,29 @@ class SimulatedBench:
 
     def _weak_motor(self, value: float | None, at_s: float, motors: list[str]) -> None:
         for m in motors:
-            self.world.set_weak(m, float(value or 0.0))
+            world, joint = self.joint_world(m)
+            world.set_weak(joint, float(value or 0.0))
 
     def _friction(self, value: float | None, at_s: float, motors: list[str]) -> None:
         for m in motors:
-            self.world.set_friction(m, float(value or 0.0))
+            world, joint = self.joint_world(m)
+            world.set_friction(joint, float(value or 0.0))
 
     def _foot_friction(self, value: float | None, at_s: float, motors: list[str]) -> None:
         mu = float(value or 0.0)
-        self.world.set_foot_friction(mu, mu)
+        self.shared.set_foot_friction(mu, mu)
 
     def _torque_constant_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
-        self.world.set_torque_constant_error(float(value or 1.0))
+        for world in self.worlds.values():
+            world.set_torque_constant_error(float(value or 1.0))
 
     def _length_error(self, value: float | None, at_s: float, links: list[str]) -> None:
-        self.world.set_length_error(links[0], float(value or 0.0))
+        for world in self.worlds.values():
+            world.set_length_error(links[0], float(value or 0.0))
 
     def _offset_error(self, value: float | None, at_s: float, motors: list[str]) -> None:
-        self.world.set_offset_error(motors[0], float(value or 0.0))
+        world, joint = self.joint_world(motors[0])
+        world.set_offset_error(joint, float(value or 0.0))
 
     def _motor_silent(self, value: float | None, at_s: float, motors: list[str]) -> None:
         self.twins[motors[0]].silent_from_s = at_s
@@ -386,8 +422,8 @@ class SimulatedBench:
         self.node.schedule_error_burst(at_s, int(value or 1))
 
     def _over_temperature(self, value: float | None, at_s: float, motors: list[str]) -> None:
-        motor = motors[0]
-        self._schedule(at_s, lambda: self.world.force_temperature(motor, 105.0))
+        world, joint = self.joint_world(motors[0])
+        self._schedule(at_s, lambda: world.force_temperature(joint, 105.0))
 
     def _schedule(self, at_world_s: float, action: Callable[[], None]) -> None:
         delay = max(at_world_s - self.world.now_s(), 0.0)
@@ -399,6 +435,13 @@ class SimulatedBench:
         timer.name = "sim-fault-timer"
         timer.start()
         self._closers.append(_TimerCloser(timer))
+
+
+def _of_leg(per_motor: Mapping[str, object] | None, leg: str) -> Any:
+    """A per-motor mapping (``left.A``) cut down to one leg's joints (``A``); None stays."""
+    if per_motor is None:
+        return None
+    return {split_name(name)[1]: v for name, v in per_motor.items() if split_name(name)[0] == leg}
 
 
 class _Closeable(Protocol):

@@ -24,6 +24,7 @@ from benchrig.devices.esp32_protocol import (
 )
 from benchrig.errors import BenchrigError
 from benchrig.sim.pty_port import PtyPort
+from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
@@ -58,7 +59,7 @@ class Esp32Twin:
 
     def __init__(
         self,
-        world: SimWorld,
+        world: SimWorld | LegWorlds,
         axes: dict[str, AxisConfig] | None = None,
         *,
         speed_mm_s: float = 20.0,
@@ -71,7 +72,7 @@ class Esp32Twin:
         self.path = self.port.path
         self.requests: list[str] = []
         self._lock = threading.Lock()
-        lengths_mm = {k: v * 1000.0 for k, v in world.lengths.as_dict().items()}
+        lengths_mm = world.axis_lengths_mm()
         self.axes: dict[str, _Axis] = {}
         for name, config in (axes or DEFAULT_AXES).items():
             start = min(max(lengths_mm.get(name, config.origin_mm), config.min_mm), config.max_mm)
@@ -110,7 +111,7 @@ class Esp32Twin:
                 return [format_err(Esp32ErrorCode.BAD_ARGUMENT, f"bad arguments for {command}")]
 
     def _axis(self, name: str) -> _Axis | None:
-        return self.axes.get(name.upper())
+        return self.axes.get(name) or self.axes.get(name.upper())
 
     def _dispatch(self, command: str, args: list[str]) -> list[str]:
         if command == "HELLO":
@@ -136,7 +137,7 @@ class Esp32Twin:
         return self._move_to(axis, int(args[1]))
 
     def _status(self, args: list[str]) -> list[str]:
-        names = [args[0].upper()] if args else list(self.axes)
+        names = [args[0] if args[0] in self.axes else args[0].upper()] if args else list(self.axes)
         if any(n not in self.axes for n in names):
             return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
         return [*(self.axes[n].line().format() for n in names), format_ok()]
@@ -144,7 +145,8 @@ class Esp32Twin:
     def _stop_axes(self, args: list[str]) -> list[str]:
         if args and self._axis(args[0]) is None:
             return [format_err(Esp32ErrorCode.UNKNOWN_AXIS, f"no axis {args[0]}")]
-        for a in [self.axes[args[0].upper()]] if args else list(self.axes.values()):
+        for a in [self._axis(args[0])] if args else list(self.axes.values()):
+            assert a is not None
             a.target_steps = round(a.position_steps)
             a.position_steps = float(a.target_steps)
         return [format_ok()]

@@ -7,7 +7,7 @@
 ``length_error=C:+2mm`` (any link, signed, with units as in protocols: the link is that much
 longer than it is set to) and ``offset_error=A:0.5deg`` (the motor's true calibration offset is
 that much more than the rig file says). Times are seconds after the bench starts, or after the
-fault is armed.
+fault is armed. On a rig with legs a motor is named with its leg: ``motor_silent=right.D@2.0``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from benchrig.errors import InputError
 from benchrig.model import LINK_NAMES
+from benchrig.model.legs import LEG_NAME, motor_name, split_name
 from benchrig.units import UnitError, parse_quantity
 
 MOTORS: tuple[str, ...] = ("A", "D")
@@ -64,10 +65,15 @@ def _number(text: str, what: str, spec: str) -> float:
 
 
 def _motor(text: str, spec: str) -> str:
-    motor = text.strip().upper()
-    if motor not in MOTORS:
-        raise FaultSpecError(f"fault {spec!r}: motor {text!r} unknown; motors are A, D")
-    return motor
+    """``A``, ``d``, ``right.D``: a joint, with its leg on a rig with legs (the bench checks
+    that the leg is one of its own)."""
+    leg, joint = split_name(text.strip())
+    if joint.upper() not in MOTORS or (leg and not LEG_NAME.fullmatch(leg.lower())):
+        raise FaultSpecError(
+            f"fault {spec!r}: motor {text!r} unknown; motors are A, D (with their leg on a "
+            "rig with legs: left.A, right.D)"
+        )
+    return motor_name(leg.lower(), joint.upper())
 
 
 def _at(text: str, spec: str) -> tuple[str, float]:
@@ -136,6 +142,9 @@ def _item_quantity(name: str, value: str, spec: str) -> Fault:
     items, dimension = (LINK_NAMES, "length") if name == "length_error" else (MOTORS, "angle")
     head, colon, tail = value.partition(":")
     item = head.strip().upper()
+    if colon and dimension == "angle" and split_name(head.strip())[0]:
+        item = _motor(head, spec)  # a motor of a leg: left.A
+        items = (item,)
     if not colon or item not in items:
         raise FaultSpecError(
             f"fault {spec!r}: give {'a link' if dimension == 'length' else 'a motor'} and a "

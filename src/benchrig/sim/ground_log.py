@@ -21,6 +21,13 @@ Writer = Callable[[str, dict[str, Any], int | None], None]
 GROUND_TOPIC = "/sim/ground"
 EVENT_TOPIC = "/run/event"
 EVENT_SOURCE = "sim.ground"
+
+
+def ground_topic(leg: str = "") -> str:
+    """``/sim/ground`` of a one-leg bench, ``/sim/<leg>/ground`` of one leg of several."""
+    return f"/sim/{leg}/ground" if leg else GROUND_TOPIC
+
+
 #: Rail readings per second in the log.
 RATE_HZ = 50.0
 
@@ -28,8 +35,12 @@ RATE_HZ = 50.0
 class GroundLog:
     """A thread writing the rail's readings at ``rate_hz`` and its events as they happen."""
 
-    def __init__(self, world: SimWorld, write: Writer, rate_hz: float = RATE_HZ) -> None:
+    def __init__(
+        self, world: SimWorld, write: Writer, rate_hz: float = RATE_HZ, leg: str = ""
+    ) -> None:
         self.world = world
+        self.topic = ground_topic(leg)
+        self.source = EVENT_SOURCE + (f".{leg}" if leg else "")
         self.write = write
         self.period_s = 1.0 / rate_hz
         self.written = 0
@@ -54,13 +65,13 @@ class GroundLog:
         now_ns = time.time_ns()
         for event in events:
             self._event(event, reading, now_ns)
-        self.write(GROUND_TOPIC, reading.message(), now_ns)
+        self.write(self.topic, reading.message(), now_ns)
         self.written += 1
 
     def _event(self, event: GroundEvent, now: GroundReading, now_ns: int) -> None:
         at_ns = now_ns - round((now.time_s - event.t_s) * 1e9)
         level = "warning" if event.kind == "slip" else "info"
-        message = {"level": level, "source": EVENT_SOURCE, "message": event.message}
+        message = {"level": level, "source": self.source, "message": event.message}
         self.write(EVENT_TOPIC, message, at_ns)
 
     def close(self) -> None:

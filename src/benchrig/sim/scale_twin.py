@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from benchrig.devices.scale_format import STANDARD_GRAVITY_M_S2, format_scale_line
 from benchrig.sim.pty_port import PtyPort
+from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.world import SimWorld
 
 
@@ -56,7 +57,7 @@ class DisplayView:
 class ScaleTwin:
     """Writes indicator lines for the world's cable tension on a pty; can disconnect."""
 
-    def __init__(self, world: SimWorld, params: ScaleParams | None = None) -> None:
+    def __init__(self, world: SimWorld | LegWorlds, params: ScaleParams | None = None) -> None:
         self.world = world
         self.params = params or ScaleParams()
         self.port = PtyPort()

@@ -316,6 +316,10 @@ class SimWorld:
         with self._lock:
             return self._lengths
 
+    def axis_lengths_mm(self) -> dict[str, float]:
+        """Link lengths by the name of the axis that would set them (the link's), mm."""
+        return {k: v * 1000.0 for k, v in self.lengths.as_dict().items()}
+
     def set_lengths(self, **lengths_m: float) -> LinkLengths:
         """Change link lengths (the stage, the capstans, or the operator's holes): the links
         are set to these, and are as built (each set length plus its length error)."""
