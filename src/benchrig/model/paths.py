@@ -5,7 +5,7 @@ Positions come from IK, joint velocities from J^-1 times the foot velocity, as i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,6 +44,23 @@ class JointPath:
             and np.isfinite(self.q_a_dot).all()
             and np.isfinite(self.q_d_dot).all()
         )
+
+
+def path_window(path: JointPath, start_s: float, duration_s: float) -> JointPath:
+    """The samples of ``path`` from ``start_s`` for ``duration_s``, its time starting at 0 (a leg
+    of a gait a share of a cycle ahead of another walks this window of a longer walk)."""
+    keep = (path.t_s >= start_s - 1e-9) & (path.t_s <= start_s + duration_s + 1e-9)
+    state = LegState(**{f.name: getattr(path.state, f.name)[keep] for f in fields(LegState)})
+    return JointPath(
+        path.t_s[keep] - path.t_s[keep][0],
+        path.foot_m[keep],
+        path.foot_velocity_m_s[keep],
+        path.q_a[keep],
+        path.q_d[keep],
+        path.q_a_dot[keep],
+        path.q_d_dot[keep],
+        state,
+    )
 
 
 def min_jerk(t: ArrayLike, duration_s: float) -> tuple[FloatArray, FloatArray]:

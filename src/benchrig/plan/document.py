@@ -14,7 +14,7 @@ from pydantic import Field, model_validator
 
 from benchrig.model import Calibration, LinkLengths, MotorModel
 from benchrig.plan.expectations import WalkingLimits
-from benchrig.plan.steps import Frozen, PlanStep, WithOptional
+from benchrig.plan.steps import PlanStep, WithOptional
 from benchrig.plan.uncertainty import PlanSupply, PlanUncertainty
 
 #: How a configuration's measurement is judged against its prediction: on the normalised error

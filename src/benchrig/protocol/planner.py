@@ -28,7 +28,7 @@ from benchrig.model import (
     max_force_per_nm,
     preset,
 )
-from benchrig.model.kinematics import WorkingMode, forward_kinematics
+from benchrig.model.kinematics import WorkingMode
 from benchrig.model.legs import LEG_JOINTS, joint_map, split_name
 from benchrig.model.paths import JointPath, approach_path, walk_cycle
 from benchrig.plan import (
@@ -63,11 +63,11 @@ from benchrig.plan import (
     stance_sweep,
 )
 from benchrig.protocol import estimate
-from benchrig.protocol.bus_budget import bus_problem
-from benchrig.protocol.morph_pose import morph_geometries, morph_hold_angles
 from benchrig.protocol import schema as spec
+from benchrig.protocol.bus_budget import bus_problem
 from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.loader import Loaded
+from benchrig.protocol.morph_pose import morph_geometries, morph_hold_angles
 from benchrig.protocol.plan_predictions import PlanPredictor, pose_sensitivity_per_mm, stance_info
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
@@ -179,7 +179,9 @@ class Planner:
             marginal_band=self.protocol.expectations.marginal_band,
             control_rate_hz=self.rig.control_rate,
             scale_sign=self.rig.scale.sign,
-            torque_constant_nm_per_a={m: v.torque_constant_nm_per_a for m, v in self.motors.items()},
+            torque_constant_nm_per_a={
+                m: v.torque_constant_nm_per_a for m, v in self.motors.items()
+            },
             calibration={m: v.calibration for m, v in self.motors.items()},
             uncertainty=self.uncertainty,
             prediction_sensitivity_max_per_mm=self.rig.limits.prediction_sensitivity_max,

@@ -198,7 +198,7 @@ STAGE_POSITION = _object(
     "benchrig.StagePosition",
     "Position of the ESP32 ball-screw stage (N) or a capstan (B, C).",
     {
-        "axis": _str("Axis name (N, B, C)"),
+        "axis": _str("Axis name (N, B, C; <leg>.N ... on a rig with legs)"),
         "position_mm": _num("Reported position, mm"),
         "target_mm": _num("Commanded target, mm", nullable=True),
         "moving": _bool("The axis reports it is moving"),
@@ -337,6 +337,7 @@ _PATTERNS: list[tuple[str, re.Pattern[str], dict[str, Any]]] = [
     ("/motor/<name>/state", re.compile(r"/motor/[^/]+/state"), MOTOR_STATE),
     ("/motor/<name>/command", re.compile(r"/motor/[^/]+/command"), MOTOR_COMMAND),
     ("/stage/<axis>/position", re.compile(r"/stage/[^/]+/position"), STAGE_POSITION),
+    ("/sim/<leg>/ground", re.compile(r"/sim/[a-z][a-z0-9_]*/ground"), SIM_GROUND_SCHEMA),
 ]
 
 

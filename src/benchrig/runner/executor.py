@@ -29,11 +29,11 @@ from benchrig.model import (
     wrap_angle,
 )
 from benchrig.model.kinematics import AssemblyBranch
+from benchrig.model.legs import joint_map
 from benchrig.model.paths import JointPath, approach_path, min_jerk, walk_cycle
 from benchrig.plan import (
     MOTORS,
     ClampStep,
-    FollowPathParams,
     FollowPathStep,
     HoldStep,
     Plan,
@@ -52,6 +52,9 @@ from benchrig.protocol.estimate import POSE_SETTLE_S
 from benchrig.protocol.rig_schema import MotorSpec
 from benchrig.runner import prompts
 from benchrig.runner.bench import Ask, Bench, Operator, Sink, as_operator
+from benchrig.runner.gait import ground_action as _ground_action
+from benchrig.runner.gait import hold_through_morph, walk_gait
+from benchrig.runner.gait import unwrap_to as _unwrap_to
 from benchrig.runner.hold_guard import HoldGuard
 from benchrig.runner.operator import Prompt
 from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TorqueCeiling, TrackPath
@@ -129,7 +132,8 @@ class StepExecutor:
         self.motors: dict[str, MotorModel] = plan.motors
         self.lengths = LinkLengths(**bench.rig.geometry)
         self.pose: PlannedPose | None = None  # the planned pose in effect
-        self.motor_current_a = dict.fromkeys(MOTORS, 0.0)
+        self.legs: tuple[str, ...] = plan.leg_names
+        self.motor_current_a = dict.fromkeys(plan.motors, 0.0)
         self.held_motor_position: dict[str, float] = {}
         self.clamped = False
         self._error_history: list[tuple[float, int]] = []
@@ -146,10 +150,10 @@ class StepExecutor:
         return self.bench.rig.motors[motor]
 
     def gains(
-        self, which: Literal["pose", "hold", "walk"]
+        self, which: Literal["pose", "hold", "walk"], leg: str = ""
     ) -> tuple[dict[str, float], dict[str, float]]:
-        """MIT gains (kp, kd per motor) of the rig for ``pose``, ``hold`` or ``walk``."""
-        specs = {m: self.motor_spec(m) for m in MOTORS}
+        """MIT gains (kp, kd per joint of ``leg``) of the rig for ``pose``, ``hold`` or ``walk``."""
+        specs = {m: self.motor_spec(name) for m, name in joint_map(leg).items()}
         if which == "pose":
             return {m: s.pose_kp for m, s in specs.items()}, {
                 m: s.pose_kd for m, s in specs.items()
@@ -160,29 +164,32 @@ class StepExecutor:
             }
         return {m: s.hold_kp for m, s in specs.items()}, {m: s.hold_kd for m, s in specs.items()}
 
-    def walk_ceiling(self) -> TorqueCeiling:
-        """The torque a walk's commands stay within: a share of each motor's torque limit and of
-        its current limit through the plan's torque constant."""
+    def walk_ceiling(self, leg: str = "") -> TorqueCeiling:
+        """The torque a walk's commands stay within (per joint of ``leg``): a share of each
+        motor's torque limit and of its current limit through the plan's torque constant."""
         ceiling = {}
-        for m in MOTORS:
-            limits = self.motor_spec(m).limits
-            by_current = limits.current * self.motors[m].torque_constant_nm_per_a
+        names = joint_map(leg)
+        for m, name in names.items():
+            limits = self.motor_spec(name).limits
+            by_current = limits.current * self.motors[name].torque_constant_nm_per_a
             ceiling[m] = WALK_TORQUE_SHARE * min(limits.torque, by_current)
         horizon = 2.0 / self.bench.rig.control_rate  # a command and one late cycle
-        return TorqueCeiling(ceiling, lambda motor: self.bench.motors[motor].state, horizon)
+        return TorqueCeiling(ceiling, lambda joint: self.bench.motors[names[joint]].state, horizon)
 
-    def measured_link_angles(self) -> dict[str, float]:
-        """Link angles of A and D from the latest motor replies through the plan's calibration."""
-        states = self.latest_states()
-        return {m: self.motors[m].link_angle(states[m].position_rad) for m in MOTORS}
+    def measured_link_angles(self, leg: str = "") -> dict[str, float]:
+        """Link angles of A and D of ``leg`` from the latest motor replies through the plan's
+        calibration, by joint."""
+        states = self.latest_states(leg)
+        names = joint_map(leg)
+        return {m: self.motors[names[m]].link_angle(s.position_rad) for m, s in states.items()}
 
-    def latest_states(self) -> dict[str, MotorState]:
-        """The newest reply of each motor."""
+    def latest_states(self, leg: str = "") -> dict[str, MotorState]:
+        """The newest reply of each motor of ``leg``, by joint."""
         states = {}
-        for m in MOTORS:
-            state = self.bench.motors[m].state
+        for m, name in joint_map(leg).items():
+            state = self.bench.motors[name].state
             if state is None:
-                raise DeviceError(f"motor {m} has not answered yet")
+                raise DeviceError(f"motor {name} has not answered yet")
             states[m] = state
         return states
 
@@ -338,7 +345,10 @@ class StepExecutor:
 
     def _do_set_geometry(self, step: SetGeometryStep) -> str:
         target = step.params.lengths_m.as_dict()
-        self.streamer.set_program(Limp())  # let the linkage follow the moving links
+        if step.params.hold_link_rad is not None:
+            hold_through_morph(self, step.params.hold_link_rad)  # every leg held, alive
+        else:
+            self.streamer.set_program(Limp())  # let the linkage follow the moving links
         self._move_stage(step.params.axis_moves_mm)
         if step.params.prompt:
             self.prompt(
@@ -372,22 +382,32 @@ class StepExecutor:
 
     # -- poses ----------------------------------------------------------------------------------
 
-    def _approach(self, target_foot: Point, mode: str, speed: float) -> JointPath:
-        """A path from the measured pose to ``target_foot``: a straight foot line when the leg is
-        already in the target's working mode, else a joint-space move; angles unwrapped to the
-        motors' present turn, and every sample checked against the motor windows."""
-        q_now = self.measured_link_angles()
+    def _approach(self, target_foot: Point, mode: str, speed: float, leg: str = "") -> JointPath:
+        """A path of ``leg`` from its measured pose to ``target_foot``: a straight foot line when
+        the leg is already in the target's working mode, else a joint-space move; angles
+        unwrapped to the motors' present turn, and every sample checked against the windows."""
+        q_now = self.measured_link_angles(leg)
         target = inverse_kinematics(self.lengths, target_foot[0], target_foot[1], mode)
         path = self._foot_line(q_now, target_foot, mode, speed)
-        if path is not None and not self._inside_windows(path):
+        if path is not None and not self._inside_windows(path, leg):
             path = None  # the line would wind a motor out of its window: turn the other way
         if path is None:
-            goal = {
-                m: self._goal_turn(m, float(getattr(target, f"q_{m.lower()}")), q_now[m])
-                for m in MOTORS
-            }
-            path = _joint_move(self.lengths, q_now, goal)
-        self._check_windows(path)
+            path = self.joint_move(
+                {m: float(getattr(target, f"q_{m.lower()}")) for m in MOTORS}, leg
+            )
+        self._check_windows(path, leg)
+        return path
+
+    def joint_move(self, goal_link_rad: Mapping[str, float], leg: str = "") -> JointPath:
+        """A joint-space move of ``leg`` to these link angles (by joint), on the turns that keep
+        its motors in their windows, checked to assemble on the way and against the windows."""
+        q_now = self.measured_link_angles(leg)
+        goal = {
+            m: self._goal_turn(name, goal_link_rad[m], q_now[m])
+            for m, name in joint_map(leg).items()
+        }
+        path = _joint_move(self.lengths, q_now, goal)
+        self._check_windows(path, leg)
         return path
 
     def _goal_turn(self, motor: str, link_rad: float, now_rad: float) -> float:
@@ -399,9 +419,9 @@ class StepExecutor:
         inside = [q for q in candidates if low <= cal.motor_position(q) <= high]
         return min(inside or candidates, key=lambda q: abs(q - now_rad))
 
-    def _inside_windows(self, path: JointPath) -> bool:
+    def _inside_windows(self, path: JointPath, leg: str = "") -> bool:
         try:
-            self._check_windows(path)
+            self._check_windows(path, leg)
         except FaultError:
             return False
         return True
@@ -443,8 +463,10 @@ class StepExecutor:
             speed *= 0.95 * limit / fastest
         return None
 
-    def _check_windows(self, path: JointPath) -> None:
-        for m, q in (("A", path.q_a), ("D", path.q_d)):
+    def _check_windows(self, path: JointPath, leg: str = "") -> None:
+        names = joint_map(leg)
+        for joint, q in (("A", path.q_a), ("D", path.q_d)):
+            m = names[joint]
             positions = self.motors[m].calibration.motor_position(q)
             low, high = self.motor_spec(m).limits.position
             if positions.min() < low or positions.max() > high:
@@ -588,6 +610,8 @@ class StepExecutor:
 
     def _do_follow_path(self, step: FollowPathStep) -> str:
         p = step.params
+        if p.phases is not None:
+            return walk_gait(self, step)
         self._track(self._approach(p.stance_start_m, p.mode, WALK_APPROACH_SPEED_M_S))
         cycle = walk_cycle(
             self.lengths,
@@ -639,16 +663,6 @@ class StepExecutor:
         self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
 
 
-def _ground_action(params: FollowPathParams) -> str:
-    """The operator action that puts the foot on the carriage at the stance line with the load."""
-    load = params.load
-    assert load is not None
-    return (
-        f"set_ground y={params.stance_start_m[1]:.6f} mass_kg={load.mass_kg:.6g} "
-        f"static_friction={load.static_friction:.6g} kinetic_friction={load.kinetic_friction:.6g}"
-    )
-
-
 def _sampling_done(
     wanted: int | None, duration_s: float | None, kept: int, elapsed_s: float
 ) -> bool:
@@ -662,14 +676,6 @@ def _too_few_readings(wanted: int | None, kept: int, step: SampleScaleStep) -> s
     got = f"{kept} of {wanted}" if wanted else f"{kept}"
     stable = "stable " if step.params.wait_stable else ""
     return f"the scale gave only {got} {stable}readings in {step.params.timeout_s:g} s"
-
-
-def _unwrap_to(q: np.ndarray, reference: float) -> np.ndarray:
-    """``q`` made continuous and shifted by whole turns so its first sample is nearest
-    ``reference``."""
-    q = np.unwrap(q)
-    shifted: np.ndarray = q + 2.0 * np.pi * np.round((reference - q[0]) / (2.0 * np.pi))
-    return shifted
 
 
 def _joint_move(lengths: LinkLengths, q_now: dict[str, float], goal: dict[str, float]) -> JointPath:

@@ -15,6 +15,7 @@ import numpy as np
 
 from benchrig.devices import MitCommand, MotorState
 from benchrig.model import Calibration, MotorModel
+from benchrig.model.legs import split_name
 from benchrig.model.paths import JointPath
 
 
@@ -162,3 +163,19 @@ class CurrentRamp:
         current = self.current_a(motor, t_s)
         torque = self.motors[motor].motor_torque_nm(current)
         return Setpoint(MitCommand(0.0, 0.0, 0.0, self.kd[motor], torque), "current", current)
+
+
+class LegPrograms:
+    """Each leg's own program (speaking of joints A and D) behind the rig's motor names
+    (``left.A``): the legs of a gait or a morph move together, each on its own path."""
+
+    def __init__(self, programs: Mapping[str, Program]) -> None:
+        self.programs = dict(programs)
+        self.duration_s = max(p.duration_s for p in self.programs.values())
+        kinds = {getattr(p, "kind", None) for p in self.programs.values()}
+        self.kind = kinds.pop() if len(kinds) == 1 else None
+
+    def setpoint(self, motor: str, t_s: float) -> Setpoint:
+        """The setpoint of ``motor``'s joint in its leg's program."""
+        leg, joint = split_name(motor)
+        return self.programs[leg].setpoint(joint, t_s)

@@ -26,14 +26,15 @@ from typing import Any
 
 from benchrig import __version__
 from benchrig.errors import BenchrigError, FaultError, RunInterrupted
-from benchrig.plan import MOTORS, Plan, PlanStep
+from benchrig.model.legs import joint_map
+from benchrig.plan import Plan, PlanStep
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.schema import Protocol
 from benchrig.record.recorder import Recorder
 from benchrig.runner.bench import Ask, Bench
 from benchrig.runner.executor import StepExecutor
-from benchrig.runner.programs import CurrentRamp, HoldPosition
+from benchrig.runner.programs import CurrentRamp, HoldPosition, LegPrograms, Program
 from benchrig.runner.rigs import RigSession, open_rig, rehearses
 from benchrig.runner.safe_state import SafeStateReport, signals_deferred
 from benchrig.runner.streamer import Streamer
@@ -378,9 +379,7 @@ def _execute(
     )
     executor = StepExecutor(plan, bench, streamer, sink, ask)
     streamer.interlock = executor.check_interlock
-    kp, kd = executor.gains("pose")
-    here = {m: bench.motors[m].state.position_rad for m in MOTORS}  # type: ignore[union-attr]
-    streamer.set_program(HoldPosition(here, kp, kd))
+    streamer.set_program(_hold_here(bench, executor))
     streamer.start()
     try:
         for step in plan.steps:
@@ -399,18 +398,28 @@ def _execute(
     streamer.check()
 
 
+def _hold_here(bench: Bench, executor: StepExecutor) -> Program:
+    """Every leg held where its motors first answered (pose gains), until the first step."""
+    holds: dict[str, Program] = {}
+    for leg in executor.legs:
+        kp, kd = executor.gains("pose", leg)
+        here = {j: bench.motors[name].state.position_rad for j, name in joint_map(leg).items()}  # type: ignore[union-attr]
+        holds[leg] = HoldPosition(here, kp, kd)
+    return holds[""] if "" in holds else LegPrograms(holds)
+
+
 def _ramp_down(streamer: Streamer, executor: StepExecutor) -> None:
     """Bring the currents to zero over a short ramp (if any flows), then the caller disables."""
     program = streamer.current_program()
     if isinstance(program, CurrentRamp):  # mid-ramp: start from where the ramp is now
         t = streamer.program_time_s()
-        present = {m: program.current_a(m, t) for m in MOTORS}
+        present = {m: program.current_a(m, t) for m in program.to_current_a}
     else:
         present = dict(executor.motor_current_a)
     if not streamer.running or all(abs(v) < 1e-12 for v in present.values()):
         return
     _, kd = executor.gains("hold")
-    zero = {"A": 0.0, "D": 0.0}
+    zero = dict.fromkeys(present, 0.0)
     streamer.set_program(CurrentRamp(present, zero, GRACEFUL_RAMP_S, executor.motors, kd))
     streamer.wait_program_done()
-    executor.motor_current_a = {"A": 0.0, "D": 0.0}
+    executor.motor_current_a = dict(zero)

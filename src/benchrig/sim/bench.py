@@ -31,7 +31,6 @@ from benchrig.sim.ground_log import GroundLog, Writer
 from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.scale_twin import ScaleParams, ScaleTwin
 from benchrig.sim.slcan_twin import SlcanTwin
-from benchrig.sim.legs_world import LegWorlds
 from benchrig.sim.world import SimWorld, WorldParams
 
 log = logging.getLogger(__name__)

@@ -23,8 +23,8 @@ from benchrig.devices.esp32_protocol import (
     format_ok,
 )
 from benchrig.errors import BenchrigError
-from benchrig.sim.pty_port import PtyPort
 from benchrig.sim.legs_world import LegWorlds
+from benchrig.sim.pty_port import PtyPort
 from benchrig.sim.world import SimWorld
 
 log = logging.getLogger(__name__)

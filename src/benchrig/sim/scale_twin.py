@@ -15,8 +15,8 @@ import time
 from dataclasses import dataclass
 
 from benchrig.devices.scale_format import STANDARD_GRAVITY_M_S2, format_scale_line
-from benchrig.sim.pty_port import PtyPort
 from benchrig.sim.legs_world import LegWorlds
+from benchrig.sim.pty_port import PtyPort
 from benchrig.sim.world import SimWorld
 
 
