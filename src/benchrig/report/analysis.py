@@ -143,9 +143,10 @@ def _concatenate(parts: Sequence[np.ndarray], dtype: type = np.float64) -> np.nd
 class _RunAnalyser:
     """Works through one log's configurations and repeats."""
 
-    def __init__(self, source: RunSource) -> None:
+    def __init__(self, source: RunSource, leg: str = "") -> None:
         self.source = source
-        self.tables: Tables = read_tables(source)
+        self.leg = leg
+        self.tables: Tables = read_tables(source, leg)
         #: per configuration: its reported states and its planned state at the other end
         self.states: dict[str, tuple[ConfigurationState | None, ConfigurationState | None]] = {}
         self.by_config: dict[str, list[PlanStep]] = {}
@@ -296,7 +297,7 @@ class _RunAnalyser:
                 continue
             end = event.end_ns or self.source.end_ns or event.start_ns
             found = walk_series(
-                self.source, self.tables, config.lengths, step, (event.start_ns, end)
+                self.source, self.tables, config.lengths, step, (event.start_ns, end), self.leg
             )
             if found is not None:
                 out.append(found)
@@ -317,7 +318,7 @@ class _RunAnalyser:
         walks = self._walks(config, steps)
         finished = bool(steps) and ran.ok
         ctx = WalkContext(
-            motors=tuple(self.source.motors),
+            motors=tuple(MOTORS) if self.leg else tuple(self.source.motors),
             marginal_band=self.source.marginal_band,
             walked=any(isinstance(s, FollowPathStep) for s in steps),
             finished=finished,
@@ -594,13 +595,26 @@ def _traces(
     return [t for t in traces if t is not None]
 
 
+def _per_leg(source: RunSource, legs: Sequence[str]) -> list[ConfigurationResult]:
+    """Every configuration judged leg by leg (a rig with legs): one entry per leg, named."""
+    out = []
+    for leg in legs:
+        analyser = _RunAnalyser(source, leg)
+        for config in source.configurations:
+            result, _ = analyser.configuration(config)
+            out.append(replace(result, leg=leg))
+    return sorted(out, key=lambda r: [c.name for c in source.configurations].index(r.name))
+
+
 def analyse_run(source: RunSource, label: str | None = None) -> RunReport:
     """The report of one run log: every configuration judged, ratios, warnings, plot series."""
     analyser = _RunAnalyser(source)
     configs: list[ConfigurationResult] = []
     traces: list[RepeatTrace] = []
     warnings: list[str] = []
-    for config in source.configurations:
+    if source.plan.legs:
+        configs = _per_leg(source, source.plan.legs)
+    for config in [] if source.plan.legs else source.configurations:
         result, repeats = analyser.configuration(config)
         configs.append(result)
         traces.extend(_traces(source, analyser.tables, config.name, repeats))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from benchrig.model.legs import joint_map
 from benchrig.plan import MOTORS, ClampStep, PlanStep, RampCurrentStep, SampleScaleStep
 from benchrig.record import schemas
 from benchrig.report.source import RunSource, StepEvents
@@ -50,13 +51,15 @@ class Tables:
         return all(len(frame) for frame in self.motors.values())
 
 
-def read_tables(source: RunSource) -> Tables:
-    """The motor states and commands, the scale samples and the live predictions of a log."""
+def read_tables(source: RunSource, leg: str = "") -> Tables:
+    """The motor states and commands (of ``leg``'s motors, by joint), the scale samples and the
+    live predictions of a log."""
     motors = {}
+    names = joint_map(leg)
     for motor in MOTORS:
-        frame = source.table(schemas.motor_state_topic(motor))
+        frame = source.table(schemas.motor_state_topic(names[motor]))
         motors[motor] = frame if frame is not None else _EMPTY_STATES
-    commands = {m: source.table(schemas.motor_command_topic(m)) for m in MOTORS}
+    commands = {m: source.table(schemas.motor_command_topic(names[m])) for m in MOTORS}
     return Tables(
         motors,
         commands,

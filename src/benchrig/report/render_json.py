@@ -151,6 +151,7 @@ def _configuration(config: ConfigurationResult) -> dict[str, Any]:
     pose = config.pose
     return {
         "name": config.name,
+        "leg": config.leg,
         "preset": config.preset,
         "lengths_m": {k: _num(v) for k, v in config.lengths.as_dict().items()},
         "verdict": config.verdict.value,

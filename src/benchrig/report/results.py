@@ -141,6 +141,7 @@ class ConfigurationResult:
     #: the configuration samples the scale, the walking checks where it walks.
     checks: tuple[Check, ...] = ()
     walks: tuple[WalkSeries, ...] = field(default=(), repr=False)
+    leg: str | None = None  # the leg judged, on a rig with legs (None: the one leg)
     criterion: str = "tolerance"  # en | tolerance: what the verdict is on
     rule: Tolerance | NormalisedErrorRule | None = None  # None: the tolerance
     comparison: Comparison = NO_COMPARISON

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from benchrig.model import LinkLengths, MotorModel, foot_force, forward_kinematics, jacobian
 from benchrig.model.kinematics import AssemblyBranch
+from benchrig.model.legs import joint_map
 from benchrig.plan import MOTORS, FollowPathStep
 from benchrig.record import schemas
 from benchrig.report.gather import Tables
@@ -41,6 +42,11 @@ STANCE_MIN_SHARE = 0.5
 #: The rail's slip onsets are its warnings (``benchrig.sim.ground_log``).
 GROUND_SOURCE = "sim.ground"
 WALK_KIND = "walk"
+
+
+def leg_models(motors: Mapping[str, MotorModel], leg: str) -> dict[str, MotorModel]:
+    """The models of ``leg``'s motors, by joint (``A``, ``D``)."""
+    return {joint: motors[name] for joint, name in joint_map(leg).items()}
 
 
 @dataclass(frozen=True)
@@ -183,15 +189,18 @@ def _stances(
     return tuple(Stance(a, b) for a, b in runs if b - a >= shortest), v
 
 
-def _slips(source: RunSource, start_ns: int, end_ns: int) -> NDArray[np.int64] | None:
-    """Times of the rail's slip onsets in [start, end]; None when the log has no rail topic."""
-    if source.table(schemas.SIM_GROUND) is None:
+def _slips(
+    source: RunSource, start_ns: int, end_ns: int, leg: str = ""
+) -> NDArray[np.int64] | None:
+    """Times of the rail's slip onsets in [start, end] (under ``leg``'s foot); None when the
+    log has no rail topic."""
+    if source.table(_ground_topic(leg)) is None:
         return None
     events = source.table(schemas.RUN_EVENT)
     if events is None or events.empty:
         return np.empty(0, dtype=np.int64)
     rows = _rows_between(events, start_ns, end_ns)
-    slip = (rows["source"].astype(object) == GROUND_SOURCE) & (
+    slip = (rows["source"].astype(object) == GROUND_SOURCE + (f".{leg}" if leg else "")) & (
         rows["level"].astype(object) == "warning"
     )
     times = rows["log_time_ns"].to_numpy(dtype=np.int64)[slip.to_numpy(dtype=bool)]
@@ -218,24 +227,31 @@ def _walk_commands(tables: Tables, start_ns: int, end_ns: int) -> dict[str, pd.D
     return frames
 
 
+def _ground_topic(leg: str) -> str:
+    """The twin's rail under ``leg``'s foot (``/sim/ground`` on a one-leg bench)."""
+    return f"/sim/{leg}/ground" if leg else schemas.SIM_GROUND
+
+
 def walk_series(
     source: RunSource,
     tables: Tables,
     lengths: LinkLengths,
     step: FollowPathStep,
     window_ns: tuple[int, int],
+    leg: str = "",
 ) -> WalkSeries | None:
-    """The evidence of one walk inside ``window_ns`` (its step's events), or None when the log
-    holds no walk command or no motor state for it."""
+    """The evidence of one walk of ``leg`` inside ``window_ns`` (its step's events; ``tables``
+    of that leg's motors), or None when the log holds no walk command or no motor state."""
     commands = _walk_commands(tables, *window_ns)
     if commands is None:
         return None
-    planned = _pair(commands, source.motors, current=False)
+    models = leg_models(source.motors, leg)
+    planned = _pair(commands, models, current=False)
     if planned is None:
         return None
     t0, t1 = int(planned.time_ns[0]), int(planned.time_ns[-1])
     states = {m: _rows_between(tables.motors[m], t0, t1) for m in MOTORS}
-    reported = _pair(states, source.motors, current=True)
+    reported = _pair(states, models, current=True)
     if reported is None:
         return None
     branch = step.params.start_pose.branch
@@ -245,7 +261,7 @@ def walk_series(
     force = foot_force(jac, reported.extra["A"], reported.extra["D"])
     power = {m: reported.extra[m] * reported.w[m] for m in MOTORS}
     scale_t, scale_n = _scale(tables, t0, t1)
-    rail = source.table(schemas.SIM_GROUND)
+    rail = source.table(_ground_topic(leg))
     return WalkSeries(
         step_index=step.index,
         t0_ns=t0,
@@ -261,6 +277,6 @@ def walk_series(
         on_ground=step.params.load is not None,
         scale_time_ns=scale_t,
         scale_n=scale_n,
-        slip_time_ns=_slips(source, t0, t1),
+        slip_time_ns=_slips(source, t0, t1, leg),
         rail=None if rail is None else _rows_between(rail, t0, t1),
     )
