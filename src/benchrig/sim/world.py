@@ -88,6 +88,8 @@ class WorldParams:
     max_step_s: float = 5e-4
     """Largest integration step; longer gaps are split (at most ``max_substeps`` steps)."""
     max_substeps: int = 400
+    ground_step_s: float = GROUND_STEP_S
+    """Integration step while the foot is on the carriage (its contact is stiff)."""
 
 
 @dataclass
@@ -216,7 +218,7 @@ class SimWorld:
                 return
             step_s, most = self.params.max_step_s, self.params.max_substeps
             if self.ground is not None:
-                step_s, most = min(step_s, GROUND_STEP_S), GROUND_MAX_SUBSTEPS
+                step_s, most = min(step_s, self.params.ground_step_s), GROUND_MAX_SUBSTEPS
             steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
             for _ in range(steps):
