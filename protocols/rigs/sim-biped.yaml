@@ -66,10 +66,10 @@ limits:
 # The 24 V supply of the four drivers (a biped's: 4 A).
 supply: {voltage: 24 V, current_limit: 4 A}
 # Twin physics as the one-leg twin's (benchrig/data/sim-rig.yaml), for each leg; the rail's
-# contact integrated at 0.5 ms (the one-leg twin's 0.25 ms, twice over, costs a loaded 2-core
+# contact integrated at 1 ms (the one-leg twin's 0.25 ms, twice over, costs a loaded 2-core
 # host more than real time: the twins' replies then lag and the legs fall behind).
 sim:
-  ground_step_s: 0.0005
+  ground_step_s: 0.001
   ground:
     leg_mass_kg: 1.2
     preload_n: 20

@@ -85,9 +85,7 @@ def test_the_biped_plan_alternates_the_legs_and_holds_them_through_the_morph() -
     gaits = [s for s in plan.steps if isinstance(s, FollowPathStep)]
     assert [g.params.phases for g in gaits] == [{"left": 0.0, "right": 0.5}] * 2
     assert gaits[1].params.load is not None
-    (morph,) = [
-        s for s in plan.steps if isinstance(s, SetGeometryStep) and s.params.hold_link_rad
-    ]
+    (morph,) = [s for s in plan.steps if isinstance(s, SetGeometryStep) and s.params.hold_link_rad]
     assert morph.configuration == "rescue"
     assert sorted(morph.params.axis_moves_mm) == sorted(
         f"{leg}.{link}" for leg in ("left", "right") for link in "NBC"
