@@ -51,7 +51,7 @@ def test_two_motors_of_two_legs_on_one_can_id_are_refused(tmp_path: Path) -> Non
 
 def test_an_axis_of_a_leg_the_rig_does_not_have_is_refused(tmp_path: Path) -> None:
     path = _rig_text(tmp_path, "right.N:", "middle.N:")
-    with pytest.raises(BenchrigError, match="middle.N"):
+    with pytest.raises(BenchrigError, match=r"middle\.N"):
         load_rig(path)
 
 

@@ -13,8 +13,8 @@ from benchrig.protocol import load_protocol, load_rig
 from benchrig.protocol.planner import make_plan
 from benchrig.record import BenchLog, open_log
 from benchrig.report.analysis import analyse_run
-from benchrig.runner import RunOptions, RunResult, run_plan
 from benchrig.report.source import read_run
+from benchrig.runner import RunOptions, RunResult, run_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 BIPED_RIG = ROOT / "protocols" / "rigs" / "sim-biped.yaml"
