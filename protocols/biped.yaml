@@ -7,14 +7,19 @@
 # Conventions the paper leaves open: the legs alternate (each half a cycle after the other);
 # the search walk is walk.yaml's stance and swing, the drag is drag.yaml's (a stance placed for
 # dragging at F_x = 0.8 F_N, starting at its +x end so the foot pushes the way that tensions the
-# scale's cable); on the twin each foot drags its own carriage and the carriages pull the one
-# load through the crane scale (rubber mat: static 1.2, kinetic 1.1).
+# scale's cable); on the twin both feet walk on one floor (one carriage under the body, its cable
+# through the crane scale to the one load on a rubber mat: static 1.2, kinetic 1.1), so a foot
+# alone in its stance drags the whole load and the two share it in double support. Work
+# alignment is judged in search mode only: in rescue mode's double support the legs share the
+# load, and the trailing leg's motor A brakes (about a fifth of its stance core on the twin).
 protocol: biped
 description: Walk 3 cycles in search mode, morph to rescue mode, drag a 5 lb load 3 cycles.
 configurations:
   - name: search
     preset: baseline
     lengths: {B: 27 cm, C: 27 cm, N: 0 cm}
+    expect_walking:
+      work_alignment: {min: 80 %}
     steps:
       - set_geometry: {}
       - gait:
@@ -46,5 +51,4 @@ expectations:
     tracking: {rms: 2 mm, max: 5 mm}
     stance_flatness: {rms: 10 mm/s}
     stance_speed: {band: 10 %}
-    work_alignment: {min: 80 %}
   marginal_band: 5 %

@@ -12,9 +12,12 @@ can:
   interface: virtual
   channel: auto
   bitrate: 1000000
-# Four motors, a command and a reply each per cycle: 4000 frames/s at 500 Hz on a 1 Mbit/s bus
-# that carries at most 6250 extended frames/s (worst-case bit stuffing).
-control_rate: 500 Hz
+# Four motors, a command and a reply each per cycle: 2000 frames/s at 250 Hz (32 % of the
+# 1 Mbit/s bus, which carries at most 6250 extended frames/s with worst-case bit stuffing; up to
+# 781 Hz fits). The bus would carry 500 Hz (4000 frames/s); the twins of four motors and two
+# feet on one loaded 2-core host do not: at 500 Hz the replies lagged (p99 43 ms) and a drag
+# aborted on a current limit, at 250 Hz they keep up (p99 7 ms).
+control_rate: 250 Hz
 legs:
   left:
     motors:
@@ -65,9 +68,10 @@ limits:
   foot_force_max: 250 N
 # The 24 V supply of the four drivers (a biped's: 4 A).
 supply: {voltage: 24 V, current_limit: 4 A}
-# Twin physics as the one-leg twin's (benchrig/data/sim-rig.yaml), for each leg; the rail's
-# contact integrated at 1 ms (the one-leg twin's 0.25 ms, twice over, costs a loaded 2-core
-# host more than real time: the twins' replies then lag and the legs fall behind).
+# Twin physics as the one-leg twin's (benchrig/data/sim-rig.yaml), for each leg; both feet walk
+# on one floor (one carriage, cable, scale and load), integrated in lockstep, the floor's contacts
+# at 1 ms (the one-leg twin's 0.25 ms, twice over, is more than a loaded 2-core host keeps up
+# with beside four motors' command streams).
 sim:
   ground_step_s: 0.001
   ground:

@@ -63,6 +63,34 @@ def path_window(path: JointPath, start_s: float, duration_s: float) -> JointPath
     )
 
 
+def _matched_swing(
+    ts: FloatArray,
+    duration_s: float,
+    end: FloatArray,
+    start: FloatArray,
+    ground_velocity: FloatArray,
+    foot: FloatArray,
+    velocity: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Fill the swing samples (``ts`` >= 0) of ``foot`` and ``velocity`` with the quintic from
+    ``end`` to ``start`` leaving and arriving at ``ground_velocity`` with no acceleration; returns
+    the swing's time share and its rate (the lift is a half sine in time)."""
+    tau = np.clip(ts / duration_s, 0.0, 1.0)
+    h0 = 1 - 10 * tau**3 + 15 * tau**4 - 6 * tau**5
+    h1 = tau - 6 * tau**3 + 8 * tau**4 - 3 * tau**5
+    h4 = -4 * tau**3 + 7 * tau**4 - 3 * tau**5
+    d0 = (-30 * tau**2 + 60 * tau**3 - 30 * tau**4) / duration_s
+    d1 = (1 - 18 * tau**2 + 32 * tau**3 - 15 * tau**4) / duration_s
+    d4 = (-12 * tau**2 + 28 * tau**3 - 15 * tau**4) / duration_s
+    sw = ts >= 0.0
+    v = ground_velocity * duration_s
+    col = (slice(None), None)
+    foot[sw] = (h0[col] * end + h1[col] * v + (1 - h0)[col] * start + h4[col] * v)[sw]
+    velocity[sw] = (d0[col] * end + d1[col] * v - d0[col] * start + d4[col] * v)[sw]
+    rate = np.full_like(tau, 1.0 / duration_s)
+    return tau, rate
+
+
 def min_jerk(t: ArrayLike, duration_s: float) -> tuple[FloatArray, FloatArray]:
     """Min-jerk progress s(t) in [0, 1] and its rate ds/dt (1/s) over ``duration_s``."""
     tau = np.clip(np.asarray(t, dtype=np.float64) / duration_s, 0.0, 1.0)
@@ -131,9 +159,13 @@ def walk_cycle(
     cycles: int,
     rate_hz: float,
     mode: str = DEFAULT_MODE,
+    match_ground: bool = False,
 ) -> JointPath:
     """``cycles`` stance-and-swing cycles: a flat constant-velocity stance from start to end, then
-    a swing back over a half-sine arc of ``swing_height_m`` (min-jerk along x), repeated."""
+    a swing back over a half-sine arc of ``swing_height_m`` (min-jerk along x), repeated.
+    ``match_ground``: the swing leaves and meets the ground at the stance's velocity (a quintic
+    along x, the half sine in time), so a foot touching down on a floor another foot is moving
+    does not scuff it (ground speed matching: the legs of a gait share one floor)."""
     start = np.asarray(stance_start_m, dtype=np.float64)
     end = np.asarray(stance_end_m, dtype=np.float64)
     period = stance_duration_s + swing_duration_s
@@ -149,10 +181,13 @@ def walk_cycle(
     velocity[in_stance] = stance_velocity
     # Swing: back from end to start, lifted by a half sine.
     ts = phase - stance_duration_s
-    s, ds = min_jerk(ts, swing_duration_s)
     sw = ~in_stance
-    foot[sw] = end + s[sw, None] * (start - end)
-    velocity[sw] = ds[sw, None] * (start - end)
+    if match_ground:
+        s, ds = _matched_swing(ts, swing_duration_s, end, start, stance_velocity, foot, velocity)
+    else:
+        s, ds = min_jerk(ts, swing_duration_s)
+        foot[sw] = end + s[sw, None] * (start - end)
+        velocity[sw] = ds[sw, None] * (start - end)
     lift = swing_height_m * np.sin(np.pi * s)
     lift_rate = swing_height_m * np.pi * np.cos(np.pi * s) * ds
     foot[sw, 1] += lift[sw]

@@ -699,6 +699,7 @@ class Planner:
             1,
             200.0,
             step.mode,
+            match_ground=isinstance(step, spec.GaitStep) and bool(self.rig.legs),
         )
         if not cycle.feasible or not cycle.state.usable.all():
             self.problem(

@@ -1,5 +1,6 @@
 """Several legs at once: a gait (every leg on the walk's path, each a share of a cycle later
-than the one before) and the hold through a morph (every motor alive, each leg at the pose the
+than the one before, its swing leaving and meeting the floor at the stance's speed, since the
+legs share one floor) and the hold through a morph (every motor alive, each leg at the pose the
 planner found usable all through the change).
 
 Each leg plans its own moves in its own joints (A and D) with the executor's one-leg tools; the
@@ -90,6 +91,7 @@ def _leg_paths(ex: StepExecutor, step: FollowPathStep) -> dict[str, JointPath]:
         p.cycles + 1,
         GAIT_PATH_RATE_HZ,
         p.mode,
+        match_ground=True,  # the legs share one floor: no scuff at touchdown
     )
     if not walk.feasible:
         raise FaultError("the gait's path is not feasible in the present geometry")

@@ -365,3 +365,51 @@ __all__ = [
     "RailGround",
     "ground_params",
 ]
+
+
+class FootOnFloor(RailGround):
+    """One foot of several on a shared floor (``SharedFloor``): its own contact (normal force,
+    grip, slip) against the floor's one carriage; the carriage, cable and load are the floor's,
+    copied in after each of its steps so a reading shows them."""
+
+    def __init__(self, floor: SharedFloor, surface_y_m: float) -> None:
+        super().__init__(floor.params, surface_y_m, floor.load, int(floor.rail.drag_sign))
+        self.floor = floor
+
+    def step(self, dt: float, foot_m: tuple[float, float], foot_v: tuple[float, float]) -> None:
+        """The foot's contact only: the floor moves once all the feet have pushed."""
+        self.t_s += dt
+        self._normal(foot_m[1], foot_v[1])
+        self._tangential(dt, foot_v[0] - self.carriage_v)
+
+
+class SharedFloor:
+    """The ground under a walking body on a boom: one carriage (the floor moving under the
+    body), one cable through the crane scale, one load, pushed by every foot in contact. The
+    load is the body's: a foot alone in its stance drags all of it."""
+
+    def __init__(self, params: GroundParams, load: Load, drag_sign: int) -> None:
+        self.params = params
+        self.load = load
+        self.rail = RailGround(params, 0.0, load, drag_sign)
+        self.feet: list[FootOnFloor] = []
+
+    def foot(self, surface_y_m: float) -> FootOnFloor:
+        """A new foot on the floor, its carriage surface at ``surface_y_m`` (its leg's frame)."""
+        foot = FootOnFloor(self, surface_y_m)
+        self.feet.append(foot)
+        return foot
+
+    def step(self, dt: float) -> None:
+        """Move the carriage, cable and load by ``dt`` under the sum of the feet's pushes."""
+        rail = self.rail
+        rail.t_s += dt
+        rail.tangential_n = sum(f.tangential_n for f in self.feet)
+        rail.normal_n = sum(f.normal_n for f in self.feet)
+        rail._cable()
+        rail._carriage(dt)
+        rail._load(dt)
+        for f in self.feet:
+            f.carriage_x, f.carriage_v = rail.carriage_x, rail.carriage_v
+            f.load_x, f.load_v, f.load_sliding = rail.load_x, rail.load_v, rail.load_sliding
+            f.tension_n = rail.tension_n

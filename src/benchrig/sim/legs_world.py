@@ -1,21 +1,24 @@
 """The worlds of a rig with several legs, as the devices they share see them.
 
-A biped on its boom arm: each leg is a ``SimWorld`` of its own (its joints, its links, its foot on
-its own rail carriage); the boom carries the body, so there is no balance to simulate. What the
-legs share is seen through this: the ESP32 sets ``<leg>.<link>`` axes, the operator clamps,
-releases, moves links and lowers the body onto the carriages of every leg, and the crane scale
-hangs on the cable both carriages pull the one load by (a yoke): it reads the sum of the legs'
-cable tensions, each carriage dragging its share of the load.
+A biped on its boom arm: each leg is a ``SimWorld`` of its own (its joints, its links, its foot's
+contact); the boom carries the body, so there is no balance to simulate. The legs' worlds are
+integrated together in lockstep under one lock, and walk on one floor (``SharedFloor``): one
+carriage moving under the body, one cable through the crane scale to the one load, pushed by
+every foot in contact, so a foot alone in its stance drags the whole load. What else the legs
+share is seen through this: the ESP32 sets ``<leg>.<link>`` axes, the operator clamps, releases,
+moves links and lowers the body onto the floor.
 """
 
 from __future__ import annotations
 
+import math
+import threading
 from collections.abc import Mapping
 
 from benchrig.errors import RigError
 from benchrig.model.legs import split_name
-from benchrig.sim.ground import GroundParams, Load
-from benchrig.sim.world import SimWorld
+from benchrig.sim.ground import GroundParams, Load, SharedFloor
+from benchrig.sim.world import GROUND_MAX_SUBSTEPS, SimWorld
 
 
 class LegWorlds:
@@ -26,6 +29,30 @@ class LegWorlds:
             raise RigError("a rig with legs needs at least one leg")
         self.worlds = dict(worlds)
         self.first = next(iter(self.worlds.values()))
+        self.floor: SharedFloor | None = None
+        self._lock = threading.RLock()
+        self._clock = self.first._clock
+        self._t = self._clock()
+        for world in self.worlds.values():
+            world.join(self._lock, self.advance)
+
+    def advance(self) -> None:
+        """Integrate every leg up to now in the same steps, the floor after each."""
+        with self._lock:
+            now = self._clock()
+            gap = now - self._t
+            if gap <= 0:
+                return
+            step_s = min(w.step_s() for w in self.worlds.values())
+            most = GROUND_MAX_SUBSTEPS if self.floor else self.first.params.max_substeps
+            steps = min(max(1, math.ceil(gap / step_s)), most)
+            dt = gap / steps
+            for _ in range(steps):
+                for world in self.worlds.values():
+                    world._step(dt)
+                if self.floor is not None:
+                    self.floor.step(dt)
+            self._t = now
 
     def world_of(self, name: str) -> tuple[SimWorld, str]:
         """``left.A`` -> the left leg's world and ``A`` (``RigError`` for an unknown leg)."""
@@ -82,15 +109,20 @@ class LegWorlds:
             world.release()
 
     def engage_ground(self, surface_y_m: float, load: Load) -> None:
-        """Lower the body onto the carriages: each foot on its own, the load shared by all."""
-        share = Load(load.mass_kg / len(self.worlds), load.static_friction, load.kinetic_friction)
-        for world in self.worlds.values():
-            world.engage_ground(surface_y_m, share)
+        """Lower the body onto the floor: every foot on the one carriage, the load behind it."""
+        with self._lock:
+            self.advance()
+            floor = SharedFloor(self.ground_params, load, self.first.params.scale_sign)
+            for world in self.worlds.values():
+                world.engage_ground(surface_y_m, load, floor.foot(surface_y_m))
+            self.floor = floor
 
     def clear_ground(self) -> None:
-        """Lift the body off every carriage."""
-        for world in self.worlds.values():
-            world.clear_ground()
+        """Lift the body off the floor, unhook the load."""
+        with self._lock:
+            for world in self.worlds.values():
+                world.clear_ground()
+            self.floor = None
 
     def set_foot_friction(self, static: float, kinetic: float) -> None:
         """Every foot's friction on its carriage."""
@@ -98,5 +130,7 @@ class LegWorlds:
             world.set_foot_friction(static, kinetic)
 
     def cable_tension_n(self) -> float:
-        """The scale's cable: the sum of the carriages' cables joined on it."""
-        return sum(w.cable_tension_n() for w in self.worlds.values())
+        """The scale's cable to the load (zero with no load hooked)."""
+        with self._lock:
+            self.advance()
+            return self.floor.rail.tension_n if self.floor is not None else 0.0

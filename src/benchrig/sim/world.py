@@ -178,6 +178,7 @@ class SimWorld:
         self._foot_line: _FootLine | None = None
         self._clock = clock
         self._lock = threading.RLock()
+        self._group_advance: Callable[[], None] | None = None
         self._setting = preset(lengths) if isinstance(lengths, str) else lengths
         self._length_errors: dict[str, float] = {}
         self._lengths = self._setting
@@ -209,8 +210,23 @@ class SimWorld:
         if self._clock is time.monotonic and seconds > 0.0:
             time.sleep(seconds)
 
+    def join(self, lock: threading.RLock, advance: Callable[[], None]) -> None:
+        """Be advanced with other worlds in lockstep (legs of one body on one floor): one lock
+        for all of them, and ``advance`` integrating them together (before any thread runs)."""
+        self._lock = lock
+        self._group_advance = advance
+
+    def step_s(self) -> float:
+        """The integration step this world needs now (s)."""
+        if self.ground is not None:
+            return min(self.params.max_step_s, self.params.ground_step_s)
+        return self.params.max_step_s
+
     def advance(self) -> None:
         """Integrate up to now."""
+        if self._group_advance is not None:
+            self._group_advance()
+            return
         with self._lock:
             now = self._clock()
             gap = now - self._t
@@ -336,14 +352,19 @@ class SimWorld:
             return self._lengths
 
     # ---- the rail's carriage under a walking foot ---------------------------------------
-    def engage_ground(self, surface_y_m: float, load: Load) -> RailGround:
+    def engage_ground(
+        self, surface_y_m: float, load: Load, rail: RailGround | None = None
+    ) -> RailGround:
         """The leg is lowered onto the carriage: its surface at ``surface_y_m`` (leg frame, the
-        leg on its stop), ``load`` behind the scale."""
+        leg on its stop), ``load`` behind the scale; ``rail``: its foot on a floor it shares
+        with other legs (``benchrig.sim.ground.SharedFloor``)."""
         with self._lock:
             self.advance()
             if self._clamp is not None:
                 raise DeviceError("the foot is clamped: release it before walking on the rail")
-            self.ground = RailGround(self.ground_params, surface_y_m, load, self.params.scale_sign)
+            self.ground = rail or RailGround(
+                self.ground_params, surface_y_m, load, self.params.scale_sign
+            )
             return self.ground
 
     def clear_ground(self) -> None:
