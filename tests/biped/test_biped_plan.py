@@ -61,16 +61,16 @@ def test_frame_lengths_are_the_worst_case_stuffed_can_frames() -> None:
     assert frame_bits(extended=True) == 160
     assert frame_bits(extended=False) == 135
     load = bus_load(load_rig(BIPED_RIG).model)
-    assert load.frames_per_s == 4000
+    assert load.frames_per_s == 2000  # 250 Hz
     assert load.capacity_frames_per_s == pytest.approx(6250)
-    assert load.utilisation == pytest.approx(0.64)
+    assert load.utilisation == pytest.approx(0.32)
     assert load.max_rate_hz == 781
 
 
 def test_a_control_rate_the_bus_cannot_carry_is_refused_with_the_rate_it_can(
     tmp_path: Path,
 ) -> None:
-    path = _rig_text(tmp_path, "control_rate: 500 Hz", "control_rate: 1000 Hz")
+    path = _rig_text(tmp_path, "control_rate: 250 Hz", "control_rate: 1000 Hz")
     with pytest.raises(ProtocolError) as caught:
         make_plan(load_protocol(BIPED), load_rig(path))
     text = str(caught.value)

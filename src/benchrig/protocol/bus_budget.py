@@ -87,7 +87,7 @@ def bus_problem(rig: Rig) -> str | None:
     if load.fits:
         return None
     return (
-        f"control_rate {rig.control_rate:g} Hz needs {load.frames_per_s:.0f} CAN frames/s "
+        f"{rig.control_rate:g} Hz needs {load.frames_per_s:.0f} CAN frames/s "
         f"({load.motors} motors, a command and a reply each per cycle) but the "
         f"{load.bitrate / 1e6:g} Mbit/s bus carries at most {load.capacity_frames_per_s:.0f}: "
         f"use a control_rate of at most {load.max_rate_hz:.0f} Hz"

@@ -117,6 +117,7 @@ class Planner:
         self.protocol = protocol.model
         self.rig = rig.model
         self.rig_name = str(rig.path)
+        self.rig_loaded = rig
         self.motors: dict[str, MotorModel] = self.rig.motor_models()
         self.legs: tuple[str, ...] = self.rig.leg_names() or ("",)
         #: The leg whose calibration a pose's motor positions are given through (every leg's
@@ -193,7 +194,8 @@ class Planner:
         """The control loop's frames fit on the bus (a problem naming the rate that does)."""
         problem = bus_problem(self.rig)
         if problem is not None:
-            self.problems.append((f"{self.rig_name}: control_rate", problem))
+            where = self.rig_loaded.source.value_position(("control_rate",))
+            self.problems.append((str(where), f"control_rate: {problem}"))
 
     def _raise_problems(self) -> None:
         if not self.problems:

@@ -72,7 +72,7 @@ def check_rows(report: Report) -> tuple[CheckRow, ...]:
     return tuple(
         CheckRow(
             run.label,
-            c.name,
+            c.title,
             check.name,
             check.verdict.value,
             check_value(check.measured, check.unit),
@@ -128,7 +128,7 @@ def summary_rows(report: Report) -> tuple[SummaryRow, ...]:
             rows.append(
                 SummaryRow(
                     run.label,
-                    c.name,
+                    c.title,
                     c.verdict.value,
                     measured,
                     predicted,

@@ -102,7 +102,7 @@ def _results(run: RunReport, index: int) -> Html:
         p, m = c.comparison.prediction, c.comparison.measurement
         rows.append(
             [
-                el("td", c.name),
+                el("td", c.title),
                 el("td", _badge(c.verdict.value)),
                 _num(str(c.measured.n)),
                 _num(text.interval(c.measured)),
@@ -152,7 +152,7 @@ def _expectations(run: RunReport) -> Html:
             "li",
             _badge(c.verdict.value),
             " ",
-            el("strong", c.name),
+            el("strong", c.title),
             ": ",
             c.expectation,
             ": ",
@@ -165,7 +165,7 @@ def _expectations(run: RunReport) -> Html:
             "li",
             _badge(check.verdict.value),
             " ",
-            el("strong", c.name),
+            el("strong", c.title),
             " ",
             el("code", check.name),
             ": ",
@@ -274,7 +274,7 @@ def _cross_check(run: RunReport) -> Html:
         agrees = {True: "agrees", False: "DIFFERS", None: "nothing to compare"}[check.agrees]
         rows.append(
             [
-                el("td", c.name),
+                el("td", c.title),
                 _num(str(check.samples)),
                 _num(text.force(check.max_abs_difference_n, 3)),
                 _num(text.force(check.limit_n, 3)),
@@ -338,7 +338,7 @@ def _configuration(run: RunReport, config: ConfigurationResult, maker: FigureMak
     lengths = ", ".join(f"{k} {v * 100:g} cm" for k, v in config.lengths.as_dict().items())
     return el(
         "section",
-        el("h3", "Configuration ", el("em", config.name), " ", _badge(config.verdict.value)),
+        el("h3", "Configuration ", el("em", config.title), " ", _badge(config.verdict.value)),
         el("p", f"Preset {config.preset or '–'}: {lengths}.", class_="muted"),
         el("p", config.expectation, ": ", config.finding, class_="expectation"),
         _checks(config),

@@ -29,7 +29,7 @@ def _seconds(value: float) -> str:
 
 
 def _classname(run: RunReport, config: ConfigurationResult) -> str:
-    return _clean(f"benchrig.{run.protocol}.{config.name}")
+    return _clean(f"benchrig.{run.protocol}.{config.title}")
 
 
 def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult, check: Check) -> None:
@@ -39,7 +39,7 @@ def _case(suite: ET.Element, run: RunReport, config: ConfigurationResult, check:
         "testcase",
         {
             "classname": _classname(run, config),
-            "name": _clean(f"{config.name}: {rule}"),
+            "name": _clean(f"{config.title}: {rule}"),
             "time": _seconds(config.duration_s),
         },
     )

@@ -77,7 +77,7 @@ def _heading(run: RunReport) -> list[str]:
 def _config_row(c: ConfigurationResult) -> list[str]:
     p, m = c.comparison.prediction, c.comparison.measurement
     return [
-        md(c.name),
+        md(c.title),
         f"**{c.verdict.value}**",
         str(c.measured.n),
         text.interval(c.measured),
@@ -100,17 +100,17 @@ def _budgets(run: RunReport) -> list[str]:
         p, m = c.comparison.prediction, c.comparison.measurement
         if p is not None:
             lines.append(
-                f"- {md(c.name)}: u_p = {p.u_n:.2f} N ({md(p.method)}, k = {p.k:g}): "
+                f"- {md(c.title)}: u_p = {p.u_n:.2f} N ({md(p.method)}, k = {p.k:g}): "
                 f"{md(text.budget(p.contributions))}"
             )
         if m is not None:
             lines.append(
-                f"- {md(c.name)}: u_m = {m.u_n:.2f} N (k = {m.k:.2f}): "
+                f"- {md(c.title)}: u_m = {m.u_n:.2f} N (k = {m.k:.2f}): "
                 f"{md(text.budget(m.contributions))}"
             )
         bounds = [r.torque_bound.bound_by for r in c.repeats if r.torque_bound is not None]
         if bounds:
-            lines.append(f"- {md(c.name)}: torque bound by {text.torque_bounds(bounds)}")
+            lines.append(f"- {md(c.title)}: torque bound by {text.torque_bounds(bounds)}")
     if run.budget:
         lines += ["", "The rig's budget: " + md("; ".join(run.budget))]
     return lines
@@ -154,7 +154,7 @@ def _ratios(run: RunReport) -> list[str]:
 def _checks(run: RunReport) -> list[str]:
     """Every walking check in words (the pull test's is its expectation line)."""
     rows = [
-        f"- {md(c.name)} {md(check.name)}: **{check.verdict.value}**: {md(check.detail)}"
+        f"- {md(c.title)} {md(check.name)}: **{check.verdict.value}**: {md(check.detail)}"
         for c in run.configurations
         for check in c.checks
         if check.name != "force"
@@ -167,7 +167,7 @@ def _run(run: RunReport) -> list[str]:
     lines += _table(_CONFIG_HEADER, [_config_row(c) for c in run.configurations])
     lines += ["", "Expectations:", ""]
     lines += [
-        f"- {md(c.name)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}"
+        f"- {md(c.title)}: **{c.verdict.value}**: {md(c.expectation)}: {md(c.finding)}"
         for c in run.configurations
     ]
     lines += _checks(run)

@@ -142,6 +142,12 @@ class ConfigurationResult:
     checks: tuple[Check, ...] = ()
     walks: tuple[WalkSeries, ...] = field(default=(), repr=False)
     leg: str | None = None  # the leg judged, on a rig with legs (None: the one leg)
+
+    @property
+    def title(self) -> str:
+        """The configuration's name for people: with its leg on a rig with legs."""
+        return f"{self.name} ({self.leg} leg)" if self.leg else self.name
+
     criterion: str = "tolerance"  # en | tolerance: what the verdict is on
     rule: Tolerance | NormalisedErrorRule | None = None  # None: the tolerance
     comparison: Comparison = NO_COMPARISON

@@ -34,6 +34,7 @@ from benchrig.devices import (
 )
 from benchrig.errors import BenchrigError
 from benchrig.model import Calibration
+from benchrig.protocol.bus_budget import bus_load
 from benchrig.protocol.rig_schema import Rig
 from benchrig.runner.operator import Ask, Operator, Prompt, as_operator
 from benchrig.runner.safe_state import SafeStateReport, make_motors_safe
@@ -90,6 +91,7 @@ class Bench:
             return {}
         counters = self.dispatcher.counters.as_dict()
         counters["tx_listener_errors"] = self.bus.listener_errors
+        counters["planned_load"] = bus_load(self.rig).describe()
         return {self.bus_name: counters}
 
     def close(self) -> None:
