@@ -127,3 +127,24 @@ def test_a_silent_motor_on_one_leg_stops_all_four_safely(tmp_path: Path) -> None
         last = twin.last_frame()
         assert last is not None, name
         assert last.data_hex == "0000007fff7ff7ff", name  # the zero-torque MIT frame
+
+
+def test_the_views_draw_both_legs_side_by_side_and_the_morph(
+    biped_run: BipedRun, tmp_path: Path
+) -> None:
+    from benchrig.viz import read_rrd, rebuild_from_log
+
+    path = tmp_path / "biped.rrd"
+    rebuild_from_log(biped_run.log, save=path)
+    contents = read_rrd(path)
+    for leg in ("left", "right"):
+        assert f"/leg/{leg}/links" in contents.temporal, leg
+        assert f"/leg/{leg}/foot/measured" in contents.temporal, leg
+    assert "/leg/links" not in contents.temporal  # no one-leg drawing of a biped
+    # The morph: both legs' capstans and stages move, and the geometry changes in the lane.
+    for axis, target in (("left.N", 130.0), ("right.B", 180.0)):
+        (rows,) = contents.temporal[f"/stage/{axis}/position"].values()
+        assert len(rows) > 2, axis
+        assert rows[-1][1][0] == pytest.approx(target, abs=0.5), axis
+    lane = contents.temporal["/protocol/configuration"]
+    assert any("rescue" in str(rows) for rows in lane.values())

@@ -50,6 +50,7 @@ class RunContext:
     calibration: dict[str, Calibration] = field(default_factory=dict)
     configurations: dict[str, LinkLengths] = field(default_factory=dict)
     targets: dict[int, StepTarget] = field(default_factory=dict)
+    legs: tuple[str, ...] = ("",)  # a rig with legs: their names ("": the one leg)
 
     @classmethod
     def from_plan(cls, plan: Plan | Mapping[str, Any] | None, source: str = "plan") -> RunContext:
@@ -65,6 +66,7 @@ class RunContext:
             calibration=dict(plan.calibration),
             configurations={c.name: c.lengths for c in plan.configurations},
             targets=_targets(plan.steps),
+            legs=plan.leg_names,
         )
 
     @classmethod

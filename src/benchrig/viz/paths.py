@@ -40,6 +40,16 @@ LOG_RUN = "/log/run"
 MODEL = "/model"
 
 
+#: How far apart the legs of a rig with legs are drawn, side by side (m, in the leg's frame).
+LEG_SPACING_M = 0.5
+
+
+def leg(name: str, item: str) -> str:
+    """``/leg/<item>`` of the one leg (``leg("", "links")``), ``/leg/<name>/<item>`` of one of
+    several, each drawn ``LEG_SPACING_M`` right of the one before."""
+    return f"{LEG}/{name}/{item}" if name else f"{LEG}/{item}"
+
+
 def motor(name: str, quantity: str) -> str:
     """``/motor/<name>/<quantity>``, e.g. ``motor("A", "current/reported")``."""
     return f"/motor/{name}/{quantity}"

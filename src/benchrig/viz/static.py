@@ -12,24 +12,28 @@ from benchrig.viz.leg import link_strips_style
 
 
 def log_static_styles(
-    rec: rr.RecordingStream, motors: Sequence[str], stage_axes: Sequence[str]
+    rec: rr.RecordingStream,
+    motors: Sequence[str],
+    stage_axes: Sequence[str],
+    legs: Sequence[str] = ("",),
 ) -> None:
-    """Every static style of the run views: the leg, the overlays, each motor's series, the
-    scale and the stage axes."""
-    _static_leg(rec)
+    """Every static style of the run views: the leg (each of several), the overlays, each
+    motor's series, the scale and the stage axes."""
+    rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    for leg in legs:
+        _static_leg(rec, leg)
     _static_overlays(rec)
     for motor in motors:
         _static_motor(rec, motor)
     _static_scale_and_stage(rec, stage_axes)
 
 
-def _static_leg(rec: rr.RecordingStream) -> None:
-    """The leg's links, joints and feet."""
+def _static_leg(rec: rr.RecordingStream, leg: str = "") -> None:
+    """A leg's links, joints and feet."""
     ui = rr.components.Radius.ui_points
-    rec.log(paths.LEG, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-    rec.log(paths.LEG_LINKS, link_strips_style(), static=True)
+    rec.log(paths.leg(leg, "links"), link_strips_style(), static=True)
     rec.log(
-        paths.LEG_JOINTS,
+        paths.leg(leg, "joints"),
         rr.Points2D.from_fields(
             colors=[style.JOINT_RGB],
             labels=list(style.JOINT_ORDER),
@@ -40,7 +44,7 @@ def _static_leg(rec: rr.RecordingStream) -> None:
         static=True,
     )
     for entity, colour, label in (
-        (paths.FOOT_MEASURED, style.FOOT_MEASURED_RGB, "foot (measured)"),
+        (paths.leg(leg, "foot/measured"), style.FOOT_MEASURED_RGB, "foot (measured)"),
         (paths.FOOT_TARGET, style.FOOT_TARGET_RGB, "foot target"),
     ):
         rec.log(

@@ -11,7 +11,7 @@ entities with the same values. The live sink and ``rebuild_from_log`` both use t
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +19,7 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from benchrig.model import LINK_NAMES, LinkLengths
+from benchrig.model.legs import joint_map
 from benchrig.record import schemas
 from benchrig.viz import paths, style
 from benchrig.viz.columns import Columns, FloatArray, IntArray
@@ -75,8 +76,8 @@ class ViewOptions:
 class _Carry:
     """State that crosses batch boundaries."""
 
-    joint: dict[str, float] = field(default_factory=lambda: dict.fromkeys(LEG_MOTORS, math.nan))
-    leg_bin: int | None = None
+    joint: dict[str, float] = field(default_factory=dict)  # motor -> last angle (NaN: none)
+    leg_bin: dict[str, int] = field(default_factory=dict)  # per leg
     geometry_ns: list[int] = field(default_factory=list)
     geometry: list[LinkLengths | None] = field(default_factory=list)  # None: not drawable
     command_kind: dict[str, str | None] = field(default_factory=dict)
@@ -107,19 +108,28 @@ class _Texts:
 class _Joints:
     """The leg motors' joint angles of one batch, looked up as "latest at or before t"."""
 
-    def __init__(self, batch: Mapping[str, Columns], carry: dict[str, float]) -> None:
+    def __init__(
+        self,
+        batch: Mapping[str, Columns],
+        carry: dict[str, float],
+        motors: Sequence[str] = LEG_MOTORS,
+    ) -> None:
         self.times: dict[str, IntArray] = {}
         self.values: dict[str, FloatArray] = {}
         self.carry = carry
-        for motor in LEG_MOTORS:
+        self.motors = tuple(motors)
+        for motor in self.motors:
             columns = batch.get(schemas.motor_state_topic(motor))
             if columns is not None and len(columns):
                 self.times[motor] = columns.times_ns
                 self.values[motor] = columns.num("joint_angle_rad")
 
-    def all_times(self) -> IntArray:
-        """Every reply time of either motor in this batch, sorted, once each."""
-        parts = list(self.times.values())
+    def all_times(self, motors: Iterable[str] | None = None) -> IntArray:
+        """Every reply time of these motors (default: all) in this batch, sorted, once each."""
+        chosen = (
+            self.times if motors is None else {m: self.times[m] for m in motors if m in self.times}
+        )
+        parts = list(chosen.values())
         if not parts:
             return np.empty(0, dtype=np.int64)
         return np.unique(np.concatenate(parts))
@@ -127,15 +137,16 @@ class _Joints:
     def at(self, motor: str, times_ns: IntArray) -> FloatArray:
         """Angle of ``motor`` in effect at each time (the carried one before this batch)."""
         if motor not in self.times:
-            return np.full(len(times_ns), self.carry[motor])
+            return np.full(len(times_ns), self.carry.get(motor, math.nan))
         index = np.searchsorted(self.times[motor], times_ns, side="right") - 1
         found = self.values[motor][np.clip(index, 0, None)]
-        return np.where(index >= 0, found, self.carry[motor])
+        return np.where(index >= 0, found, self.carry.get(motor, math.nan))
 
     def last(self) -> dict[str, float]:
         """The angles in effect after this batch."""
         return {
-            m: float(self.values[m][-1]) if m in self.values else self.carry[m] for m in LEG_MOTORS
+            m: float(self.values[m][-1]) if m in self.values else self.carry.get(m, math.nan)
+            for m in self.motors
         }
 
 
@@ -154,7 +165,19 @@ class Translator:
 
     def log_static(self, rec: rr.RecordingStream) -> None:
         """Colours, names, sizes and the leg's y-flip: logged once, before any batch."""
-        log_static_styles(rec, self.context.motors, STAGE_AXES)
+        axes = (
+            STAGE_AXES
+            if self.context.legs == ("",)
+            else tuple(f"{leg}.{axis}" for leg in self.context.legs for axis in STAGE_AXES)
+        )
+        log_static_styles(rec, self.context.motors, axes, self.context.legs)
+        for i, leg in enumerate(self.context.legs):
+            if leg:  # the legs of a biped side by side, in the frame of the first
+                rec.log(
+                    f"{paths.LEG}/{leg}",
+                    rr.Transform3D(translation=[i * paths.LEG_SPACING_M, 0.0, 0.0]),
+                    static=True,
+                )
 
     # ------------------------------------------------------------------ batches
 
@@ -164,8 +187,10 @@ class Translator:
         present = {topic: columns for topic, columns in batch.items() if len(columns)}
         if (geometry := present.get(schemas.PROTOCOL_GEOMETRY)) is not None:
             self._geometry(rec, geometry, texts)
-        joints = _Joints(batch, self._carry.joint)
-        self._leg(rec, joints)
+        names = [m for leg in self.context.legs for m in joint_map(leg).values()]
+        joints = _Joints(batch, self._carry.joint, names)
+        for leg in self.context.legs:
+            self._leg(rec, joints, leg)
         for topic, columns in present.items():
             self._device(rec, topic, columns, texts)
         if (scale := present.get(schemas.SCALE_SAMPLE)) is not None:
@@ -279,19 +304,21 @@ class Translator:
             drawing.ok[rows] = part.ok
         return drawing
 
-    def _leg(self, rec: rr.RecordingStream, joints: _Joints) -> None:
-        times = joints.all_times()
+    def _leg(self, rec: rr.RecordingStream, joints: _Joints, leg: str = "") -> None:
+        names = joint_map(leg)
+        times = joints.all_times(names.values())
         if not len(times):
             return
         if self.options.leg_rate_hz is not None:
             period_ns = max(1, round(1e9 / self.options.leg_rate_hz))
             bins = times // period_ns
             previous = np.empty_like(bins)
-            previous[0] = -1 if self._carry.leg_bin is None else self._carry.leg_bin
+            last_bin = self._carry.leg_bin.get(leg)
+            previous[0] = -1 if last_bin is None else last_bin
             previous[1:] = bins[:-1]
-            self._carry.leg_bin = int(bins[-1])
+            self._carry.leg_bin[leg] = int(bins[-1])
             times = times[bins != previous]
-        drawing = self._foot(times, joints.at("A", times), joints.at("D", times))
+        drawing = self._foot(times, joints.at(names["A"], times), joints.at(names["D"], times))
         ok = drawing.ok
         drawing, times = drawing.select(ok), times[ok]
         count = len(drawing)
@@ -299,21 +326,21 @@ class Translator:
             return
         index = [time_column(times)]
         rec.send_columns(
-            paths.LEG_LINKS,
+            paths.leg(leg, "links"),
             indexes=index,
             columns=rr.LineStrips2D.columns(
                 strips=drawing.strips.reshape(count * 6, 2, 2).astype(np.float32)
             ).partition(np.full(count, 6)),
         )
         rec.send_columns(
-            paths.LEG_JOINTS,
+            paths.leg(leg, "joints"),
             indexes=index,
             columns=rr.Points2D.columns(positions=drawing.joints.reshape(count * 5, 2)).partition(
                 np.full(count, 5)
             ),
         )
         rec.send_columns(
-            paths.FOOT_MEASURED,
+            paths.leg(leg, "foot/measured"),
             indexes=index,
             columns=rr.Points2D.columns(positions=drawing.foot),
         )
