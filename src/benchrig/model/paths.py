@@ -63,6 +63,11 @@ def path_window(path: JointPath, start_s: float, duration_s: float) -> JointPath
     )
 
 
+#: Share of a ground-matched swing at each end spent at the stance's velocity: the foot leaves
+#: and meets the ground moving with it, whatever height the ground is met at.
+LANDING_SHARE = 0.15
+
+
 def _matched_swing(
     ts: FloatArray,
     duration_s: float,
@@ -72,21 +77,33 @@ def _matched_swing(
     foot: FloatArray,
     velocity: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Fill the swing samples (``ts`` >= 0) of ``foot`` and ``velocity`` with the quintic from
-    ``end`` to ``start`` leaving and arriving at ``ground_velocity`` with no acceleration; returns
-    the swing's time share and its rate (the lift is a half sine in time)."""
+    """Fill the swing samples (``ts`` >= 0) of ``foot`` and ``velocity``: at ``ground_velocity``
+    for the first and last ``LANDING_SHARE`` of the swing, between them the quintic from ``end``
+    to ``start`` (less those stretches) leaving and arriving at that velocity with no
+    acceleration; returns the swing's time share and its rate (the lift is a half sine in
+    time)."""
     tau = np.clip(ts / duration_s, 0.0, 1.0)
-    h0 = 1 - 10 * tau**3 + 15 * tau**4 - 6 * tau**5
-    h1 = tau - 6 * tau**3 + 8 * tau**4 - 3 * tau**5
-    h4 = -4 * tau**3 + 7 * tau**4 - 3 * tau**5
-    d0 = (-30 * tau**2 + 60 * tau**3 - 30 * tau**4) / duration_s
-    d1 = (1 - 18 * tau**2 + 32 * tau**3 - 15 * tau**4) / duration_s
-    d4 = (-12 * tau**2 + 28 * tau**3 - 15 * tau**4) / duration_s
-    sw = ts >= 0.0
-    v = ground_velocity * duration_s
+    edge = LANDING_SHARE
+    p0 = end + ground_velocity * edge * duration_s
+    p1 = start - ground_velocity * edge * duration_s
+    span_s = (1.0 - 2.0 * edge) * duration_s
+    u = np.clip((tau - edge) / (1.0 - 2.0 * edge), 0.0, 1.0)
+    h0 = 1 - 10 * u**3 + 15 * u**4 - 6 * u**5
+    h1 = u - 6 * u**3 + 8 * u**4 - 3 * u**5
+    h4 = -4 * u**3 + 7 * u**4 - 3 * u**5
+    d0 = (-30 * u**2 + 60 * u**3 - 30 * u**4) / span_s
+    d1 = (1 - 18 * u**2 + 32 * u**3 - 15 * u**4) / span_s
+    d4 = (-12 * u**2 + 28 * u**3 - 15 * u**4) / span_s
     col = (slice(None), None)
-    foot[sw] = (h0[col] * end + h1[col] * v + (1 - h0)[col] * start + h4[col] * v)[sw]
-    velocity[sw] = (d0[col] * end + d1[col] * v - d0[col] * start + d4[col] * v)[sw]
+    v = ground_velocity * span_s
+    x = h0[col] * p0 + h1[col] * v + (1 - h0)[col] * p1 + h4[col] * v
+    xd = d0[col] * p0 + d1[col] * v - d0[col] * p1 + d4[col] * v
+    leaving, landing = tau < edge, tau > 1.0 - edge
+    x[leaving] = end + ground_velocity * (tau[leaving, None] * duration_s)
+    x[landing] = start - ground_velocity * ((1.0 - tau[landing, None]) * duration_s)
+    xd[leaving | landing] = ground_velocity
+    sw = ts >= 0.0
+    foot[sw], velocity[sw] = x[sw], xd[sw]
     rate = np.full_like(tau, 1.0 / duration_s)
     return tau, rate
 
