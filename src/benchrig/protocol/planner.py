@@ -707,7 +707,13 @@ class Planner:
             self.problem(
                 at.path,
                 "follow_path.swing_height",
-                f"the swing of {step.swing_height * 1000:g} mm leaves the usable workspace",
+                f"the swing of {step.swing_height * 1000:g} mm leaves the usable workspace"
+                + (
+                    " (a gait's swing runs on past both ends of the stance to meet the floor at "
+                    "the stance's speed)"
+                    if isinstance(step, spec.GaitStep) and self.rig.legs
+                    else ""
+                ),
             )
             return None
         return cycle

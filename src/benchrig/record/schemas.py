@@ -337,7 +337,7 @@ _PATTERNS: list[tuple[str, re.Pattern[str], dict[str, Any]]] = [
     ("/motor/<name>/state", re.compile(r"/motor/[^/]+/state"), MOTOR_STATE),
     ("/motor/<name>/command", re.compile(r"/motor/[^/]+/command"), MOTOR_COMMAND),
     ("/stage/<axis>/position", re.compile(r"/stage/[^/]+/position"), STAGE_POSITION),
-    ("/sim/<leg>/ground", re.compile(r"/sim/[a-z][a-z0-9_]*/ground"), SIM_GROUND_SCHEMA),
+    ("/sim/<leg>/ground", re.compile(r"/sim/[^/]+/ground"), SIM_GROUND_SCHEMA),
 ]
 
 

@@ -201,10 +201,15 @@ def open_rig(
     return RigSession(build_bench(spec, sink, ask), ask)
 
 
+def _all(spec: Rig) -> str:
+    """``both`` of a leg's two motors, ``all its`` of a rig with legs."""
+    return "both" if len(spec.motors) == 2 else "all its"
+
+
 def _sim_protocol(spec: Rig) -> str:
     protocols = {m.protocol for m in spec.motors.values()}
     if len(protocols) != 1:
-        raise RigError("the simulated rig runs all its motors on one protocol variant")
+        raise RigError(f"the simulated rig runs {_all(spec)} motors on one protocol variant")
     return protocols.pop()
 
 
@@ -217,7 +222,7 @@ def _sim_ranges(spec: Rig) -> MitRanges | None:
         return None
     ranges = {ranges_for(m.model, m.protocol, **overrides[n]) for n, m in spec.motors.items()}
     if len(ranges) != 1:
-        raise RigError("the simulated rig runs all its motors on the same MIT ranges")
+        raise RigError(f"the simulated rig runs {_all(spec)} motors on the same MIT ranges")
     return ranges.pop()
 
 
