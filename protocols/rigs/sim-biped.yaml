@@ -55,6 +55,8 @@ scale:
 stage:
   port: auto
   baudrate: 115200
+  # The twin answers from a thread of this same process, which a loaded host can starve.
+  reply_timeout: 2 s
   axes:
     left.N: {steps_per_mm: 640, travel: [0 mm, 200 mm], speed: 60 mm/s}
     left.B: {steps_per_mm: 100, travel: [64 mm, 273 mm], speed: 50 mm/s}
