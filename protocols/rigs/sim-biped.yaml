@@ -72,7 +72,7 @@ limits:
 supply: {voltage: 24 V, current_limit: 4 A}
 # Twin physics as the one-leg twin's (benchrig/data/sim-rig.yaml), for each leg; both feet walk
 # on one floor (one carriage, cable, scale and load), integrated in lockstep, the floor's contacts
-# at 1 ms (the one-leg twin's 0.25 ms, twice over, is more than a loaded 2-core host keeps up
+# at 1 ms (the one-leg twin's 0.25 ms, for two legs, is more than a loaded 2-core host keeps up
 # with beside four motors' command streams).
 sim:
   ground_step_s: 0.001

@@ -37,13 +37,14 @@ class LegWorlds:
             world.join(self._lock, self.advance)
 
     def advance(self) -> None:
-        """Integrate every leg up to now in the same steps, the floor after each."""
+        """Integrate every leg up to now in the same steps, the floor after each (whole steps
+        only: a state read between two is at most one step old)."""
         with self._lock:
             now = self._clock()
             gap = now - self._t
-            if gap <= 0:
-                return
             step_s = min(w.step_s() for w in self.worlds.values())
+            if gap < step_s:
+                return  # within one step of now: four motors ask eight times a cycle
             most = GROUND_MAX_SUBSTEPS if self.floor else self.first.params.max_substeps
             steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
