@@ -43,8 +43,8 @@ class LegWorlds:
             now = self._clock()
             gap = now - self._t
             step_s = min(w.step_s() for w in self.worlds.values())
-            if gap < step_s:
-                return  # within one step of now: four motors ask eight times a cycle
+            if gap <= 0:
+                return
             most = GROUND_MAX_SUBSTEPS if self.floor else self.first.params.max_substeps
             steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
