@@ -37,14 +37,13 @@ class LegWorlds:
             world.join(self._lock, self.advance)
 
     def advance(self) -> None:
-        """Integrate every leg up to now in the same steps, the floor after each (whole steps
-        only: a state read between two is at most one step old)."""
+        """Integrate every leg up to now in the same steps, the floor after each."""
         with self._lock:
             now = self._clock()
             gap = now - self._t
-            step_s = min(w.step_s() for w in self.worlds.values())
             if gap <= 0:
                 return
+            step_s = min(w.step_s() for w in self.worlds.values())
             most = GROUND_MAX_SUBSTEPS if self.floor else self.first.params.max_substeps
             steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
