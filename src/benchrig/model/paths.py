@@ -63,9 +63,12 @@ def path_window(path: JointPath, start_s: float, duration_s: float) -> JointPath
     )
 
 
-#: Share of a ground-matched swing at each end spent at the stance's velocity: the foot leaves
-#: and meets the ground moving with it, whatever height the ground is met at.
-LANDING_SHARE = 0.15
+#: Share of a ground-matched swing at each end spent at the stance's velocity (the foot then
+#: meets the ground moving with it whatever height it touches at). 0: the quintic spans the
+#: whole swing, and a foot touching 3 mm above its stance line (at 95 % of a 20 mm swing) is
+#: within a few % of the stance's speed; on the biped twin 15 % compressed the swing's return
+#: and the legs fell further behind (8-17 mm RMS against 1.5-3.9 mm in rescue mode, same host).
+LANDING_SHARE = 0.0
 
 
 def _matched_swing(
