@@ -5,7 +5,7 @@ Positions come from IK, joint velocities from J^-1 times the foot velocity, as i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,6 +44,71 @@ class JointPath:
             and np.isfinite(self.q_a_dot).all()
             and np.isfinite(self.q_d_dot).all()
         )
+
+
+def path_window(path: JointPath, start_s: float, duration_s: float) -> JointPath:
+    """The samples of ``path`` from ``start_s`` for ``duration_s``, its time starting at 0 (a leg
+    of a gait a share of a cycle ahead of another walks this window of a longer walk)."""
+    keep = (path.t_s >= start_s - 1e-9) & (path.t_s <= start_s + duration_s + 1e-9)
+    state = LegState(**{f.name: getattr(path.state, f.name)[keep] for f in fields(LegState)})
+    return JointPath(
+        path.t_s[keep] - path.t_s[keep][0],
+        path.foot_m[keep],
+        path.foot_velocity_m_s[keep],
+        path.q_a[keep],
+        path.q_d[keep],
+        path.q_a_dot[keep],
+        path.q_d_dot[keep],
+        state,
+    )
+
+
+#: Share of a ground-matched swing at each end spent at the stance's velocity (the foot then
+#: meets the ground moving with it whatever height it touches at). 0: the quintic spans the
+#: whole swing, and a foot touching 3 mm above its stance line (at 95 % of a 20 mm swing) is
+#: within a few % of the stance's speed; on the biped twin 15 % compressed the swing's return
+#: and the legs fell further behind (8-17 mm RMS against 1.5-3.9 mm in rescue mode, same host).
+LANDING_SHARE = 0.0
+
+
+def _matched_swing(
+    ts: FloatArray,
+    duration_s: float,
+    end: FloatArray,
+    start: FloatArray,
+    ground_velocity: FloatArray,
+    foot: FloatArray,
+    velocity: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Fill the swing samples (``ts`` >= 0) of ``foot`` and ``velocity``: at ``ground_velocity``
+    for the first and last ``LANDING_SHARE`` of the swing, between them the quintic from ``end``
+    to ``start`` (less those stretches) leaving and arriving at that velocity with no
+    acceleration; returns the swing's time share and its rate (the lift is a half sine in
+    time)."""
+    tau = np.clip(ts / duration_s, 0.0, 1.0)
+    edge = LANDING_SHARE
+    p0 = end + ground_velocity * edge * duration_s
+    p1 = start - ground_velocity * edge * duration_s
+    span_s = (1.0 - 2.0 * edge) * duration_s
+    u = np.clip((tau - edge) / (1.0 - 2.0 * edge), 0.0, 1.0)
+    h0 = 1 - 10 * u**3 + 15 * u**4 - 6 * u**5
+    h1 = u - 6 * u**3 + 8 * u**4 - 3 * u**5
+    h4 = -4 * u**3 + 7 * u**4 - 3 * u**5
+    d0 = (-30 * u**2 + 60 * u**3 - 30 * u**4) / span_s
+    d1 = (1 - 18 * u**2 + 32 * u**3 - 15 * u**4) / span_s
+    d4 = (-12 * u**2 + 28 * u**3 - 15 * u**4) / span_s
+    col = (slice(None), None)
+    v = ground_velocity * span_s
+    x = h0[col] * p0 + h1[col] * v + (1 - h0)[col] * p1 + h4[col] * v
+    xd = d0[col] * p0 + d1[col] * v - d0[col] * p1 + d4[col] * v
+    leaving, landing = tau < edge, tau > 1.0 - edge
+    x[leaving] = end + ground_velocity * (tau[leaving, None] * duration_s)
+    x[landing] = start - ground_velocity * ((1.0 - tau[landing, None]) * duration_s)
+    xd[leaving | landing] = ground_velocity
+    sw = ts >= 0.0
+    foot[sw], velocity[sw] = x[sw], xd[sw]
+    rate = np.full_like(tau, 1.0 / duration_s)
+    return tau, rate
 
 
 def min_jerk(t: ArrayLike, duration_s: float) -> tuple[FloatArray, FloatArray]:
@@ -114,9 +179,13 @@ def walk_cycle(
     cycles: int,
     rate_hz: float,
     mode: str = DEFAULT_MODE,
+    match_ground: bool = False,
 ) -> JointPath:
     """``cycles`` stance-and-swing cycles: a flat constant-velocity stance from start to end, then
-    a swing back over a half-sine arc of ``swing_height_m`` (min-jerk along x), repeated."""
+    a swing back over a half-sine arc of ``swing_height_m`` (min-jerk along x), repeated.
+    ``match_ground``: the swing leaves and meets the ground at the stance's velocity (a quintic
+    along x, the half sine in time), so a foot touching down on a floor another foot is moving
+    does not scuff it (ground speed matching: the legs of a gait share one floor)."""
     start = np.asarray(stance_start_m, dtype=np.float64)
     end = np.asarray(stance_end_m, dtype=np.float64)
     period = stance_duration_s + swing_duration_s
@@ -132,10 +201,13 @@ def walk_cycle(
     velocity[in_stance] = stance_velocity
     # Swing: back from end to start, lifted by a half sine.
     ts = phase - stance_duration_s
-    s, ds = min_jerk(ts, swing_duration_s)
     sw = ~in_stance
-    foot[sw] = end + s[sw, None] * (start - end)
-    velocity[sw] = ds[sw, None] * (start - end)
+    if match_ground:
+        s, ds = _matched_swing(ts, swing_duration_s, end, start, stance_velocity, foot, velocity)
+    else:
+        s, ds = min_jerk(ts, swing_duration_s)
+        foot[sw] = end + s[sw, None] * (start - end)
+        velocity[sw] = ds[sw, None] * (start - end)
     lift = swing_height_m * np.sin(np.pi * s)
     lift_rate = swing_height_m * np.pi * np.cos(np.pi * s) * ds
     foot[sw, 1] += lift[sw]

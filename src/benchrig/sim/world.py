@@ -88,6 +88,8 @@ class WorldParams:
     max_step_s: float = 5e-4
     """Largest integration step; longer gaps are split (at most ``max_substeps`` steps)."""
     max_substeps: int = 400
+    ground_step_s: float = GROUND_STEP_S
+    """Integration step while the foot is on the carriage (its contact is stiff)."""
 
 
 @dataclass
@@ -176,6 +178,7 @@ class SimWorld:
         self._foot_line: _FootLine | None = None
         self._clock = clock
         self._lock = threading.RLock()
+        self._group_advance: Callable[[], None] | None = None
         self._setting = preset(lengths) if isinstance(lengths, str) else lengths
         self._length_errors: dict[str, float] = {}
         self._lengths = self._setting
@@ -207,8 +210,23 @@ class SimWorld:
         if self._clock is time.monotonic and seconds > 0.0:
             time.sleep(seconds)
 
+    def join(self, lock: threading.RLock, advance: Callable[[], None]) -> None:
+        """Be advanced with other worlds in lockstep (legs of one body on one floor): one lock
+        for all of them, and ``advance`` integrating them together (before any thread runs)."""
+        self._lock = lock
+        self._group_advance = advance
+
+    def step_s(self) -> float:
+        """The integration step this world needs now (s)."""
+        if self.ground is not None:
+            return min(self.params.max_step_s, self.params.ground_step_s)
+        return self.params.max_step_s
+
     def advance(self) -> None:
         """Integrate up to now."""
+        if self._group_advance is not None:
+            self._group_advance()
+            return
         with self._lock:
             now = self._clock()
             gap = now - self._t
@@ -216,7 +234,7 @@ class SimWorld:
                 return
             step_s, most = self.params.max_step_s, self.params.max_substeps
             if self.ground is not None:
-                step_s, most = min(step_s, GROUND_STEP_S), GROUND_MAX_SUBSTEPS
+                step_s, most = min(step_s, self.params.ground_step_s), GROUND_MAX_SUBSTEPS
             steps = min(max(1, math.ceil(gap / step_s)), most)
             dt = gap / steps
             for _ in range(steps):
@@ -316,6 +334,10 @@ class SimWorld:
         with self._lock:
             return self._lengths
 
+    def axis_lengths_mm(self) -> dict[str, float]:
+        """Link lengths by the name of the axis that would set them (the link's), mm."""
+        return {k: v * 1000.0 for k, v in self.lengths.as_dict().items()}
+
     def set_lengths(self, **lengths_m: float) -> LinkLengths:
         """Change link lengths (the stage, the capstans, or the operator's holes): the links
         are set to these, and are as built (each set length plus its length error)."""
@@ -330,14 +352,19 @@ class SimWorld:
             return self._lengths
 
     # ---- the rail's carriage under a walking foot ---------------------------------------
-    def engage_ground(self, surface_y_m: float, load: Load) -> RailGround:
+    def engage_ground(
+        self, surface_y_m: float, load: Load, rail: RailGround | None = None
+    ) -> RailGround:
         """The leg is lowered onto the carriage: its surface at ``surface_y_m`` (leg frame, the
-        leg on its stop), ``load`` behind the scale."""
+        leg on its stop), ``load`` behind the scale; ``rail``: its foot on a floor it shares
+        with other legs (``benchrig.sim.ground.SharedFloor``)."""
         with self._lock:
             self.advance()
             if self._clamp is not None:
                 raise DeviceError("the foot is clamped: release it before walking on the rail")
-            self.ground = RailGround(self.ground_params, surface_y_m, load, self.params.scale_sign)
+            self.ground = rail or RailGround(
+                self.ground_params, surface_y_m, load, self.params.scale_sign
+            )
             return self.ground
 
     def clear_ground(self) -> None:
