@@ -62,7 +62,14 @@ from benchrig.runner.gait import hold_through_morph, walk_gait
 from benchrig.runner.gait import unwrap_to as _unwrap_to
 from benchrig.runner.hold_guard import HoldGuard
 from benchrig.runner.operator import Prompt
-from benchrig.runner.programs import CurrentRamp, HoldPosition, Limp, TorqueCeiling, TrackPath
+from benchrig.runner.programs import (
+    CurrentRamp,
+    HoldPosition,
+    LegPrograms,
+    Limp,
+    TorqueCeiling,
+    TrackPath,
+)
 from benchrig.runner.prompting import Asked, PromptDesk
 from benchrig.runner.readings import TypedSampling
 from benchrig.runner.streamer import Streamer
@@ -637,12 +644,9 @@ class StepExecutor:
         self.pose = p.start_pose
         return f"{p.cycles} cycles"
 
-    def _walk(self, cycle: JointPath, read_scale: bool) -> None:
-        """Track the walk (commands of kind ``walk``, within the walk ceiling), reading the
-        crane scale all along when the foot drags a load (its samples go to the log)."""
-        kp, kd = self.gains("walk")
-        calibration = {m: model.calibration for m, model in self.motors.items()}
-        program = TrackPath(cycle, calibration, kp, kd, kind="walk", ceiling=self.walk_ceiling())
+    def follow_walk(self, program: TrackPath | LegPrograms, read_scale: bool) -> None:
+        """Stream a walk program to its end and settle, reading the crane scale all along when
+        the foot drags a load (each reading checked against the force ceiling)."""
         self.streamer.set_program(program)
         serial = read_scale and self.bench.rig.scale.kind == "serial"
         if serial:
@@ -654,6 +658,14 @@ class StepExecutor:
             else:
                 self.streamer.wait(0.02)
         self.streamer.check()
+
+    def _walk(self, cycle: JointPath, read_scale: bool) -> None:
+        """Track the walk (commands of kind ``walk``, within the walk ceiling), reading the
+        crane scale all along when the foot drags a load (its samples go to the log)."""
+        kp, kd = self.gains("walk")
+        calibration = {m: model.calibration for m, model in self.motors.items()}
+        program = TrackPath(cycle, calibration, kp, kd, kind="walk", ceiling=self.walk_ceiling())
+        self.follow_walk(program, read_scale)
         last = {"A": float(cycle.q_a[-1]), "D": float(cycle.q_d[-1])}
         self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
 

@@ -141,18 +141,7 @@ def _walk_legs(ex: StepExecutor, paths: Mapping[str, JointPath], read_scale: boo
         programs[leg] = TrackPath(
             path, calibration, kp, kd, kind="walk", ceiling=ex.walk_ceiling(leg)
         )
-    program = LegPrograms(programs)
-    ex.streamer.set_program(program)
-    serial = read_scale and ex.bench.rig.scale.kind == "serial"
-    if serial:
-        ex.bench.scale.flush()
-    while ex.streamer.program_time_s() < program.duration_s + POSE_SETTLE_S:
-        ex.streamer.check()
-        if serial:
-            ex.check_ceiling(ex.bench.scale.read(1.0))
-        else:
-            ex.streamer.wait(0.02)
-    ex.streamer.check()
+    ex.follow_walk(LegPrograms(programs), read_scale)
     ex.held_motor_position = _ends(ex, paths)
 
 
