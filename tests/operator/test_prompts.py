@@ -204,7 +204,8 @@ def test_peak_readings_need_a_manual_scale_and_a_manual_scale_needs_samples(
     assert "sample_scale.duration" in result.stderr and "give samples: N" in result.stderr
 
 
-def test_rehearse_is_for_a_simulated_rig(run_cli, tmp_path, rig_text):
+def test_rehearse_is_for_a_simulated_rig(run_cli, tmp_path, rig_text, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # "runs" of this directory only (a clone may hold its own)
     hardware_text = rig_text().replace("simulated: true", "simulated: false")
     hardware = _rig(tmp_path, hardware_text.split("\nsim:")[0])
     one_pull = str(FIXTURES / "one_pull.yaml")
