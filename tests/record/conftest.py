@@ -1,4 +1,4 @@
-"""Fixtures of the record tests, and their helper module ``recordkit``.
+"""Fixtures of the record tests, and their helper modules ``recordkit`` and ``thirdparty``.
 
 The suite runs with ``--import-mode=importlib`` (test folders are not on ``sys.path``), so the
 helpers beside this file are loaded here by path and registered as ``recordkit``; conftest files
@@ -14,20 +14,19 @@ from pathlib import Path
 import pytest
 
 
-def _load_kit() -> object:
-    if "recordkit" in sys.modules:
-        return sys.modules["recordkit"]
-    spec = importlib.util.spec_from_file_location(
-        "recordkit", Path(__file__).with_name("recordkit.py")
-    )
+def _load_kit(name: str) -> object:
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    sys.modules["recordkit"] = module
+    sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
 
 
-recordkit = _load_kit()
+recordkit = _load_kit("recordkit")
+_load_kit("thirdparty")
 
 
 @pytest.fixture(scope="module")

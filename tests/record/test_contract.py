@@ -137,17 +137,18 @@ def _conforms(value: object, schema: dict, where: str) -> list[str]:
 
 
 def test_a_recorded_run_conforms_to_its_schemas(run_log) -> None:
-    import json
+    from thirdparty import messages
 
     from benchrig.record import open_log
 
     log = open_log(run_log.path)
-    problems = []
     for topic in log.topics:
-        schema = log.schema(topic)
-        assert schema is not None
-        assert schema == schemas.schema_for(topic).schema
-        for _, _, _, payload in log.iter_raw(topic):
-            assert payload.endswith(b"\n")
-            problems += _conforms(json.loads(payload), schema, topic)
+        assert log.schema(topic) == schemas.schema_for(topic).schema
+    problems = []
+    encodings = set()
+    for _, topic, encoding, message in messages(run_log.path):
+        encodings.add((topic, encoding))
+        problems += _conforms(message, schemas.schema_for(topic).schema, topic)
     assert not problems, problems[:5]
+    # The high-rate topics are CDR, the others JSON.
+    assert ("/can/rx", "cdr") in encodings and ("/run/lifecycle", "json") in encodings

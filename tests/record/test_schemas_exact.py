@@ -1,8 +1,8 @@
 """Every message of a real twin run validates against its topic's JSON schema, with the
-jsonschema library, read back with the mcap library (not benchrig's reader): the schema given by
-``benchrig.record.schemas.schema_for`` (the one place schemas live, so new fields follow) and the
-schema stored in the log itself (what Foxglove validates against). Schemas are exact: a field
-the schema does not list is refused."""
+jsonschema library, read back with the mcap library (not benchrig's reader; CDR messages through
+mcap-ros2-support's decoder): the schema given by ``benchrig.record.schemas.schema_for`` (the
+one place schemas live, so new fields follow) and the schema stored in the log itself (what
+Foxglove decodes with). Schemas are exact: a field the schema does not list is refused."""
 
 from __future__ import annotations
 
@@ -10,16 +10,21 @@ import json
 from collections import Counter
 
 import jsonschema
-from mcap.reader import make_reader
+from thirdparty import messages
 
-from benchrig.record.schemas import schema_for, topics
+from benchrig.record.schemas import cdr_schema_for, schema_for, topics
 
 
 def _messages(path):
-    with path.open("rb") as stream:
-        reader = make_reader(stream)
-        for schema, channel, message in reader.iter_messages():
-            yield schema, channel.topic, json.loads(message.data)
+    for schema, topic, _, message in messages(path):
+        yield schema, topic, message
+
+
+def _stored_is_ours(stored, topic: str) -> bool:
+    binary = cdr_schema_for(topic)
+    if binary is not None:
+        return (stored.name, stored.encoding, stored.data) == (binary.name, "ros2msg", binary.data)
+    return json.loads(stored.data) == schema_for(topic).schema
 
 
 def test_every_schema_is_a_valid_exact_json_schema():
@@ -39,7 +44,7 @@ def test_every_logged_message_validates_against_its_schema(cli_twin_run):
     for stored, topic, message in _messages(cli_twin_run.log_path):
         ours = schema_for(topic)
         assert ours is not None, f"{topic} has no schema"
-        assert stored is not None and json.loads(stored.data) == ours.schema, topic
+        assert stored is not None and _stored_is_ours(stored, topic), topic
         validator = validators.setdefault(topic, jsonschema.Draft202012Validator(ours.schema))
         seen[topic] += 1
         for error in validator.iter_errors(message):

@@ -16,18 +16,21 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from benchrig.errors import LogError
-from benchrig.record import schemas
+from benchrig.record import cdr, schemas
+from benchrig.record.cdr_tables import cdr_table
 from benchrig.record.scan import (
     MAGIC,
     AttachmentRecord,
+    ChannelRecord,
     CorruptLog,
     MessageBlock,
     Scan,
     scan_bytes,
 )
-from benchrig.record.tables import PayloadError, channel_frame
+from benchrig.record.tables import PayloadError, channel_frame, json_table, raw_table
 
 Attachment = AttachmentRecord
 
@@ -168,12 +171,18 @@ class BenchLog:
             return frame
         if topic not in self._by_topic:
             raise KeyError(f"no topic {topic!r} in {self.path}; topics: {', '.join(self.topics)}")
-        blocks = self._blocks(topic)
-        channel = self._scan.channels[self._by_topic[topic][0]]
+        blocks: list[MessageBlock] = []
+        tables: list[pa.Table] = []
+        for channel_id in self._by_topic[topic]:  # one per encoding the topic was written in
+            found = self._scan.blocks.get(channel_id, [])
+            blocks += found
+            try:
+                tables.append(self._payload_table(self._scan.channels[channel_id], found))
+            except PayloadError as err:
+                raise LogError(f"{self.path}: topic {topic}: {err}") from err
         try:
-            frame = channel_frame(
-                blocks, self._json_schema(channel.schema_id), channel.message_encoding
-            )
+            table = tables[0] if len(tables) == 1 else _concat_tables(tables)
+            frame = channel_frame(blocks, table)
         except PayloadError as err:
             raise LogError(f"{self.path}: topic {topic}: {err}") from err
         if cache:
@@ -202,8 +211,14 @@ class BenchLog:
             yield from block.messages()
 
     def schema(self, topic: str) -> dict[str, Any] | None:
-        """The JSON schema of a topic as stored in the log."""
-        return self._json_schema(self._scan.channels[self._by_topic[topic][0]].schema_id)
+        """The JSON schema of a topic's columns: as stored in the log, or for a topic written
+        as CDR with one of benchrig's ros2msg schemas, the JSON schema it stands for."""
+        schema_id = self._scan.channels[self._by_topic[topic][0]].schema_id
+        record = self._scan.schemas.get(schema_id)
+        ours = schemas.CDR_SCHEMAS.get(record.name) if record is not None else None
+        if ours is not None and record is not None and record.encoding == cdr.SCHEMA_ENCODING:
+            return ours.json_schema
+        return self._json_schema(schema_id)
 
     @property
     def scan(self) -> Scan:
@@ -257,6 +272,27 @@ class BenchLog:
             for cid in self._by_topic.get(topic, [])
             for block in self._scan.blocks.get(cid, [])
         ]
+
+    def _payload_table(self, channel: ChannelRecord, blocks: list[MessageBlock]) -> pa.Table:
+        """The payload columns of a channel, by its message encoding: JSON, the flat CDR of
+        benchrig's high-rate topics (any flat ros2msg schema), else the raw bytes."""
+        if channel.message_encoding == schemas.MESSAGE_ENCODING:
+            return json_table(blocks, self._json_schema(channel.schema_id))
+        layout = self._cdr_layout(channel.schema_id)
+        if channel.message_encoding == cdr.MESSAGE_ENCODING and layout is not None:
+            ours = schemas.CDR_SCHEMAS.get(layout.name)
+            order = list(ours.json_schema["properties"]) if ours is not None else []
+            return cdr_table(blocks, layout, order)
+        return raw_table(blocks)
+
+    def _cdr_layout(self, schema_id: int) -> cdr.CdrLayout | None:
+        record = self._scan.schemas.get(schema_id)
+        if record is None or record.encoding != cdr.SCHEMA_ENCODING:
+            return None
+        try:
+            return cdr.parse_layout(record.name, record.data.decode())
+        except (UnicodeDecodeError, cdr.UnsupportedSchema):
+            return None
 
     def _json_schema(self, schema_id: int) -> dict[str, Any] | None:
         record = self._scan.schemas.get(schema_id)
@@ -344,6 +380,14 @@ class BenchLog:
             summary_crc_checked=scan.summary_crc_checked,
             problems=problems,
         )
+
+
+def _concat_tables(tables: list[pa.Table]) -> pa.Table:
+    """The payload tables of one topic's channels, one after the other."""
+    try:
+        return pa.concat_tables(tables, promote_options="permissive")
+    except (pa.ArrowInvalid, pa.ArrowTypeError) as err:
+        raise PayloadError(f"its channels' columns do not agree ({err})") from err
 
 
 class _Tables(Mapping[str, pd.DataFrame]):

@@ -27,7 +27,7 @@ import mcap
 
 from benchrig import __version__
 from benchrig.errors import CorruptLog
-from benchrig.record import schemas
+from benchrig.record import cdr, schemas
 from benchrig.record.encode import encode_can, encode_json
 from benchrig.record.mcap_writer import McapWriter
 
@@ -40,7 +40,8 @@ _BATCH = 4096
 _IDLE_WAIT_S = 0.005
 _DROP_REPORT_INTERVAL_S = 1.0
 
-_CAN, _JSON, _CONTROL = 0, 1, 2
+# _AS_JSON: a message of a CDR topic that its schema cannot hold, on a JSON channel of the topic.
+_CAN, _JSON, _CONTROL, _AS_JSON = 0, 1, 2, 3
 
 Direction = Literal["tx", "rx"]
 Outcome = Literal["completed", "aborted", "interrupted"]
@@ -145,11 +146,19 @@ class Recorder:
         overwrite: bool = False,
         extra_schemas: Mapping[str, Mapping[str, Any]] | None = None,
         close_timeout_s: float = 30.0,
+        encoding: Literal["cdr", "json"] = "cdr",
     ) -> None:
         if flush_interval_s <= 0:
             raise ValueError(f"flush_interval_s must be > 0 s, got {flush_interval_s} s")
         if queue_size < 1:
             raise ValueError(f"queue_size must be at least 1 message, got {queue_size}")
+        if encoding not in ("cdr", "json"):
+            raise ValueError(f"encoding must be 'cdr' or 'json', got {encoding!r}")
+        #: How the high-rate topics are written (CAN frames, motor states and commands): CDR
+        #: with ros2msg schemas, or JSON as every other topic is.
+        self.encoding = encoding
+        self._encode_can = cdr.encode_can_cdr if encoding == "cdr" else encode_can
+        self._encoders: dict[str, Any] = {}
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.queue_size = int(queue_size)
@@ -167,6 +176,7 @@ class Recorder:
         self._can_written = [0, 0]
         self._flushed: dict[str, int] = {}  # written counts at the last good flush
         self._channels: dict[str, int] = {}
+        self._json_channels: dict[str, int] = {}
         self._can_channels: list[int] = [0, 0]
         self._schema_ids: dict[str, int] = {}
         self._drop_pending = False
@@ -276,13 +286,17 @@ class Recorder:
         if len(self._queue) >= self.queue_size:
             self._drop(topic)
             return
-        payload = encode_json(message)  # first: a message that cannot be encoded spends nothing
+        encode = self._encoders.get(topic) or self._encoder(topic)
+        kind = _JSON
+        payload = encode(message)  # first: a message that cannot be encoded spends nothing
+        if payload is None:
+            kind, payload = _AS_JSON, encode_json(message)
         sequences = self._sequences.get(topic)
         if sequences is None:
             sequences = self._sequences.setdefault(topic, itertools.count())
         self._queue.append(
             (
-                _JSON,
+                kind,
                 topic,
                 log_time,
                 log_time if publish_time_ns is None else publish_time_ns,
@@ -420,6 +434,15 @@ class Recorder:
 
     # ------------------------------------------------------------------ producer helpers
 
+    def _encoder(self, topic: str) -> Any:
+        """The payload encoder of a topic: its CDR schema's, or JSON."""
+        found = None if topic in self._extra else schemas.cdr_schema_for(topic)
+        if self.encoding == "cdr" and found is not None:
+            encode = cdr.encoder(cdr.parse_layout(found.name, found.text))
+        else:
+            encode = encode_json
+        return self._encoders.setdefault(topic, encode)
+
     def _check_topic(self, topic: str) -> None:
         if topic in self._extra or schemas.schema_for(topic) is not None:
             self._known_topics.add(topic)
@@ -494,6 +517,7 @@ class Recorder:
         self._counters.high_water = max(self._counters.high_water, len(queue))
         pop = queue.popleft
         add = self._writer.add_message
+        encode_can = self._encode_can
         can_channels = self._can_channels
         can_written = self._can_written
         written = self._counters.written
@@ -515,6 +539,11 @@ class Recorder:
                 channel = self._channels.get(topic) or self._channel(topic)
                 add(channel, log_time, payload, publish, seq)
                 written[topic] = written.get(topic, 0) + 1
+            elif kind == _AS_JSON:
+                (_, topic, log_time, publish, seq, payload) = item
+                channel = self._json_channels.get(topic) or self._json_channel(topic)
+                add(channel, log_time, payload, publish, seq)
+                written[topic] = written.get(topic, 0) + 1
             elif item[1]():
                 return True
         return False
@@ -526,6 +555,16 @@ class Recorder:
 
     def _channel(self, topic: str) -> int:
         """Register the topic's schema (once per schema) and channel on first use."""
+        binary = None if topic in self._extra else schemas.cdr_schema_for(topic)
+        if self.encoding == "cdr" and binary is not None:
+            channel = self._register(topic, binary.name, cdr.SCHEMA_ENCODING, binary.data, "cdr")
+        else:
+            channel = self._json_channel(topic)
+        self._channels[topic] = channel
+        return channel
+
+    def _json_channel(self, topic: str) -> int:
+        """The topic's JSON channel (a CDR topic has one too once a message needs it)."""
         if topic in self._extra:
             schema = schemas.TopicSchema(
                 str(self._extra[topic].get("title", topic)), self._extra[topic]
@@ -537,20 +576,25 @@ class Recorder:
                 if found is not None
                 else schemas.TopicSchema("benchrig.Untyped", schemas.UNTYPED)
             )
-        schema_id = self._schema_ids.get(schema.name)
+        channel = self._register(
+            topic, schema.name, schemas.SCHEMA_ENCODING, schema.data, schemas.MESSAGE_ENCODING
+        )
+        self._json_channels[topic] = channel
+        return channel
+
+    def _register(
+        self, topic: str, name: str, schema_encoding: str, data: bytes, message_encoding: str
+    ) -> int:
+        schema_id = self._schema_ids.get(name)
         if schema_id is None:
-            schema_id = self._writer.register_schema(
-                schema.name, schemas.SCHEMA_ENCODING, schema.data
-            )
-            self._schema_ids[schema.name] = schema_id
-        channel = self._writer.register_channel(
+            schema_id = self._writer.register_schema(name, schema_encoding, data)
+            self._schema_ids[name] = schema_id
+        return self._writer.register_channel(
             topic,
-            schemas.MESSAGE_ENCODING,
+            message_encoding,
             schema_id,
             {"benchrig.schema_version": schemas.SCHEMA_VERSION},
         )
-        self._channels[topic] = channel
-        return channel
 
     def _flush(self) -> None:
         self._writer.flush()
@@ -666,7 +710,7 @@ class Recorder:
                     self._count_late()
                     return
                 continue
-            topic = item[1] if item[0] == _JSON else (schemas.CAN_RX if item[1] else schemas.CAN_TX)
+            topic = item[1] if item[0] != _CAN else (schemas.CAN_RX if item[1] else schemas.CAN_TX)
             self._drop(topic)
 
 

@@ -318,6 +318,82 @@ SIM_GROUND_SCHEMA = _object(
     ["time_s", "contact", "slipping", "normal_force_n", "cable_tension_n", "slips"],
 )
 
+# The high-rate topics (CAN frames, motor replies and commands: 99.7 % of a run's messages) are
+# written as CDR with these ros2msg schemas (``benchrig.record.cdr``): the same fields as the
+# JSON schemas above, read into the same table columns, about a fifth of the bytes, decoded a
+# chunk at a time. Fixed-size fields first (same offsets in every message), widest first.
+CAN_FRAME_MSG = """\
+# benchrig.CanFrame: a raw CAN frame as sent (/can/tx) or received (/can/rx).
+# Log time is host receipt time. Read by benchrig into the columns of the JSON schema
+# benchrig.CanFrame (data as data_hex, a NaN timestamp as null).
+float64 timestamp      # the interface's own time of the frame, s (NaN: none)
+uint32 arbitration_id  # 11 or 29 bits
+uint8 dlc              # data length code
+bool is_extended_id    # 29-bit extended id
+bool is_error_frame    # an error frame reported by the interface
+bool is_remote_frame   # a remote transmission request (a DLC, no data)
+uint8[] data           # the payload bytes
+string bus             # name of the bus in the rig file
+"""
+
+MOTOR_STATE_MSG = """\
+# benchrig.MotorState: a motor's decoded reply (NaN: not reported).
+float64 position_rad     # motor output position, rad
+float64 velocity_rad_s   # motor output velocity, rad/s
+float64 current_a        # reported current, A
+float64 torque_nm        # torque from the reported current and the torque constant, N m
+float64 temperature_c    # driver temperature, degC
+float64 joint_angle_rad  # link angle through the rig calibration, rad (NaN: none)
+uint32 motor_id          # CAN id of the motor's driver
+int32 error              # error code of the driver (0: none)
+string error_name        # name of the error code
+"""
+
+MOTOR_COMMAND_MSG = """\
+# benchrig.MotorCommand: a command sent to a motor (MIT mode).
+float64 position_rad    # position target, rad
+float64 velocity_rad_s  # velocity target, rad/s
+float64 kp              # position gain, N m/rad
+float64 kd              # velocity gain, N m s/rad
+float64 torque_nm       # feed-forward torque, N m
+float64 current_a       # set when the command was given as a current, A (NaN: not)
+uint32 motor_id         # CAN id of the motor's driver
+string kind             # mit, torque, current, hold, track, limp, enable, disable, zero
+"""
+
+
+@dataclass(frozen=True)
+class CdrSchema:
+    """A high-rate topic's CDR schema: its ros2msg name and text, and the JSON schema whose
+    columns (and column order) its tables have."""
+
+    name: str
+    text: str
+    json_schema: dict[str, Any]
+
+    @property
+    def data(self) -> bytes:
+        """The schema as it is stored in the MCAP Schema record."""
+        return self.text.encode()
+
+
+CDR_SCHEMAS: dict[str, CdrSchema] = {
+    schema.name: schema
+    for schema in (
+        CdrSchema("benchrig/msg/CanFrame", CAN_FRAME_MSG, CAN_FRAME),
+        CdrSchema("benchrig/msg/MotorState", MOTOR_STATE_MSG, MOTOR_STATE),
+        CdrSchema("benchrig/msg/MotorCommand", MOTOR_COMMAND_MSG, MOTOR_COMMAND),
+    )
+}
+_CDR_BY_TITLE = {str(schema.json_schema["title"]): schema for schema in CDR_SCHEMAS.values()}
+
+
+def cdr_schema_for(topic: str) -> CdrSchema | None:
+    """The CDR schema a topic is written with, or None for a JSON topic."""
+    found = schema_for(topic)
+    return None if found is None else _CDR_BY_TITLE.get(found.name)
+
+
 UNTYPED = _object("benchrig.Untyped", "A topic with no schema of its own.", {}, [])
 
 # Exact topics first, then patterns; ``[^/]+`` is one path segment (a motor or axis name).

@@ -6,7 +6,8 @@ array over the chunks' own bytes, cast to one contiguous binary array) and parse
 schema (fields not in the schema are inferred). Nested objects are flattened to
 ``parent.child`` columns. The index is the log time (UTC, ns); ``log_time_ns``,
 ``publish_time_ns`` and ``sequence`` are kept as columns. Payloads that are not
-newline-terminated JSON fall back to one ``json.loads`` each.
+newline-terminated JSON fall back to one ``json.loads`` each. CDR channels are decoded by
+``cdr_tables``; the frame around the payload columns is built here for every encoding.
 """
 
 from __future__ import annotations
@@ -246,18 +247,23 @@ def _to_pandas(column: pa.ChunkedArray) -> Any:
     return column.to_pandas().array
 
 
-def channel_frame(
-    blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | None, encoding: str
-) -> pd.DataFrame:
-    """One channel as a DataFrame: time index, payload columns, then the meta columns."""
+def json_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | None) -> pa.Table:
+    """A JSON channel's payloads as flat columns (nested objects as ``parent.child``)."""
+    return _flatten(payload_table(blocks, json_schema))
+
+
+def raw_table(blocks: Sequence[MessageBlock]) -> pa.Table:
+    """Payloads of an encoding benchrig does not decode, as one ``data`` bytes column."""
+    raw = [piece for block in blocks for piece in _pieces(block)]
+    return pa.table({"data": pa.array(raw, type=pa.binary())})
+
+
+def channel_frame(blocks: Sequence[MessageBlock], table: pa.Table) -> pd.DataFrame:
+    """One channel as a DataFrame: time index, the payload columns ``table`` holds (one row
+    per message of ``blocks``, in their order), then the meta columns."""
     log_time = _concat([block.log_time for block in blocks])
     publish = _concat([block.publish_time for block in blocks])
     sequence = _concat([block.sequence for block in blocks])
-    if encoding == "json":
-        table = _flatten(payload_table(blocks, json_schema))
-    else:
-        raw = [piece for block in blocks for piece in _pieces(block)]
-        table = pa.table({"data": pa.array(raw, type=pa.binary())})
     order: np.ndarray | None = None
     if len(log_time) > 1 and np.any(np.diff(log_time) < 0):
         order = np.argsort(log_time, kind="stable")

@@ -1,0 +1,206 @@
+"""A CDR channel's message blocks as one Arrow table, a chunk's messages at a time with numpy.
+
+The fixed-size fields of a flat ros2msg layout (``cdr``) sit at the same offsets in every
+payload: one gather of those bytes per chunk, viewed through a structured dtype, gives every
+numeric column at once. The variable fields after them are walked column-wise (a length per
+message, then the next field's offset), strings and byte sequences are gathered into Arrow
+buffers. Every payload is checked: header, lengths inside the message, NUL terminators, UTF-8.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pyarrow as pa
+
+from benchrig.record.cdr import BYTES, ENCAPSULATION, PRIMITIVES, STRING, CdrLayout
+from benchrig.record.chunks import MessageBlock
+from benchrig.record.tables import PayloadError
+
+_HEADER = len(ENCAPSULATION)
+_HEX = np.frombuffer(b"".join(b"%02x" % i for i in range(256)), dtype=np.uint8).reshape(256, 2)
+#: Arrow column type of each ros2msg primitive: integers as int64, as JSON logs read them.
+_ARROW = {kind: pa.int64() for kind in PRIMITIVES} | {
+    "bool": pa.bool_(),
+    "float32": pa.float64(),
+    "float64": pa.float64(),
+}
+
+
+def _gather(data: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """``width`` bytes at each of ``starts`` (all in bounds), one row each."""
+    if width == 0 or not len(starts):
+        return np.zeros((len(starts), width), dtype=np.uint8)
+    windows = np.lib.stride_tricks.sliding_window_view(data, width)
+    rows: np.ndarray = windows[starts]
+    return rows
+
+
+def _spans(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The bytes ``data[s:s+n]`` of every span, concatenated (one gather)."""
+    longest = int(lengths.max()) if len(lengths) else 0
+    if longest == 0:
+        return np.empty(0, dtype=np.uint8)
+    columns = np.arange(longest)
+    index = np.minimum(starts[:, None] + columns, len(data) - 1)
+    flat: np.ndarray = data[index][columns < lengths[:, None]]
+    return flat
+
+
+def _text_array(flat: np.ndarray, lengths: np.ndarray, hexed: bool) -> pa.Array:
+    """Concatenated spans as an Arrow string array (UTF-8 checked), or as lower-case hex."""
+    if hexed:
+        flat = _HEX[flat].reshape(-1)
+        lengths = lengths * 2
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    kind = pa.large_string() if hexed else pa.large_binary()
+    array = pa.Array.from_buffers(
+        kind, len(lengths), [None, pa.py_buffer(offsets), pa.py_buffer(flat)]
+    )
+    if hexed:
+        return array
+    try:
+        return array.cast(pa.large_string())
+    except pa.ArrowInvalid as err:
+        raise PayloadError(f"a string that is not UTF-8 ({err})") from err
+
+
+def fixed_dtype(layout: CdrLayout) -> np.dtype[np.void]:
+    """The fixed fields of a layout as a structured dtype (its offsets, little endian)."""
+    return np.dtype(
+        {
+            "names": [f.name for f in layout.fixed],
+            "formats": ["<" + PRIMITIVES[f.kind][0] for f in layout.fixed],
+            "offsets": [f.offset for f in layout.fixed],
+            "itemsize": layout.fixed_size,
+        }
+    )
+
+
+#: A variable field of a block: its bytes concatenated, and each message's length.
+Spans = tuple[np.ndarray, np.ndarray]
+
+
+class _Block:
+    """One block's payloads, checked as the walk over their fields goes."""
+
+    def __init__(self, layout: CdrLayout, block: MessageBlock) -> None:
+        self.layout = layout
+        self.data = np.frombuffer(block.buf, dtype=np.uint8)
+        self.start = block.start.astype(np.int64)
+        self.end = block.end.astype(np.int64)
+        self.rows = len(self.start)
+        self.dtype = fixed_dtype(layout)
+
+    def fail(self, rows: np.ndarray, problem: str) -> PayloadError:
+        first = int(np.flatnonzero(rows)[0])
+        return PayloadError(f"{self.layout.name} message {first} of its chunk: {problem}")
+
+    def decode(self) -> tuple[np.ndarray, dict[str, Spans]]:
+        """The fixed fields (one structured array) and the variable fields' spans."""
+        size = self.end - self.start
+        short = size < _HEADER + self.layout.fixed_size
+        if np.any(short):
+            raise self.fail(short, "shorter than its fixed fields")
+        if bool(np.all(size == size[0])):
+            uniform = self._uniform(_gather(self.data, self.start, int(size[0])))
+            if uniform is not None:
+                return uniform
+        head = _gather(self.data, self.start, _HEADER)
+        self._check_header(head)
+        fixed = _gather(self.data, self.start + _HEADER, self.layout.fixed_size)
+        return self._fixed(fixed), self._variable()
+
+    def _check_header(self, head: np.ndarray) -> None:
+        wrong = (head[:, 0] != 0) | (head[:, 1] != ENCAPSULATION[1])
+        if np.any(wrong):
+            raise self.fail(wrong, "not plain little-endian CDR (encapsulation 00 01)")
+
+    def _fixed(self, rows: np.ndarray) -> np.ndarray:
+        values: np.ndarray = np.ascontiguousarray(rows).view(self.dtype).reshape(self.rows)
+        return values
+
+    def _uniform(self, rows: np.ndarray) -> tuple[np.ndarray, dict[str, Spans]] | None:
+        """Payloads of one length (one gather): their variable fields sit at one set of
+        offsets if every message has the first one's lengths; None if not."""
+        self._check_header(rows[:, :_HEADER])
+        width = rows.shape[1]
+        at = _HEADER + self.layout.fixed_size
+        spans: dict[str, Spans] = {}
+        for item in self.layout.variable:
+            at += (-(at - _HEADER)) % 4
+            if at + 4 > width:
+                return None
+            counts = rows[:, at : at + 4]
+            if not bool(np.all(counts == counts[0])):
+                return None
+            count = int(counts[0].view("<u4")[0])
+            value, at = at + 4, at + 4 + count
+            if at > width:
+                return None
+            if item.kind == STRING:
+                if count < 1 or not bool(np.all(rows[:, at - 1] == 0)):
+                    return None
+                count -= 1
+            flat = np.ascontiguousarray(rows[:, value : value + count]).reshape(-1)
+            spans[item.name] = (flat, np.full(self.rows, count, dtype=np.int64))
+        fixed = self._fixed(rows[:, _HEADER : _HEADER + self.layout.fixed_size])
+        return fixed, spans
+
+    def _variable(self) -> dict[str, Spans]:
+        out: dict[str, Spans] = {}
+        body = self.start + _HEADER
+        at = body + self.layout.fixed_size
+        for item in self.layout.variable:
+            at = at + (-(at - body)) % 4
+            outside = at + 4 > self.end
+            if np.any(outside):
+                raise self.fail(outside, f"cut before the length of {item.name}")
+            count = _gather(self.data, at, 4).copy().view("<u4").reshape(self.rows)
+            count = count.astype(np.int64)
+            value = at + 4
+            at = value + count
+            outside = at > self.end
+            if np.any(outside):
+                raise self.fail(outside, f"{item.name} runs past the end of the message")
+            if item.kind == STRING:
+                unterminated = (count < 1) | (self.data[np.maximum(at - 1, 0)] != 0)
+                if np.any(unterminated):
+                    raise self.fail(unterminated, f"string {item.name} without its NUL")
+                count = count - 1
+            out[item.name] = (_spans(self.data, value, count), count)
+        return out
+
+
+def cdr_table(
+    blocks: Sequence[MessageBlock], layout: CdrLayout, order: Sequence[str] = ()
+) -> pa.Table:
+    """The CDR payloads of one channel as an Arrow table, one row per message, file order.
+
+    Columns follow ``order`` (the JSON schema's properties) where they are in it, then the
+    layout's own order; integers are int64, floats float64, byte sequences ``<name>_hex``.
+    """
+    fixed: list[np.ndarray] = []
+    spans: dict[str, list[Spans]] = {f.name: [] for f in layout.variable}
+    for block in blocks:
+        if len(block.start):
+            values, found = _Block(layout, block).decode()
+            fixed.append(values)
+            for name, span in found.items():
+                spans[name].append(span)
+    values = np.concatenate(fixed) if fixed else np.zeros(0, dtype=fixed_dtype(layout))
+    columns: dict[str, pa.Array] = {}
+    for item in layout.fields:
+        if item.variable:
+            parts = spans[item.name]
+            flat = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.uint8)
+            lengths = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0, np.int64)
+            columns[item.column] = _text_array(flat, lengths, item.kind == BYTES)
+        else:
+            kind = _ARROW[item.kind]
+            columns[item.column] = pa.array(values[item.name].astype(kind.to_pandas_dtype()))
+    ranked = {name: rank for rank, name in enumerate(order)}
+    names = sorted(columns, key=lambda name: ranked.get(name, len(ranked)))
+    return pa.table({name: columns[name] for name in names})
