@@ -2,14 +2,18 @@
 
 Figures (printed by ``python benchmarks/run.py --only record``):
 - ``recorder_msgs_per_s``: CAN frames through ``Recorder.write_can`` (producer thread to file
-  closed), against ``bare_writer_msgs_per_s``: ``mcap.writer.Writer.add_message`` fed the same
-  frames pre-encoded, same compression and CRCs; ``recorder_vs_bare_ratio`` (target >= 0.5).
+  closed; CDR payloads), against ``bare_writer_msgs_per_s``: ``mcap.writer.Writer.add_message``
+  fed the same frames pre-encoded the same way, same compression and CRCs;
+  ``recorder_vs_bare_ratio`` (target >= 0.8); ``recorder_json_msgs_per_s``: the recorder with
+  ``encoding="json"`` (how every log was written before the CDR topics).
 - ``sustained_*``: a producer paced at 50,000 frames/s: dropped messages must be 0.
 - ``read_msgs_per_s``: ``open_log`` plus every table (typed DataFrames) of a 1M-message log
-  (4 in 5 CAN frames, 1 in 5 motor states), target >= 2M messages/s; against python-mcap's own
+  with the message mix of a twin run (``pull_force``: half CAN frames, a quarter motor states,
+  a quarter motor commands), target >= 2M messages/s; against python-mcap's own
   ``iter_messages`` over the same file without decoding (``iter_raw_msgs_per_s``,
-  ``read_vs_iter_raw_ratio``, target >= 5) and with a ``json.loads`` per message
-  (``iter_json_msgs_per_s``, ``read_vs_iter_json_ratio``).
+  ``read_vs_iter_raw_ratio``, target >= 5). The same messages written as JSON (the log format
+  before the CDR topics, still read): ``read_json_log_msgs_per_s``, ``read_vs_json_log_ratio``,
+  and python-mcap with a ``json.loads`` per message over that log (``iter_json_msgs_per_s``).
 - Bounded memory: a fresh process opens the same log and reads its motor states (as a report
   of a long log does) with 32 MB of decompressed chunks at most (``bounded_read_peak_rss_mb``,
   peak RSS above its imports; the chunks let go are decompressed again) against a budget
@@ -35,8 +39,7 @@ import can
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from benchrig.record import Recorder, open_log, schemas
-from benchrig.record.encode import encode_can
+from benchrig.record import Recorder, cdr, open_log, schemas
 
 
 def _frames(count: int) -> list[can.Message]:
@@ -52,8 +55,10 @@ def _frames(count: int) -> list[can.Message]:
     ]
 
 
-def _recorder_rate(path: Path, frames: list[can.Message], total: int) -> dict[str, float]:
-    recorder = Recorder(path, queue_size=total + 16, overwrite=True)
+def _recorder_rate(
+    path: Path, frames: list[can.Message], total: int, encoding: str = "cdr"
+) -> dict[str, float]:
+    recorder = Recorder(path, queue_size=total + 16, overwrite=True, encoding=encoding)  # type: ignore[arg-type]
     recorder.start({"benchrig": {"rig_name": "bench"}}, [])
     write = recorder.write_can
     count = len(frames)
@@ -74,7 +79,7 @@ def _recorder_rate(path: Path, frames: list[can.Message], total: int) -> dict[st
 
 def _bare_rate(frames: list[can.Message], total: int) -> float:
     payloads = [
-        encode_can(
+        cdr.encode_can_cdr(
             "can0",
             f.arbitration_id,
             f.is_extended_id,
@@ -90,8 +95,9 @@ def _bare_rate(frames: list[can.Message], total: int) -> float:
     with tempfile.TemporaryFile() as out:
         writer = Writer(out, compression=CompressionType.ZSTD, enable_data_crcs=True)
         writer.start()
-        schema = writer.register_schema("benchrig.CanFrame", "jsonschema", b"{}")
-        channel = writer.register_channel(schemas.CAN_RX, "json", schema)
+        binary = schemas.CDR_SCHEMAS["benchrig/msg/CanFrame"]
+        schema = writer.register_schema(binary.name, cdr.SCHEMA_ENCODING, binary.data)
+        channel = writer.register_channel(schemas.CAN_RX, cdr.MESSAGE_ENCODING, schema)
         add = writer.add_message
         base = time.time_ns()
         started = time.perf_counter()
@@ -135,9 +141,10 @@ def _sustained(
     }
 
 
-def _mixed_log(path: Path, frames: list[can.Message], total: int) -> None:
-    """A run-like log: CAN both ways plus motor states (one in five messages)."""
-    recorder = Recorder(path, queue_size=total + 16, overwrite=True)
+def _mixed_log(path: Path, frames: list[can.Message], total: int, encoding: str = "cdr") -> None:
+    """A run-like log in the mix of a twin run: per control cycle a command frame out, its
+    reply in, the command and the decoded state (two motors)."""
+    recorder = Recorder(path, queue_size=total + 16, overwrite=True, encoding=encoding)  # type: ignore[arg-type]
     recorder.start({"benchrig": {"rig_name": "bench"}}, [])
     base = time.time_ns()
     state = {
@@ -151,13 +158,27 @@ def _mixed_log(path: Path, frames: list[can.Message], total: int) -> None:
         "error_name": "none",
         "joint_angle_rad": 0.3,
     }
+    command = {
+        "motor_id": 1,
+        "kind": "mit",
+        "position_rad": 0.0,
+        "velocity_rad_s": 0.0,
+        "kp": 20.0,
+        "kd": 0.5,
+        "torque_nm": 0.1,
+        "current_a": None,
+    }
     for i in range(total):
         stamp = base + i * 10_000
-        if i % 5 == 4:
+        motor = "A" if i % 8 < 4 else "D"
+        if i % 4 == 0:
+            command["position_rad"] = i * 1e-4
+            recorder.write(f"/motor/{motor}/command", command, stamp)
+        elif i % 4 == 3:
             state["position_rad"] = i * 1e-4
-            recorder.write("/motor/A/state", state, stamp)
+            recorder.write(f"/motor/{motor}/state", state, stamp)
         else:
-            recorder.write_can(frames[i % len(frames)], "rx" if i % 2 else "tx", "can0", stamp)
+            recorder.write_can(frames[i % len(frames)], "rx" if i % 4 == 2 else "tx", "can0", stamp)
     recorder.close("completed", "benchmark")
 
 
@@ -208,8 +229,8 @@ print(base, hwm_kb(), elapsed, rows, log.scan.cache.held_bytes, log.scan.cache.d
 
 def _memory_probe(path: Path, cache_bytes: int) -> dict[str, float]:
     """A fresh process opens the log with ``cache_bytes`` of decompressed chunks at most and
-    reads the motor states (a fifth of the messages, as a report reads a long log): its peak
-    RSS above the interpreter with its imports, and the time."""
+    reads one motor's states (an eighth of the messages, as a report reads a long log): its
+    peak RSS above the interpreter with its imports, and the time."""
     done = subprocess.run(
         [sys.executable, "-c", _MEMORY_PROBE, str(path), str(cache_bytes)],
         capture_output=True,
@@ -263,18 +284,28 @@ def run(quick: bool = False) -> dict[str, Any]:
         figures["recorder_vs_bare_ratio"] = round(ratios[len(ratios) // 2], 3)
         figures["recorder_producer_us_per_msg"] = round(rec["recorder_producer_us_per_msg"], 3)
         figures["recorder_bytes_per_msg"] = round(rec["recorder_bytes_per_msg"], 1)
+        as_json = _recorder_rate(root / "write_json.mcap", frames, write_total, "json")
+        figures["recorder_json_msgs_per_s"] = round(as_json["recorder_msgs_per_s"])
+        figures["recorder_json_bytes_per_msg"] = round(as_json["recorder_bytes_per_msg"], 1)
         figures.update(_sustained(root / "sustained.mcap", frames, 50_000.0, 1.0 if quick else 3.0))
 
         mixed = root / "mixed.mcap"
         _mixed_log(mixed, frames, read_total)
+        legacy = root / "mixed_json.mcap"
+        _mixed_log(legacy, frames, read_total, "json")
         read, rows = max(_read_rate(mixed) for _ in range(3))
+        read_json, json_rows = max(_read_rate(legacy) for _ in range(3))
+        assert json_rows == rows, (json_rows, rows)
         raw = _iter_raw_rate(mixed)
-        baseline = _iter_json_rate(mixed)
+        baseline = _iter_json_rate(legacy)
         figures["read_messages"] = rows
         figures["read_file_mb"] = round(os.path.getsize(mixed) / 1e6, 2)
         figures["read_msgs_per_s"] = round(read)
         figures["iter_raw_msgs_per_s"] = round(raw)
         figures["read_vs_iter_raw_ratio"] = round(read / raw, 2)
+        figures["read_json_log_file_mb"] = round(os.path.getsize(legacy) / 1e6, 2)
+        figures["read_json_log_msgs_per_s"] = round(read_json)
+        figures["read_vs_json_log_ratio"] = round(read / read_json, 2)
         figures["iter_json_msgs_per_s"] = round(baseline)
         figures["read_vs_iter_json_ratio"] = round(read / baseline, 2)
         figures.update(_bounded(mixed))

@@ -67,14 +67,15 @@ def _text_array(flat: np.ndarray, lengths: np.ndarray, hexed: bool) -> pa.Array:
         raise PayloadError(f"a string that is not UTF-8 ({err})") from err
 
 
-def fixed_dtype(layout: CdrLayout) -> np.dtype[np.void]:
-    """The fixed fields of a layout as a structured dtype (its offsets, little endian)."""
+def fixed_dtype(layout: CdrLayout, base: int = 0, width: int = 0) -> np.dtype[np.void]:
+    """The fixed fields of a layout as a structured dtype (little endian), in rows of
+    ``width`` bytes (default: just the fixed fields) that hold them from ``base`` on."""
     return np.dtype(
         {
             "names": [f.name for f in layout.fixed],
             "formats": ["<" + PRIMITIVES[f.kind][0] for f in layout.fixed],
-            "offsets": [f.offset for f in layout.fixed],
-            "itemsize": layout.fixed_size,
+            "offsets": [base + f.offset for f in layout.fixed],
+            "itemsize": max(width, base + layout.fixed_size),
         }
     )
 
@@ -89,17 +90,16 @@ class _Block:
     def __init__(self, layout: CdrLayout, block: MessageBlock) -> None:
         self.layout = layout
         self.data = np.frombuffer(block.buf, dtype=np.uint8)
-        self.start = block.start.astype(np.int64)
-        self.end = block.end.astype(np.int64)
+        self.start = block.start.astype(np.int64, copy=False)
+        self.end = block.end.astype(np.int64, copy=False)
         self.rows = len(self.start)
-        self.dtype = fixed_dtype(layout)
 
     def fail(self, rows: np.ndarray, problem: str) -> PayloadError:
         first = int(np.flatnonzero(rows)[0])
         return PayloadError(f"{self.layout.name} message {first} of its chunk: {problem}")
 
-    def decode(self) -> tuple[np.ndarray, dict[str, Spans]]:
-        """The fixed fields (one structured array) and the variable fields' spans."""
+    def decode(self) -> tuple[dict[str, np.ndarray], dict[str, Spans]]:
+        """The fixed fields' values and the variable fields' spans."""
         size = self.end - self.start
         short = size < _HEADER + self.layout.fixed_size
         if np.any(short):
@@ -111,18 +111,20 @@ class _Block:
         head = _gather(self.data, self.start, _HEADER)
         self._check_header(head)
         fixed = _gather(self.data, self.start + _HEADER, self.layout.fixed_size)
-        return self._fixed(fixed), self._variable()
+        return self._fixed(fixed, 0), self._variable()
 
     def _check_header(self, head: np.ndarray) -> None:
         wrong = (head[:, 0] != 0) | (head[:, 1] != ENCAPSULATION[1])
         if np.any(wrong):
             raise self.fail(wrong, "not plain little-endian CDR (encapsulation 00 01)")
 
-    def _fixed(self, rows: np.ndarray) -> np.ndarray:
-        values: np.ndarray = np.ascontiguousarray(rows).view(self.dtype).reshape(self.rows)
-        return values
+    def _fixed(self, rows: np.ndarray, base: int) -> dict[str, np.ndarray]:
+        """The fixed fields of gathered rows (contiguous), which hold them from ``base`` on."""
+        dtype = fixed_dtype(self.layout, base, rows.shape[1])
+        values = rows.view(dtype).reshape(self.rows)
+        return {f.name: values[f.name] for f in self.layout.fixed}
 
-    def _uniform(self, rows: np.ndarray) -> tuple[np.ndarray, dict[str, Spans]] | None:
+    def _uniform(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, Spans]] | None:
         """Payloads of one length (one gather): their variable fields sit at one set of
         offsets if every message has the first one's lengths; None if not."""
         self._check_header(rows[:, :_HEADER])
@@ -146,8 +148,7 @@ class _Block:
                 count -= 1
             flat = np.ascontiguousarray(rows[:, value : value + count]).reshape(-1)
             spans[item.name] = (flat, np.full(self.rows, count, dtype=np.int64))
-        fixed = self._fixed(rows[:, _HEADER : _HEADER + self.layout.fixed_size])
-        return fixed, spans
+        return self._fixed(rows, _HEADER), spans
 
     def _variable(self) -> dict[str, Spans]:
         out: dict[str, Spans] = {}
@@ -182,25 +183,27 @@ def cdr_table(
     Columns follow ``order`` (the JSON schema's properties) where they are in it, then the
     layout's own order; integers are int64, floats float64, byte sequences ``<name>_hex``.
     """
-    fixed: list[np.ndarray] = []
+    fixed: dict[str, list[np.ndarray]] = {f.name: [] for f in layout.fixed}
     spans: dict[str, list[Spans]] = {f.name: [] for f in layout.variable}
     for block in blocks:
         if len(block.start):
-            values, found = _Block(layout, block).decode()
-            fixed.append(values)
-            for name, span in found.items():
+            values, located = _Block(layout, block).decode()
+            for name, value in values.items():
+                fixed[name].append(value)
+            for name, span in located.items():
                 spans[name].append(span)
-    values = np.concatenate(fixed) if fixed else np.zeros(0, dtype=fixed_dtype(layout))
     columns: dict[str, pa.Array] = {}
     for item in layout.fields:
         if item.variable:
-            parts = spans[item.name]
-            flat = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.uint8)
-            lengths = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0, np.int64)
+            found = spans[item.name]
+            flat = np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.uint8)
+            lengths = np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.int64)
             columns[item.column] = _text_array(flat, lengths, item.kind == BYTES)
         else:
+            parts = fixed[item.name]
+            column = np.concatenate(parts) if parts else np.zeros(0, fixed_dtype(layout))[item.name]
             kind = _ARROW[item.kind]
-            columns[item.column] = pa.array(values[item.name].astype(kind.to_pandas_dtype()))
+            columns[item.column] = pa.array(column.astype(kind.to_pandas_dtype(), copy=False))
     ranked = {name: rank for rank, name in enumerate(order)}
     names = sorted(columns, key=lambda name: ranked.get(name, len(ranked)))
     return pa.table({name: columns[name] for name in names})

@@ -250,20 +250,24 @@ def split_by_channel(
     buf: bytes, offsets: np.ndarray, header: np.ndarray
 ) -> dict[int, MessageBlock]:
     """One ``MessageBlock`` per channel, each in the order of ``offsets``."""
-    channels = header["ch"]
+    channels = header["ch"].astype(np.int64)
+    # Each field on its own first: reordering the packed 31-byte records is numpy's slow path.
+    starts = offsets + MESSAGE_HEADER
+    ends = starts + (header["len"].astype(np.int64) - (MESSAGE_HEADER - 9))
+    log_time = header["log"].astype(np.uint64)
+    publish = header["pub"].astype(np.uint64)
+    sequence = header["seq"].astype(np.uint32)
     if bool(np.all(channels == channels[0])):
-        order: slice | np.ndarray = slice(None)
         bounds = [(int(channels[0]), 0, len(offsets))]
     else:
         order = np.argsort(channels, kind="stable")
-        ids, first, counts = np.unique(channels[order], return_index=True, return_counts=True)
-        bounds = list(zip(ids.tolist(), first.tolist(), (first + counts).tolist(), strict=True))
-    ordered = header[order]
-    starts = offsets[order] + MESSAGE_HEADER
-    ends = starts + (ordered["len"].astype(np.int64) - (MESSAGE_HEADER - 9))
-    log_time = ordered["log"].astype(np.uint64)
-    publish = ordered["pub"].astype(np.uint64)
-    sequence = ordered["seq"].astype(np.uint32)
+        channels = channels[order]
+        starts, ends = starts[order], ends[order]
+        log_time, publish, sequence = log_time[order], publish[order], sequence[order]
+        edges = np.flatnonzero(channels[1:] != channels[:-1]) + 1
+        first = np.concatenate(([0], edges))
+        last = np.concatenate((edges, [len(channels)]))
+        bounds = list(zip(channels[first].tolist(), first.tolist(), last.tolist(), strict=True))
     return {
         channel: MessageBlock(
             buf, starts[a:b], ends[a:b], log_time[a:b], publish[a:b], sequence[a:b]
