@@ -15,6 +15,7 @@ import math
 import struct
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 MESSAGE_ENCODING = "cdr"
@@ -75,12 +76,12 @@ class CdrLayout:
     fields: tuple[CdrField, ...]
     fixed_size: int  # bytes of the fixed fields with their padding, after the header
 
-    @property
+    @cached_property
     def fixed(self) -> tuple[CdrField, ...]:
         """The fixed-size fields, in order."""
         return tuple(f for f in self.fields if not f.variable)
 
-    @property
+    @cached_property
     def variable(self) -> tuple[CdrField, ...]:
         """The strings and byte sequences, in order (all after the fixed fields)."""
         return tuple(f for f in self.fields if f.variable)

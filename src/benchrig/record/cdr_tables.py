@@ -9,6 +9,7 @@ buffers. Every payload is checked: header, lengths inside the message, NUL termi
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,7 +20,8 @@ from benchrig.record.chunks import MessageBlock
 from benchrig.record.tables import PayloadError
 
 _HEADER = len(ENCAPSULATION)
-_HEX = np.frombuffer(b"".join(b"%02x" % i for i in range(256)), dtype=np.uint8).reshape(256, 2)
+#: Each byte's two hex digits as one little-endian uint16 (one lookup per byte).
+_HEX = np.frombuffer(b"".join(b"%02x" % i for i in range(256)), dtype="<u2")
 #: Arrow column type of each ros2msg primitive: integers as int64, as JSON logs read them.
 _ARROW = {kind: pa.int64() for kind in PRIMITIVES} | {
     "bool": pa.bool_(),
@@ -51,7 +53,7 @@ def _spans(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndar
 def _text_array(flat: np.ndarray, lengths: np.ndarray, hexed: bool) -> pa.Array:
     """Concatenated spans as an Arrow string array (UTF-8 checked), or as lower-case hex."""
     if hexed:
-        flat = _HEX[flat].reshape(-1)
+        flat = _HEX[flat].view(np.uint8)
         lengths = lengths * 2
     offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
@@ -67,6 +69,7 @@ def _text_array(flat: np.ndarray, lengths: np.ndarray, hexed: bool) -> pa.Array:
         raise PayloadError(f"a string that is not UTF-8 ({err})") from err
 
 
+@functools.lru_cache(maxsize=256)
 def fixed_dtype(layout: CdrLayout, base: int = 0, width: int = 0) -> np.dtype[np.void]:
     """The fixed fields of a layout as a structured dtype (little endian), in rows of
     ``width`` bytes (default: just the fixed fields) that hold them from ``base`` on."""
@@ -200,10 +203,11 @@ def cdr_table(
             lengths = np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.int64)
             columns[item.column] = _text_array(flat, lengths, item.kind == BYTES)
         else:
-            parts = fixed[item.name]
-            column = np.concatenate(parts) if parts else np.zeros(0, fixed_dtype(layout))[item.name]
             kind = _ARROW[item.kind]
-            columns[item.column] = pa.array(column.astype(kind.to_pandas_dtype(), copy=False))
+            dtype = kind.to_pandas_dtype()
+            parts = fixed[item.name]
+            column = np.concatenate(parts, dtype=dtype) if parts else np.zeros(0, dtype)
+            columns[item.column] = pa.array(column)
     ranked = {name: rank for rank, name in enumerate(order)}
     names = sorted(columns, key=lambda name: ranked.get(name, len(ranked)))
     return pa.table({name: columns[name] for name in names})
