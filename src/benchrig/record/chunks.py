@@ -250,7 +250,7 @@ def split_by_channel(
     buf: bytes, offsets: np.ndarray, header: np.ndarray
 ) -> dict[int, MessageBlock]:
     """One ``MessageBlock`` per channel, each in the order of ``offsets``."""
-    channels = header["ch"].astype(np.int64)
+    channels = header["ch"].astype(np.uint16)  # 16 bits: numpy's stable sort is a radix sort
     # Each field on its own first: reordering the packed 31-byte records is numpy's slow path.
     starts = offsets + MESSAGE_HEADER
     ends = starts + (header["len"].astype(np.int64) - (MESSAGE_HEADER - 9))
