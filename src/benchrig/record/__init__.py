@@ -4,9 +4,10 @@ Write: ``Recorder(path)`` then ``start(metadata, attachments)``, ``write(topic, 
 ``write_can(frame, "tx"|"rx", bus)`` and ``close(outcome, reason)``. Read: ``open_log(path)``
 (typed DataFrames per topic, metadata, attachments, integrity), ``describe(log)`` (the run
 story), ``export(log, "parquet"|"csv", folder)`` and ``recover(path, out)`` for cut logs.
-Topics and their JSON schemas are in ``benchrig.record.schemas``. Each name is imported on first
-use: a run's recorder does not pay for pandas (the readers), a reader such as ``benchrig report``
-does not pay for the mcap writer.
+Topics and their JSON schemas are in ``benchrig.record.schemas`` (the high-rate topics are
+written as CDR with ros2msg schemas, read into the same columns: ``docs/log-format.md``). Each
+name is imported on first use: a run's recorder does not pay for pandas (the readers), a reader
+such as ``benchrig report`` does not pay for the mcap writer.
 """
 
 from __future__ import annotations

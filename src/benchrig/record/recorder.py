@@ -5,6 +5,10 @@ thread encodes, writes and flushes a chunk on a timer (0.25 s, then fsync), so a
 loses about one flush interval. A full queue drops the newest message, counts it per topic, logs
 a warning and records the count in a ``/run/event`` message and the closing metadata: never
 silently. A write error (a full disk) stops the file there; ``close()`` raises it.
+
+CAN frames, motor states and motor commands are written as CDR with their ros2msg schemas
+(``encoding="json"``: as JSON, like every other topic); a message its CDR schema cannot hold
+exactly goes to a JSON channel of the same topic (``docs/log-format.md``).
 """
 
 from __future__ import annotations
