@@ -254,3 +254,20 @@ def test_the_decoded_columns_are_the_json_schemas_properties() -> None:
         layout = cdr.parse_layout(binary.name, binary.text)
         assert {f.column for f in layout.fields} == set(binary.json_schema["properties"])
         assert all(not f.variable for f in layout.fields[: len(layout.fixed)])
+
+
+def test_payloads_of_one_length_but_other_field_lengths_read_right(tmp_path) -> None:
+    # 8 data bytes on "can0" and 4 on "can0wxyz": both payloads are 41 bytes long.
+    path = tmp_path / "lengths.mcap"
+    sent = [(bytes(range(8)), "can0"), (b"\xaa\xbb\xcc\xdd", "can0wxyz")] * 3
+    assert (
+        len({len(cdr.encode_can_cdr(b, 1, False, len(d), d, False, False, 0.0)) for d, b in sent})
+        == 1
+    )
+    with Recorder(path, fsync=False) as recorder:
+        recorder.start({"benchrig": {"rig_name": "cdr-test"}})
+        for i, (data, bus) in enumerate(sent):
+            recorder.write_can(can.Message(arbitration_id=0x68, data=data), "rx", bus, i + 1)
+    table = open_log(path).table("/can/rx")
+    assert table["data_hex"].tolist() == [d.hex() for d, _ in sent]
+    assert table["bus"].tolist() == [b for _, b in sent]

@@ -128,29 +128,48 @@ class _Block:
         return {f.name: values[f.name] for f in self.layout.fixed}
 
     def _uniform(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, Spans]] | None:
-        """Payloads of one length (one gather): their variable fields sit at one set of
-        offsets if every message has the first one's lengths; None if not."""
+        """Payloads of one length (one gather): their variable fields sit where the first
+        message has them if every message has the first one's lengths (checked with one
+        structured view of the rows); None if not."""
         self._check_header(rows[:, :_HEADER])
         width = rows.shape[1]
+        first = rows[0].tobytes()
         at = _HEADER + self.layout.fixed_size
-        spans: dict[str, Spans] = {}
-        for item in self.layout.variable:
+        places: list[tuple[str, int, int]] = []  # field, value offset, length
+        checks: dict[str, tuple[str, int]] = {}  # what must equal the first message's bytes
+        for index, item in enumerate(self.layout.variable):
             at += (-(at - _HEADER)) % 4
             if at + 4 > width:
                 return None
-            counts = rows[:, at : at + 4]
-            if not bool(np.all(counts == counts[0])):
-                return None
-            count = int(counts[0].view("<u4")[0])
+            checks[f"count{index}"] = ("<u4", at)
+            count = int.from_bytes(first[at : at + 4], "little")
             value, at = at + 4, at + 4 + count
-            if at > width:
+            if at > width or (item.kind == STRING and (count < 1 or first[at - 1] != 0)):
                 return None
             if item.kind == STRING:
-                if count < 1 or not bool(np.all(rows[:, at - 1] == 0)):
-                    return None
+                checks[f"nul{index}"] = ("u1", at - 1)
                 count -= 1
-            flat = np.ascontiguousarray(rows[:, value : value + count]).reshape(-1)
-            spans[item.name] = (flat, np.full(self.rows, count, dtype=np.int64))
+            places.append((item.name, value, count))
+        if checks:
+            view = rows.view(
+                np.dtype(
+                    {
+                        "names": list(checks),
+                        "formats": [kind for kind, _ in checks.values()],
+                        "offsets": [offset for _, offset in checks.values()],
+                        "itemsize": width,
+                    }
+                )
+            ).reshape(self.rows)
+            if not all(bool(np.all(view[name] == view[name][0])) for name in checks):
+                return None
+        spans = {
+            name: (
+                np.ascontiguousarray(rows[:, value : value + count]).reshape(-1),
+                np.full(self.rows, count, dtype=np.int64),
+            )
+            for name, value, count in places
+        }
         return self._fixed(rows, _HEADER), spans
 
     def _variable(self) -> dict[str, Spans]:
