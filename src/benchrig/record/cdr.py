@@ -151,19 +151,28 @@ def encoder(layout: CdrLayout) -> Callable[[Mapping[str, Any]], bytes | None]:
     known = frozenset(f.name for f in layout.fields)
     floats = frozenset(f.name for f in layout.fixed if f.kind in ("float32", "float64"))
 
+    def head(message: Mapping[str, Any]) -> bytes | None:
+        """The fixed fields packed; a None or absent float as NaN."""
+        get = message.get
+        values = [get(name) for name in fixed]
+        if None in values:
+            for index, value in enumerate(values):
+                if value is None:
+                    if fixed[index] not in floats:
+                        return None
+                    values[index] = math.nan
+        try:
+            return pack(*values)
+        except struct.error:
+            return None
+
     def encode(message: Mapping[str, Any]) -> bytes | None:
         if not known.issuperset(message):
             return None
-        values = [message.get(name) for name in fixed]
-        for index, value in enumerate(values):
-            if value is None:
-                if fixed[index] not in floats:
-                    return None
-                values[index] = math.nan
-        try:
-            pieces = [ENCAPSULATION, pack(*values)]
-        except struct.error:
+        packed = head(message)
+        if packed is None:
             return None
+        pieces = [ENCAPSULATION, packed]
         at = layout.fixed_size
         for name, string in variable:
             value = message.get(name)
