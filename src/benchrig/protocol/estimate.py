@@ -6,7 +6,9 @@ next status poll; a pose runs the approach the runner will choose from where the
 (a straight foot line slowed to the rig's joint speed limit when the leg is on it, else a
 joint-space move), then waits ``POSE_SETTLE_S`` for the joints to settle before its error is
 checked; a scale sample first waits for the line under way when it
-flushed (half a line on average), then one line per sample at the indicator's rate; a hold, a
+flushed (half a line on average), then one line per sample at the indicator's rate, and for a
+``wait_stable`` sample the unstable lines the indicator's settling and noise give
+(``scale_wait``); a hold, a
 wait and a current ramp last what they say; a prompt lasts what the operator takes, which is not
 counted (on the simulated rig the twin operator answers at once).
 """
@@ -21,13 +23,12 @@ from benchrig.errors import UnreachablePose
 from benchrig.model import LinkLengths, forward_kinematics, wrap_angle
 from benchrig.model.paths import MIN_JERK_PEAK_RATIO, JointPath, approach_duration_s, approach_path
 from benchrig.plan.steps import Point
+from benchrig.protocol.scale_wait import SCALE_RATE_HZ
 
 #: After a trajectory the joints settle this long before the pose error is checked (s).
 POSE_SETTLE_S = 0.25
 #: The stage driver polls the ESP32's status this often (s): a move is seen done at a poll.
 STAGE_POLL_S = 0.02
-#: Nominal rate of the crane scale's indicator (lines per second).
-SCALE_RATE_HZ = 10.0
 #: Operator time is not counted.
 PROMPT_S = 0.0
 #: Sample rate of the joint paths the runner streams (Hz).
@@ -116,13 +117,18 @@ def _on_line(line: JointPath, q_now_rad: Mapping[str, float]) -> bool:
     return same and smooth
 
 
-def sample_scale_s(samples: int | None, duration_s: float | None) -> float:
-    """A scale sample: ``duration_s`` if given, else ``samples`` lines, after the half line the
-    flush waits for on average (a ``wait_stable`` sample also waits out unstable lines, which
-    depend on the scale's settling: not counted)."""
+def sample_scale_s(
+    samples: int | None,
+    duration_s: float | None,
+    lines: float | None = None,
+    rate_hz: float = SCALE_RATE_HZ,
+) -> float:
+    """A scale sample: ``duration_s`` if given, else the lines read (``lines``, the stable
+    wait's prediction; one a sample without it) after the half line the flush waits for on
+    average."""
     if duration_s is not None:
         return duration_s
-    return ((samples or 1) + 0.5) / SCALE_RATE_HZ
+    return (((samples or 1) if lines is None else lines) + 0.5) / rate_hz
 
 
 def follow_path_s(

@@ -63,6 +63,7 @@ from benchrig.plan import (
     stance_sweep,
 )
 from benchrig.protocol import estimate
+from benchrig.protocol import scale_wait
 from benchrig.protocol import schema as spec
 from benchrig.protocol.bus_budget import bus_problem
 from benchrig.protocol.expectations import WalkingExpectations
@@ -129,6 +130,7 @@ class Planner:
         self.configurations: list[PlannedConfiguration] = []
         self.uncertainty = self.rig.uncertainty.plan_model(self.rig.scale.resolution)
         self.predictor = PlanPredictor(self.motors, self.rig.scale.sign, self.uncertainty)
+        self.indicator = scale_wait.indicator_of(self.rig)
 
     # -- helpers -------------------------------------------------------------------------------
 
@@ -590,7 +592,15 @@ class Planner:
         self.steps.append(PromptStep(**header, params=PromptParams(prompt=step.text)))
 
     def _sample_scale(self, step: spec.SampleScaleStep, at: _At) -> None:
-        duration = estimate.sample_scale_s(step.samples, step.duration)
+        lines = None
+        if step.wait_stable and step.duration is None:
+            history = scale_wait.tension_history(self.steps)
+            lines = scale_wait.expected_lines(
+                self.indicator, history, step.samples or 1, step.timeout
+            )
+        duration = estimate.sample_scale_s(
+            step.samples, step.duration, lines, self.indicator.rate_hz
+        )
         what = f"{step.samples} samples" if step.samples else f"for {step.duration:g} s"
         header = self._header(at, what + (" (stable)" if step.wait_stable else ""), duration)
         params = SampleScaleParams(
