@@ -123,6 +123,11 @@ class PipeSafeStream:
         self._stream = stream
         self.broken = False
 
+    @property
+    def wrapped(self) -> IO[str]:
+        """The stream written to."""
+        return self._stream
+
     def write(self, text: str) -> int:
         """Write ``text``, or drop it once the reader is gone."""
         if self.broken:

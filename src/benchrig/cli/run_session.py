@@ -21,6 +21,7 @@ from benchrig.cli.output import (
 from benchrig.cli.plan_view import steps_table
 from benchrig.cli.progress import progress_for
 from benchrig.cli.prompter import TerminalOperator, YesOperator
+from benchrig.cli.report_worker import NO_REPORT, ReportWorker
 from benchrig.errors import RigError
 
 if TYPE_CHECKING:
@@ -140,9 +141,13 @@ def _run(
     def on_step(step: PlanStep) -> None:
         progress.step(step)
 
+    workers: list[ReportWorker] = []
+
     def on_started(run_dir: Path, simulated: bool) -> None:
         say(f"recording to {run_dir}/", to=out)
         progress.started()
+        worker = None if as_json else ReportWorker.start()
+        workers.extend([worker] if worker is not None else [])
 
     person = TerminalOperator(out, progress)
     ask = YesOperator(out, person) if yes else person
@@ -159,12 +164,19 @@ def _run(
         with progress:
             result = run_plan(plan, loaded, loaded_rig, ask, options)
             elapsed_s = progress.clock.elapsed_s
+    except BaseException:
+        for worker in workers:
+            worker.stop()
+        raise
     finally:
         for sink in sinks:
             _close_view(sink)
     _summary(result, elapsed_s, plan, out)
     if view.save is not None:
         say(f"Rerun recording: {view.save}", to=out)
+    reported = workers[0].report(result.log_path, result.run_dir) if workers else None
+    if reported is not None:  # the worker printed the verdicts and the report line
+        return result.exit_code or (1 if reported == NO_REPORT else reported)
     report, code = _report(result, out)
     if as_json:
         print_json(_run_summary(plan, loaded_rig, result, report, code, elapsed_s))

@@ -70,6 +70,12 @@ class Margins:
     top: float
 
 
+def load_matplotlib() -> None:
+    """Import what drawing a report figure needs (most of a second), ahead of the first one."""
+    import matplotlib.backends.backend_svg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A figure with no layout engine (axes go where ``place_axes`` puts them)."""
     from matplotlib.figure import Figure
