@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 import logging
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -17,7 +18,7 @@ import typer
 
 from benchrig import __version__
 from benchrig.cli import calibrate, can_cmd, log_cmd, report_cmd, run_cmd, schema_cmd, sim_cmd
-from benchrig.cli.output import PipeSafeStream, fail, route_library_logs
+from benchrig.cli.output import PipeSafeStream, fail, route_library_logs, teardown_skippable
 from benchrig.errors import BenchrigError
 
 app = typer.Typer(
@@ -96,7 +97,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     Commands end with ``typer.Exit(code)``; usage errors exit 2 (click's convention); a
     ``BenchrigError`` becomes one ``error:`` line and its own exit code. stdout survives a
     reader that goes away (``| head``), and the library's warnings reach stderr as
-    ``warning:`` lines.
+    ``warning:`` lines. A command that leaves nothing open (``report``) may end the process
+    without the interpreter's teardown of its libraries (a third of a second).
     """
     stdout = sys.stdout
     sys.stdout = PipeSafeStream(stdout)
@@ -107,6 +109,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         fail(str(err), err.exit_code)
     except KeyboardInterrupt:
         fail("interrupted", 130)
+    except SystemExit as done:
+        if argv is None and teardown_skippable():
+            code = done.code if isinstance(done.code, int) else int(done.code is not None)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        raise
     finally:
         logging.getLogger("benchrig").removeHandler(handler)
         sys.stdout.flush()

@@ -53,6 +53,20 @@ console = BenchConsole(highlight=False)
 err_console = BenchConsole(stderr=True, highlight=False)
 
 
+_SKIP_TEARDOWN: list[bool] = []
+
+
+def skip_teardown() -> None:
+    """This command has closed all it opened: the console script may end the process without
+    the interpreter's teardown (of pandas, matplotlib ...), which only frees memory."""
+    _SKIP_TEARDOWN.append(True)
+
+
+def teardown_skippable() -> bool:
+    """A command asked for :func:`skip_teardown`."""
+    return bool(_SKIP_TEARDOWN)
+
+
 def fail(message: str, exit_code: int = 2) -> NoReturn:
     """Print one clear error line (more lines if the error lists several problems) and exit."""
     err_console.print(f"[bold red]error:[/] {escape(message)}", markup=True, soft_wrap=True)

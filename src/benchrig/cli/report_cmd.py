@@ -16,7 +16,15 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from benchrig.cli.output import console, err_console, print_json, print_table, say, warn
+from benchrig.cli.output import (
+    console,
+    err_console,
+    print_json,
+    print_table,
+    say,
+    skip_teardown,
+    warn,
+)
 
 if TYPE_CHECKING:
     from benchrig.report import ReportResult, RunReport
@@ -165,4 +173,5 @@ def report_cmd(
     print_files(result, shown)
     if as_json:
         print_json(report_json(result))
+    skip_teardown()  # the files are written and closed
     raise typer.Exit(result.exit_code)

@@ -72,7 +72,7 @@ class Margins:
 
 def load_matplotlib() -> None:
     """Import what drawing a report figure needs (most of a second), ahead of the first one."""
-    import matplotlib.backends.backend_svg  # noqa: F401
+    import matplotlib.backends.backend_svg
     import matplotlib.figure  # noqa: F401
 
 

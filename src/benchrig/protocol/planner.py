@@ -62,8 +62,7 @@ from benchrig.plan import (
     stance_start_for_sweep,
     stance_sweep,
 )
-from benchrig.protocol import estimate
-from benchrig.protocol import scale_wait
+from benchrig.protocol import estimate, scale_wait
 from benchrig.protocol import schema as spec
 from benchrig.protocol.bus_budget import bus_problem
 from benchrig.protocol.expectations import WalkingExpectations
