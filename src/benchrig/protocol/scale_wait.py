@@ -17,6 +17,7 @@ unstable lines.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,9 +36,10 @@ TWIN_SETTLE_S = 0.3
 TWIN_NOISE_N = 0.3
 TWIN_STABLE_SAMPLES = 3
 
-#: Noise and line-phase draws the expected count is averaged over (its standard error is a few
-#: hundredths of a line).
+#: Noise draws the expected count is averaged over (its standard error is a few hundredths of
+#: a line), at this many line phases spread evenly over one period.
 TRIALS = 2000
+PHASES = 20
 #: The indicator's filter is started this many time constants before the sample (it has
 #: forgotten its state by then: e^-10).
 HISTORY_TIME_CONSTANTS = 10.0
@@ -69,17 +71,13 @@ class ForceSegment:
 
 
 def _tension_at(segments: Sequence[ForceSegment], t_s: np.ndarray) -> np.ndarray:
-    """The tension at times ``t_s`` (s, 0 = the sample's start, negative = before it); the last
-    segment's end level after it and the first one's start level before them all."""
-    ends = np.cumsum([s.duration_s for s in segments])
-    starts = ends - np.array([s.duration_s for s in segments])
-    ends, starts = ends - ends[-1], starts - ends[-1]
-    out = np.full_like(t_s, segments[-1].to_n)
-    for seg, t0, t1 in zip(reversed(segments), starts[::-1], ends[::-1], strict=True):
-        inside = (t_s >= t0) & (t_s < t1)
-        frac = (t_s - t0) / seg.duration_s if seg.duration_s > 0 else 0.0
-        out = np.where(inside, seg.from_n + (seg.to_n - seg.from_n) * frac, out)
-    return np.where(t_s < starts[0], segments[0].from_n, out)
+    """The tension at times ``t_s`` (s, 0 = the sample's start, negative = before it): linear
+    between the segments' ends (a segment starts where the one before it ended), the first
+    one's start level before them and the last one's end level after."""
+    durations = np.array([s.duration_s for s in segments])
+    knots_s = np.concatenate(([0.0], np.cumsum(durations))) - durations.sum()
+    levels = np.array([segments[0].from_n, *(s.to_n for s in segments)])
+    return np.interp(t_s, knots_s, levels)
 
 
 def expected_lines(
@@ -90,27 +88,48 @@ def expected_lines(
     ``history`` up to the sample."""
     if not indicator.settles or not history:
         return float(samples)
+    recent: list[ForceSegment] = []
+    horizon_s = HISTORY_TIME_CONSTANTS * indicator.settle_time_constant_s
+    for seg in reversed(history):  # what the indicator still remembers
+        recent.insert(0, seg)
+        horizon_s -= seg.duration_s
+        if horizon_s <= 0.0:
+            break
+    return _simulated_lines(indicator, tuple(recent), samples, timeout_s)
+
+
+@functools.lru_cache(maxsize=256)
+def _simulated_lines(
+    indicator: Indicator, history: tuple[ForceSegment, ...], samples: int, timeout_s: float
+) -> float:
+    """``expected_lines`` over the recent history (the repeats of a protocol share it)."""
     period = 1.0 / indicator.rate_hz
     before = math.ceil(HISTORY_TIME_CONSTANTS * indicator.settle_time_constant_s / period)
     before = max(before, indicator.stable_samples)
     after = max(math.ceil(timeout_s / period), samples)
-    rng = np.random.default_rng(0)
-    # The flush drops the line under way (line 0, a uniform phase into the sample); the lines
-    # after it are read.
-    phase = rng.uniform(0.0, period, TRIALS)
+    # The flush drops the line under way (line 0, at a phase into the sample spread evenly
+    # over one period); the lines after it are read. The load's settling depends on the phase
+    # alone, the noise is drawn for each trial.
+    phase = (np.arange(PHASES) + 0.5) / PHASES * period
     k = np.arange(-before, after + 1)
     target = _tension_at(history, phase[:, None] + k * period)
     tau = indicator.settle_time_constant_s
     alpha = 1.0 - math.exp(-period / tau) if tau > 0.0 else 1.0
-    filtered = np.empty_like(target)
+    settled = np.empty_like(target)
     level = target[:, 0]
     for j in range(k.size):
         level = level + (target[:, j] - level) * alpha
-        filtered[:, j] = level
+        settled[:, j] = level
+    filtered = np.repeat(settled, TRIALS // PHASES, axis=0)
+    rng = np.random.default_rng(0)
     noisy = filtered + rng.normal(0.0, indicator.noise_n, filtered.shape)
     shown = np.round(noisy / indicator.resolution_n)
-    window = np.lib.stride_tricks.sliding_window_view(shown, indicator.stable_samples, axis=1)
-    stable = (window.max(axis=2) - window.min(axis=2)) <= 1.0  # column i: line i + n - 1 - before
+    n, cols = indicator.stable_samples, shown.shape[1]
+    high, low = shown[:, n - 1 :], shown[:, n - 1 :]
+    for back in range(1, n):  # the display over each line's last n lines
+        high = np.maximum(high, shown[:, n - 1 - back : cols - back])
+        low = np.minimum(low, shown[:, n - 1 - back : cols - back])
+    stable = high - low <= 1.0  # column i: line i + n - 1 - before
     kept = np.cumsum(stable[:, before - indicator.stable_samples + 2 :], axis=1)
     done = kept >= samples
     lines = np.where(done.any(axis=1), done.argmax(axis=1) + 1, after)
