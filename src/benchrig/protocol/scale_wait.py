@@ -77,7 +77,7 @@ def _tension_at(segments: Sequence[ForceSegment], t_s: np.ndarray) -> np.ndarray
     durations = np.array([s.duration_s for s in segments])
     knots_s = np.concatenate(([0.0], np.cumsum(durations))) - durations.sum()
     levels = np.array([segments[0].from_n, *(s.to_n for s in segments)])
-    return np.interp(t_s, knots_s, levels)
+    return np.asarray(np.interp(t_s, knots_s, levels), dtype=np.float64)
 
 
 def expected_lines(
