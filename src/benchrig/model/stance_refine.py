@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,6 +51,10 @@ class StanceProblem:
     """With a friction coefficient the force is F_x without slipping (the friction cone's edge,
     ``fx_without_slip_per_nm``) instead of the unconstrained max-|F_x|."""
     direction: int = -1
+    _rows: dict[tuple[float, float, float, float], tuple[float, float] | None] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+    """The allowed run of each row found so far: (y, x_ref, x_lo, x_hi) -> its ends."""
 
     def evaluate(
         self, x: ArrayLike, y: ArrayLike
@@ -116,13 +120,29 @@ class StanceProblem:
         self, ys: FloatArray, x_ref: float, x_lo: float, x_hi: float
     ) -> tuple[FloatArray, FloatArray] | None:
         """Ends of the allowed run containing ``x_ref`` on each row, clipped to [x_lo, x_hi];
-        None if ``x_ref`` is not allowed on some row."""
+        None if ``x_ref`` is not allowed on some row. Each row's ends are found once: the
+        height search moves only a band's two edge rows, its inner rows stay."""
+        keys = [(float(y), x_ref, x_lo, x_hi) for y in ys]
+        missing = [i for i, key in enumerate(keys) if key not in self._rows]
+        if missing:
+            found = self._row_runs(ys[missing], x_ref, x_lo, x_hi)
+            self._rows.update((keys[i], run) for i, run in zip(missing, found, strict=True))
+        runs = [self._rows[key] for key in keys]
+        if any(run is None for run in runs):
+            return None
+        return (
+            np.array([run[0] for run in runs if run is not None]),
+            np.array([run[1] for run in runs if run is not None]),
+        )
+
+    def _row_runs(
+        self, ys: FloatArray, x_ref: float, x_lo: float, x_hi: float
+    ) -> list[tuple[float, float] | None]:
+        """``run_bounds`` of each row on its own (None where ``x_ref`` is not allowed)."""
         n = math.ceil((x_hi - x_lo) / ROW_STEP_M) + 1
         xs = np.linspace(x_lo, x_hi, n)
         ok, _, _ = self.evaluate(xs[None, :], ys[:, None])
         j_ref = int(np.clip(round((x_ref - x_lo) / (xs[1] - xs[0])), 0, n - 1))
-        if not ok[:, j_ref].all():
-            return None
         idx = np.arange(n)
         left_bad = np.where(~ok[:, : j_ref + 1], idx[: j_ref + 1], -1).max(axis=1)
         right_bad = np.where(~ok[:, j_ref:], idx[j_ref:], n).min(axis=1)
@@ -132,7 +152,10 @@ class StanceProblem:
         ends = self.boundary(good, bad, np.concatenate((ys, ys)))
         a = np.where(left_bad < 0, x_lo, ends[: ys.size])
         b = np.where(right_bad >= n, x_hi, ends[ys.size :])
-        return a, b
+        return [
+            (float(lo), float(hi)) if allowed else None
+            for lo, hi, allowed in zip(a, b, ok[:, j_ref], strict=True)
+        ]
 
     def best_left_end(
         self, y: float, x_ref: float, x0_min: float, x0_max: float
@@ -170,12 +193,22 @@ def abs_simpson(g: FloatArray) -> FloatArray:
         quad = np.abs(a) > 1e-12 * (np.abs(b) + np.abs(g0))
         r1 = np.where(quad, (-b - disc) / (2.0 * a), -g0 / b)
         r2 = np.where(quad, (-b + disc) / (2.0 * a), 2.0)
-    roots = np.sort(np.stack((r1, r2), axis=-1), axis=-1)
-    roots = np.where((roots > 0.0) & (roots < 2.0), roots, 2.0)
-    roots = np.sort(roots, axis=-1)
-    t = np.concatenate((np.zeros_like(g0)[..., None], roots, np.full_like(g0, 2.0)[..., None]), -1)
-    antiderivative = g0[..., None] * t + b[..., None] * t**2 / 2.0 + a[..., None] * t**3 / 3.0
-    return np.asarray(np.abs(np.diff(antiderivative, axis=-1)).sum(axis=(-1, -2)), np.float64)
+    # The roots inside the panel in order, those outside it (or none) moved to its end: two
+    # values sorted by a minimum and a maximum (a NaN root, as sorting puts it last, is outside).
+    first, second = _inside(np.fmin(r1, r2)), _inside(np.fmax(r1, r2))
+    knots = (np.zeros_like(g0), np.minimum(first, second), np.maximum(first, second), 2.0)
+
+    def integral(t: FloatArray | float) -> FloatArray:
+        return np.asarray(g0 * t + b * t**2 / 2.0 + a * t**3 / 3.0, np.float64)
+
+    values = [integral(t) for t in knots]
+    pieces = np.stack([np.abs(hi - lo) for lo, hi in zip(values, values[1:], strict=False)], -1)
+    return np.asarray(pieces.sum(axis=(-1, -2)), np.float64)
+
+
+def _inside(root: FloatArray) -> FloatArray:
+    """A root of a panel's quadratic if it lies inside the panel (0, 2), else its end 2."""
+    return np.where((root > 0.0) & (root < 2.0), root, 2.0)
 
 
 def multisection_max(
