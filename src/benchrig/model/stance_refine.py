@@ -11,6 +11,7 @@ search around the best of the grid's candidate rows.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -202,7 +203,7 @@ def abs_simpson(g: FloatArray) -> FloatArray:
         return np.asarray(g0 * t + b * t**2 / 2.0 + a * t**3 / 3.0, np.float64)
 
     values = [integral(t) for t in knots]
-    pieces = np.stack([np.abs(hi - lo) for lo, hi in zip(values, values[1:], strict=False)], -1)
+    pieces = np.stack([np.abs(hi - lo) for lo, hi in itertools.pairwise(values)], -1)
     return np.asarray(pieces.sum(axis=(-1, -2)), np.float64)
 
 
