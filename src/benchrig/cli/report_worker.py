@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import select
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -98,6 +99,9 @@ class ReportWorker:
 
 
 def _serve(ready_fd: int) -> int:
+    # Ctrl-C at the terminal reaches the run, which ends safely and then asks for the report
+    # or stops this worker: no traceback of this process on the way.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     from benchrig.cli.output import PipeSafeStream, console, err_console, route_library_logs
     from benchrig.cli.report_cmd import print_files, print_verdicts
     from benchrig.errors import LogError
