@@ -177,14 +177,23 @@ class StepExecutor:
     def walk_ceiling(self, leg: str = "") -> TorqueCeiling:
         """The torque a walk's commands stay within (per joint of ``leg``): a share of each
         motor's torque limit and of its current limit through the plan's torque constant."""
-        ceiling = {}
+        refuse = {}
         names = joint_map(leg)
         for m, name in names.items():
             limits = self.motor_spec(name).limits
             by_current = limits.current * self.motors[name].torque_constant_nm_per_a
-            ceiling[m] = WALK_TORQUE_SHARE * min(limits.torque, by_current)
+            refuse[m] = min(limits.torque, by_current)
+        ceiling = {m: WALK_TORQUE_SHARE * value for m, value in refuse.items()}
         horizon = 2.0 / self.bench.rig.control_rate  # a command and one late cycle
-        return TorqueCeiling(ceiling, lambda joint: self.bench.motors[names[joint]].state, horizon)
+        streamer = self.streamer  # its states, each with the command it answered
+        return TorqueCeiling(
+            ceiling,
+            lambda joint: streamer.states.get(names[joint]),
+            horizon,
+            answered_of=lambda joint: streamer.answered.get(names[joint]),
+            refuse_nm=refuse,
+            latest_of=lambda joint: self.bench.motors[names[joint]].state,
+        )
 
     def measured_link_angles(self, leg: str = "") -> dict[str, float]:
         """Link angles of A and D of ``leg`` from the latest motor replies through the plan's

@@ -60,29 +60,65 @@ class TorqueCeiling:
     which the log shows, instead of the command being refused. The law is taken at the
     motor's last reported state and where that state is heading over ``horizon_s`` (the motor
     keeps a command until the next one), the larger of the two. The position and velocity
-    commanded stay the planned ones."""
+    commanded stay the planned ones.
+
+    A reported state is older than the command: a cycle at least, more when the replies come
+    late. With ``answered_of`` (the command that state answered) the position error is the one
+    the motor had then, the path having moved on since: measured against the new command, a
+    state one cycle old in a fast swing looks like a foot left ``kp x speed x cycle`` behind
+    and the gains would be cut for a torque the motor never needs."""
 
     ceiling_nm: Mapping[str, float]
     state_of: Callable[[str], MotorState | None]
     horizon_s: float = 0.0
+    answered_of: Callable[[str], MitCommand | None] | None = None
+    refuse_nm: Mapping[str, float] | None = None
+    """The torque above which the motor's driver refuses a command (its MIT law at the last
+    reported state, against the rig's limits): a softened command still passes that check."""
+    latest_of: Callable[[str], MotorState | None] | None = None
+    """The newest reply, which the driver checks a command at (default: ``state_of``'s)."""
 
     def limit(self, motor: str, cmd: MitCommand) -> MitCommand:
         """``cmd``, its gains scaled down if its MIT law would exceed the ceiling."""
         state = self.state_of(motor)
         if state is None:
             return cmd
-        error = cmd.position_rad - state.position_rad
-        drift = cmd.kp * state.velocity_rad_s * self.horizon_s
         damping = cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
-        law_now = cmd.kp * error + damping
+        at_state = cmd.kp * (cmd.position_rad - state.position_rad) + damping
+        answered = self.answered_of(motor) if self.answered_of is not None else None
+        law_now = (
+            at_state
+            if answered is None
+            else cmd.kp * (answered.position_rad - state.position_rad) + damping
+        )
+        drift = cmd.kp * state.velocity_rad_s * self.horizon_s
         law = max(law_now, law_now - drift, key=abs)
-        room = self.ceiling_nm[motor] - abs(cmd.torque_nm)
-        if abs(law) <= room or abs(law) < 1e-12:
+        share = _share(law, self.ceiling_nm[motor] - abs(cmd.torque_nm))
+        if self.refuse_nm is not None:
+            latest = self.latest_of(motor) if self.latest_of is not None else None
+            if latest is not None:
+                at_state = cmd.kp * (cmd.position_rad - latest.position_rad) + cmd.kd * (
+                    cmd.velocity_rad_s - latest.velocity_rad_s
+                )
+            refused = REFUSE_MARGIN * self.refuse_nm[motor] - abs(cmd.torque_nm)
+            share = min(share, _share(at_state, refused))
+        if share >= 1.0:
             return cmd
-        share = max(min(room / abs(law), 1.0), 0.0)
         return MitCommand(
             cmd.position_rad, cmd.velocity_rad_s, cmd.kp * share, cmd.kd * share, cmd.torque_nm
         )
+
+
+#: Share of the driver's refusal torque a softened command keeps to (its check may see a
+#: newer state than the one the command was softened for).
+REFUSE_MARGIN = 0.95
+
+
+def _share(law_nm: float, room_nm: float) -> float:
+    """The share of the gains that keeps a law of ``law_nm`` within ``room_nm`` (1: all)."""
+    if abs(law_nm) <= room_nm or abs(law_nm) < 1e-12:
+        return 1.0
+    return max(min(room_nm / abs(law_nm), 1.0), 0.0)
 
 
 @dataclass(frozen=True)

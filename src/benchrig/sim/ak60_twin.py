@@ -174,17 +174,18 @@ class Ak60Twin:
             with self._lock:
                 self.counters.ignored += 1
             return None
-        self._obey(decoded.kind, msg, now)
+        at = self.world.frame_time(msg.timestamp)  # when the frame reached the motor
+        self._obey(decoded.kind, msg, now, at)
         if self.silent_from_s is not None and now >= self.silent_from_s:
             return None
         if self.protocol == MIT_LEGACY and decoded.kind == "zero":
             return None  # answers again once the pause is over
-        reply = self._reply()
+        reply = self._reply(at)
         with self._lock:
             self.counters.replies += 1
         return reply
 
-    def _obey(self, kind: str, msg: can.Message, now: float) -> None:
+    def _obey(self, kind: str, msg: can.Message, now: float, at: float | None = None) -> None:
         """Act on a well-formed frame. Servo-mode frames are received and answered but not
         obeyed: this twin models MIT mode only."""
         world, joint = self.world, self.joint
@@ -194,7 +195,7 @@ class Ak60Twin:
             cmd = self.codec.decode_command(bytes(msg.data))
             if self.protocol == MIT_LEGACY and not world.joints[joint].active:
                 return  # outside motor mode commands are answered, not obeyed
-            world.command(joint, cmd)
+            world.command(joint, cmd, at)
         elif kind == "enter":
             world.set_active(joint, True)
         elif kind == "exit":
@@ -204,8 +205,8 @@ class Ak60Twin:
             if kind == "zero":
                 self._paused_until_s = now + self.zero_pause_s
 
-    def _reply(self) -> can.Message:
-        r = self.world.reading(self.joint)
+    def _reply(self, at: float | None = None) -> can.Message:
+        r = self.world.reading(self.joint, at)
         legacy = self.protocol == MIT_LEGACY
         return self.codec.encode_reply(
             MotorReply(

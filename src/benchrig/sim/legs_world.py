@@ -17,6 +17,7 @@ from collections.abc import Mapping
 
 from benchrig.errors import RigError
 from benchrig.model.legs import split_name
+from benchrig.sim.frame_clock import FrameClock
 from benchrig.sim.ground import GroundParams, Load, SharedFloor
 from benchrig.sim.world import GROUND_MAX_SUBSTEPS, SimWorld
 
@@ -33,26 +34,32 @@ class LegWorlds:
         self._lock = threading.RLock()
         self._clock = self.first._clock
         self._t = self._clock()
+        self._frames = FrameClock()
         for world in self.worlds.values():
             world.join(self._lock, self.advance)
 
-    def advance(self) -> None:
-        """Integrate every leg up to now in the same steps, the floor after each."""
+    def advance(self, frame_s: float | None = None) -> None:
+        """Integrate every leg in the same whole steps, the floor after each, up to now or up
+        to a motor's frame of time ``frame_s`` (``benchrig.sim.frame_clock``). Whole steps: the
+        four motors' commands and replies of one control cycle come within a millisecond, and
+        a step for each of them would cost the twins' thread more than the host gives it."""
         with self._lock:
-            now = self._clock()
-            gap = now - self._t
-            if gap <= 0:
-                return
+            target = self._frames.target(self._clock(), frame_s)
+            gap = target - self._t
             step_s = min(w.step_s() for w in self.worlds.values())
+            if gap < step_s:
+                return
             most = GROUND_MAX_SUBSTEPS if self.floor else self.first.params.max_substeps
-            steps = min(max(1, math.ceil(gap / step_s)), most)
-            dt = gap / steps
+            steps = math.floor(gap / step_s)
+            dt = step_s
+            if steps > most:  # a long stall: fewer, longer steps
+                steps, dt = most, gap / most
             for _ in range(steps):
                 for world in self.worlds.values():
                     world._step(dt)
                 if self.floor is not None:
                     self.floor.step(dt)
-            self._t = now
+            self._t += steps * dt
 
     def world_of(self, name: str) -> tuple[SimWorld, str]:
         """``left.A`` -> the left leg's world and ``A`` (``RigError`` for an unknown leg)."""

@@ -30,6 +30,7 @@ from benchrig.model import (
     jacobian,
     preset,
 )
+from benchrig.sim.frame_clock import FrameClock, frame_time
 from benchrig.sim.ground import GroundEvent, GroundParams, GroundReading, Load, RailGround
 
 JOINTS: tuple[str, ...] = ("A", "D")
@@ -39,6 +40,12 @@ GROUND_STEP_S = 2.5e-4
 GROUND_MAX_SUBSTEPS = 20_000
 #: The foot's position is re-linearised once the joints moved this far (rad, sum of both).
 FOOT_RELINEARISE_RAD = 2e-3
+#: A bound on the foot's second derivative in the link angles (m/rad²; the links are 0.05-0.27 m):
+#: the first-order foot is off by at most half this times the angle moved, squared. A foot in
+#: the air is re-linearised only once that could reach half its clearance, not every 2 mrad
+#: (in a fast swing that was a forward kinematics every step of both legs, and the twins' thread
+#: fell behind the command stream).
+FOOT_CURVATURE_M = 2.0
 
 
 #: The twin's true calibration: motor zero at the baseline pose with the foot at (0.05, -0.20) m.
@@ -178,7 +185,8 @@ class SimWorld:
         self._foot_line: _FootLine | None = None
         self._clock = clock
         self._lock = threading.RLock()
-        self._group_advance: Callable[[], None] | None = None
+        self._group_advance: Callable[[float | None], None] | None = None
+        self._frames = FrameClock()
         self._setting = preset(lengths) if isinstance(lengths, str) else lengths
         self._length_errors: dict[str, float] = {}
         self._lengths = self._setting
@@ -210,7 +218,11 @@ class SimWorld:
         if self._clock is time.monotonic and seconds > 0.0:
             time.sleep(seconds)
 
-    def join(self, lock: threading.RLock, advance: Callable[[], None]) -> None:
+    def frame_time(self, bus_timestamp_s: float) -> float | None:
+        """This world's clock at a CAN frame's bus time (None: the frame has no usable one)."""
+        return frame_time(self._clock(), bus_timestamp_s)
+
+    def join(self, lock: threading.RLock, advance: Callable[[float | None], None]) -> None:
         """Be advanced with other worlds in lockstep (legs of one body on one floor): one lock
         for all of them, and ``advance`` integrating them together (before any thread runs)."""
         self._lock = lock
@@ -222,13 +234,14 @@ class SimWorld:
             return min(self.params.max_step_s, self.params.ground_step_s)
         return self.params.max_step_s
 
-    def advance(self) -> None:
-        """Integrate up to now."""
+    def advance(self, frame_s: float | None = None) -> None:
+        """Integrate up to now, or up to a motor's frame of time ``frame_s`` (while frames come,
+        a look at the world integrates to the last frame: ``benchrig.sim.frame_clock``)."""
         if self._group_advance is not None:
-            self._group_advance()
+            self._group_advance(frame_s)
             return
         with self._lock:
-            now = self._clock()
+            now = self._frames.target(self._clock(), frame_s)
             gap = now - self._t
             if gap <= 0:
                 return
@@ -242,11 +255,13 @@ class SimWorld:
             self._t = now
 
     # ---- the actuators ------------------------------------------------------------------
-    def command(self, joint: str, cmd: MitCommand) -> None:
-        """The firmware of ``joint`` takes a new MIT command (held until the next)."""
+    def command(self, joint: str, cmd: MitCommand, frame_s: float | None = None) -> None:
+        """The firmware of ``joint`` takes a new MIT command (held until the next), at the
+        frame's time ``frame_s`` (world clock) if given."""
         with self._lock:
-            self.advance()
+            self.advance(frame_s)
             self.joints[joint].command = cmd
+            self._drive()  # the current loop takes the new command at once
 
     def set_active(self, joint: str, active: bool) -> None:
         """Motor mode on or off (legacy enter/exit); off means no torque."""
@@ -293,10 +308,10 @@ class SimWorld:
             self.joints[joint].forced_temperature_c = temperature_c
             self._check_trip(self.joints[joint])
 
-    def reading(self, joint: str) -> JointReading:
-        """What the firmware measures now."""
+    def reading(self, joint: str, frame_s: float | None = None) -> JointReading:
+        """What the firmware measures now (at the frame's time ``frame_s``, if given)."""
         with self._lock:
-            self.advance()
+            self.advance(frame_s)
             s = self.joints[joint]
             return JointReading(
                 position_rad=s.position_rad,
@@ -511,6 +526,15 @@ class SimWorld:
                 self._clamped_pose(s)
             else:
                 self._free_step(s, dt, external.get(s.name, 0.0))
+        self._drive()
+        for s in self.joints.values():
+            self._thermal(s, dt)
+
+    def _drive(self) -> None:
+        """The firmware's law at the joints' state: its torque, the current (within the
+        supply's limit) and the torque delivered."""
+        clamped = self._clamp is not None
+        for s in self.joints.values():
             s.firmware_torque_nm = self._firmware_torque(s, s.position_rad, s.velocity_rad_s)
             s.current_a = s.firmware_torque_nm / s.torque_constant_nm_per_a
         self._supply_limit()
@@ -519,7 +543,6 @@ class SimWorld:
             if clamped:  # static: friction eats torque before it reaches the foot
                 delivered = math.copysign(max(abs(delivered) - s.friction_nm, 0.0), delivered)
             s.actual_torque_nm = delivered
-            self._thermal(s, dt)
 
     def _ground_torques(self, dt: float) -> dict[str, float]:
         """Step the carriage with the foot's motion; the motor-frame torque its force puts on
@@ -543,8 +566,10 @@ class SimWorld:
     def _foot_near(self, q_a: float, q_d: float) -> _FootLine | None:
         """The foot's first-order model near (q_a, q_d), re-linearised when the joints moved."""
         line = self._foot_line
-        if line is not None and abs(q_a - line.q_a) + abs(q_d - line.q_d) <= FOOT_RELINEARISE_RAD:
-            return line
+        if line is not None:
+            moved = abs(q_a - line.q_a) + abs(q_d - line.q_d)
+            if moved <= FOOT_RELINEARISE_RAD or self._clear_of_ground(line, q_a, q_d, moved):
+                return line
         try:
             state = forward_kinematics(self._lengths, np.float64(q_a), np.float64(q_d), "down")
         except UnreachablePose:
@@ -560,6 +585,14 @@ class SimWorld:
             ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]), float(jac[1, 1]))),
         )
         return self._foot_line
+
+    def _clear_of_ground(self, line: _FootLine, q_a: float, q_d: float, moved: float) -> bool:
+        """The first-order foot ``line`` cannot be wrong about touching the carriage: its error
+        after ``moved`` rad is under half the clearance it gives."""
+        if self.ground is None:
+            return False
+        clearance = line.at(q_a, q_d)[1] - self.ground.surface_y_m
+        return FOOT_CURVATURE_M * moved * moved < clearance
 
     def _free_step(self, s: JointState, dt: float, external_nm: float = 0.0) -> None:
         """Semi-implicit Euler of J dv/dt = g tau_MIT(p, v) - b v - friction + external (the
