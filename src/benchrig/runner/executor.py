@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from benchrig.devices import ManualScale, MotorState, ScaleReading
+from benchrig.devices import ManualScale, MitCommand, MotorState, ScaleReading
 from benchrig.errors import DeviceError, DeviceTimeout, FaultError, LimitError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
@@ -190,7 +190,7 @@ class StepExecutor:
             ceiling,
             lambda joint: streamer.states.get(names[joint]),
             horizon,
-            answered_of=lambda joint: streamer.answered.get(names[joint]),
+            answered_of=lambda joint: _aged(streamer.answered.get(names[joint])),
             refuse_nm=refuse,
             latest_of=lambda joint: self.bench.motors[names[joint]].state,
         )
@@ -677,6 +677,14 @@ class StepExecutor:
         self.follow_walk(program, read_scale)
         last = {"A": float(cycle.q_a[-1]), "D": float(cycle.q_d[-1])}
         self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
+
+
+def _aged(answered: tuple[MitCommand, float] | None) -> tuple[MitCommand, float] | None:
+    """A command a state answered, with its age (s) instead of its monotonic send time."""
+    if answered is None:
+        return None
+    command, sent_s = answered
+    return command, max(time.monotonic() - sent_s, 0.0)
 
 
 def _sampling_done(

@@ -63,15 +63,16 @@ class TorqueCeiling:
     commanded stay the planned ones.
 
     A reported state is older than the command: a cycle at least, more when the replies come
-    late. With ``answered_of`` (the command that state answered) the position error is the one
-    the motor had then, the path having moved on since: measured against the new command, a
+    late. With ``answered_of`` (the command that state answered and how long ago it was sent)
+    the position error is the one the motor had then, grown at the rate it had then for as long
+    as the state is old, the path having moved on since: measured against the new command, a
     state one cycle old in a fast swing looks like a foot left ``kp x speed x cycle`` behind
     and the gains would be cut for a torque the motor never needs."""
 
     ceiling_nm: Mapping[str, float]
     state_of: Callable[[str], MotorState | None]
     horizon_s: float = 0.0
-    answered_of: Callable[[str], MitCommand | None] | None = None
+    answered_of: Callable[[str], tuple[MitCommand, float] | None] | None = None
     refuse_nm: Mapping[str, float] | None = None
     """The torque above which the motor's driver refuses a command (its MIT law at the last
     reported state, against the rig's limits): a softened command still passes that check."""
@@ -86,11 +87,12 @@ class TorqueCeiling:
         damping = cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
         at_state = cmd.kp * (cmd.position_rad - state.position_rad) + damping
         answered = self.answered_of(motor) if self.answered_of is not None else None
-        law_now = (
-            at_state
-            if answered is None
-            else cmd.kp * (answered.position_rad - state.position_rad) + damping
-        )
+        law_now = at_state
+        if answered is not None:
+            then, age_s = answered
+            error = then.position_rad - state.position_rad
+            error += (then.velocity_rad_s - state.velocity_rad_s) * age_s
+            law_now = cmd.kp * error + damping
         drift = cmd.kp * state.velocity_rad_s * self.horizon_s
         law = max(law_now, law_now - drift, key=abs)
         share = _share(law, self.ceiling_nm[motor] - abs(cmd.torque_nm))

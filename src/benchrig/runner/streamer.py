@@ -72,9 +72,10 @@ class Streamer:
         self._unanswered: dict[str, deque[tuple[int, float, MitCommand]]] = {
             m: deque() for m in motors
         }
-        #: Per motor: the command its reply in ``states`` answered (the state was measured as
-        #: the motor took it: how old the state is, whenever the reply came).
-        self.answered: dict[str, MitCommand] = {}
+        #: Per motor: the command its reply in ``states`` answered and when it was sent
+        #: (monotonic s): the state was measured as the motor took that command, whenever the
+        #: reply came.
+        self.answered: dict[str, tuple[MitCommand, float]] = {}
         #: Per motor: when the next missed reply may be counted (None: a reply timeout after
         #: the oldest command still unanswered).
         self._next_miss_s: dict[str, float | None] = dict.fromkeys(motors)
@@ -219,7 +220,8 @@ class Streamer:
         replies = motor.replies_received
         answered = None
         while waiting and waiting[0][0] < replies:
-            answered = waiting.popleft()[2]
+            _, sent_s, command = waiting.popleft()
+            answered = (command, sent_s)
         if answered is not None:
             state = motor.state
             if state is not None:
