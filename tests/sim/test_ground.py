@@ -251,3 +251,52 @@ def test_a_slippery_foot_fault_reaches_the_rail_now_and_later():
         assert bench.world.ground is not None
         assert bench.world.ground.params.foot_static_friction == 0.3
         assert "surface at -197.0 mm" in bench.operator.transcript[0][1]
+
+
+def _touch_down(monkeypatch: pytest.MonkeyPatch, curvature_m: float) -> tuple[float, float, int]:
+    """The rescue leg lowered from 20 mm above its stance line onto the carriage in 0.3 s (its
+    commands every 4 ms): when the foot touched, its normal force after, and how many times the
+    world linearised the foot (forward kinematics)."""
+    import benchrig.sim.world as world_module
+
+    monkeypatch.setattr(world_module, "FOOT_CURVATURE_M", curvature_m)
+    calls = []
+    real_fk = forward_kinematics
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        return real_fk(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(world_module, "forward_kinematics", counted)
+    clock = FakeClock()
+    lengths = LinkLengths(A=0.1, B=0.18, C=0.18, D=0.1, E=0.05, N=0.13)
+    world = SimWorld(
+        lengths, params=WorldParams(scale_sign=DRAG_SIGN), clock=clock, ground=GroundParams()
+    )
+    start = inverse_kinematics(lengths, 0.12, STANCE_Y + 0.02, "-+")
+    world.set_link_angles(float(start.q_a), float(start.q_d))
+    world.engage_ground(STANCE_Y + 0.003, Load())
+    calls.clear()
+    touched = math.nan
+    for i in range(1, 100):
+        y = STANCE_Y + 0.02 * max(1.0 - i / 75, 0.0)
+        pose = inverse_kinematics(lengths, 0.12, y, "-+")
+        for joint, q in (("A", pose.q_a), ("D", pose.q_d)):
+            motor = world.calibration[joint].motor_position(float(q))
+            world.command(joint, MitCommand(motor, 0.0, kp=160.0, kd=1.2))
+        clock.t += 0.004
+        world.advance()
+        if math.isnan(touched) and world.ground is not None and world.ground.contact:
+            touched = i * 0.004
+    assert world.ground is not None
+    return touched, world.ground.normal_n, len(calls)
+
+
+def test_a_foot_in_the_air_is_linearised_by_its_clearance_and_touches_down_the_same(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    every_2_mrad = _touch_down(monkeypatch, math.inf)  # the linearisation before: every 2 mrad
+    by_clearance = _touch_down(monkeypatch, 2.0)
+    assert by_clearance[0] == pytest.approx(every_2_mrad[0], abs=0.0041)  # the same cycle
+    assert by_clearance[1] == pytest.approx(every_2_mrad[1], rel=1e-3)
+    assert by_clearance[2] < 0.5 * every_2_mrad[2]

@@ -152,6 +152,11 @@ class Ak60Twin:
         with self._lock:
             return self.received[-1] if self.received else None
 
+    def pass_by(self) -> None:
+        """A frame on another motor's id went by (counted as seen, not read)."""
+        with self._lock:
+            self.counters.seen += 1
+
     def handle(self, msg: can.Message) -> can.Message | None:
         """Obey one frame from the bus; the reply to send, if any."""
         now = self.world.now_s()
@@ -247,6 +252,11 @@ class CanTwinNode:
         self.last_handler_error: str | None = None
         self._thread = threading.Thread(target=self._run, name="sim-ak60-node", daemon=True)
         self._started = False
+        #: The twins a frame on each motor id goes to (the id's low byte, in both protocols);
+        #: a frame on no twin's id goes to all of them.
+        self._by_id: dict[int, list[Ak60Twin]] = {}
+        for twin in twins:
+            self._by_id.setdefault(twin.motor_id & 0xFF, []).append(twin)
 
     def start(self) -> None:
         """Start answering."""
@@ -286,7 +296,11 @@ class CanTwinNode:
                     continue
                 due = time.perf_counter() + self.reply_latency_s
                 self.frames_seen += 1
+                addressed = self._by_id.get(msg.arbitration_id & 0xFF, self.twins)
                 for twin in self.twins:
+                    if twin not in addressed:
+                        twin.pass_by()
+                        continue
                     reply = self._handle(twin, msg)
                     if reply is not None:
                         pending.append((due, reply))
