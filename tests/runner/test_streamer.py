@@ -87,9 +87,10 @@ def test_a_stall_counts_one_missed_reply_and_each_further_one_a_timeout_later(mo
     bench.twins["A"].silent_from_s = bench.world.now_s()
     streamer = Streamer({"A": motor}, RATE_HZ, missed_replies_max=5)
     sent = time.monotonic()
-    command = HoldPosition({"A": 0.0}, {"A": 1.0}, {"A": 0.0}).setpoint("A", 0).command
-    ticket = motor.send_command(command)
-    streamer._unanswered["A"].append((ticket, sent, command))
+    ticket = motor.send_command(
+        HoldPosition({"A": 0.0}, {"A": 1.0}, {"A": 0.0}).setpoint("A", 0).command
+    )
+    streamer._unanswered["A"].append((ticket, sent))
     timeout = motor.reply_timeout_s
     counts = []
     for after in (0.4, 0.4 + timeout / 2, 0.4 + timeout, 0.4 + 2 * timeout, 0.4 + 3 * timeout):

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from benchrig.devices import ManualScale, MitCommand, MotorState, ScaleReading
+from benchrig.devices import ManualScale, MotorState, ScaleReading
 from benchrig.errors import DeviceError, DeviceTimeout, FaultError, LimitError, UnreachablePose
 from benchrig.model import (
     LinkLengths,
@@ -177,23 +177,14 @@ class StepExecutor:
     def walk_ceiling(self, leg: str = "") -> TorqueCeiling:
         """The torque a walk's commands stay within (per joint of ``leg``): a share of each
         motor's torque limit and of its current limit through the plan's torque constant."""
-        refuse = {}
+        ceiling = {}
         names = joint_map(leg)
         for m, name in names.items():
             limits = self.motor_spec(name).limits
             by_current = limits.current * self.motors[name].torque_constant_nm_per_a
-            refuse[m] = min(limits.torque, by_current)
-        ceiling = {m: WALK_TORQUE_SHARE * value for m, value in refuse.items()}
+            ceiling[m] = WALK_TORQUE_SHARE * min(limits.torque, by_current)
         horizon = 2.0 / self.bench.rig.control_rate  # a command and one late cycle
-        streamer = self.streamer  # its states, each with the command it answered
-        return TorqueCeiling(
-            ceiling,
-            lambda joint: streamer.states.get(names[joint]),
-            horizon,
-            answered_of=lambda joint: _aged(streamer.answered.get(names[joint])),
-            refuse_nm=refuse,
-            latest_of=lambda joint: self.bench.motors[names[joint]].state,
-        )
+        return TorqueCeiling(ceiling, lambda joint: self.bench.motors[names[joint]].state, horizon)
 
     def measured_link_angles(self, leg: str = "") -> dict[str, float]:
         """Link angles of A and D of ``leg`` from the latest motor replies through the plan's
@@ -677,14 +668,6 @@ class StepExecutor:
         self.follow_walk(program, read_scale)
         last = {"A": float(cycle.q_a[-1]), "D": float(cycle.q_d[-1])}
         self.held_motor_position = {m: calibration[m].motor_position(last[m]) for m in MOTORS}
-
-
-def _aged(answered: tuple[MitCommand, float] | None) -> tuple[MitCommand, float] | None:
-    """A command a state answered, with its age (s) instead of its monotonic send time."""
-    if answered is None:
-        return None
-    command, sent_s = answered
-    return command, max(time.monotonic() - sent_s, 0.0)
 
 
 def _sampling_done(

@@ -60,77 +60,29 @@ class TorqueCeiling:
     which the log shows, instead of the command being refused. The law is taken at the
     motor's last reported state and where that state is heading over ``horizon_s`` (the motor
     keeps a command until the next one), the larger of the two. The position and velocity
-    commanded stay the planned ones.
-
-    A reported state is older than the command: a cycle (the horizon's first half), more when
-    the replies come late. With ``answered_of`` (the command that state answered and how long
-    ago it was sent) the position error is the one the motor had then, grown at the rate it had
-    then for as long as the state is old: measured against the new command, a state 50 ms old
-    in a fast swing looks like a foot left ``kp x speed x 50 ms`` behind, and the gains were
-    cut to a fifth for a torque the motor never needed (the biped's swings, when the twins'
-    replies came late). At the usual age of one cycle the law held to the horizon's end is the
-    same as without it."""
+    commanded stay the planned ones."""
 
     ceiling_nm: Mapping[str, float]
     state_of: Callable[[str], MotorState | None]
     horizon_s: float = 0.0
-    answered_of: Callable[[str], tuple[MitCommand, float] | None] | None = None
-    refuse_nm: Mapping[str, float] | None = None
-    """The torque above which the motor's driver refuses a command (its MIT law at the last
-    reported state, against the rig's limits): a softened command still passes that check."""
-    latest_of: Callable[[str], MotorState | None] | None = None
-    """The newest reply, which the driver checks a command at (default: ``state_of``'s)."""
 
     def limit(self, motor: str, cmd: MitCommand) -> MitCommand:
         """``cmd``, its gains scaled down if its MIT law would exceed the ceiling."""
         state = self.state_of(motor)
         if state is None:
             return cmd
-        share = _share(self._law(motor, cmd, state), self.ceiling_nm[motor] - abs(cmd.torque_nm))
-        if self.refuse_nm is not None:
-            latest = (self.latest_of(motor) if self.latest_of is not None else None) or state
-            refused = REFUSE_MARGIN * self.refuse_nm[motor] - abs(cmd.torque_nm)
-            share = min(share, _share(_mit_law(cmd, latest), refused))
-        if share >= 1.0:
+        error = cmd.position_rad - state.position_rad
+        drift = cmd.kp * state.velocity_rad_s * self.horizon_s
+        damping = cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
+        law_now = cmd.kp * error + damping
+        law = max(law_now, law_now - drift, key=abs)
+        room = self.ceiling_nm[motor] - abs(cmd.torque_nm)
+        if abs(law) <= room or abs(law) < 1e-12:
             return cmd
+        share = max(min(room / abs(law), 1.0), 0.0)
         return MitCommand(
             cmd.position_rad, cmd.velocity_rad_s, cmd.kp * share, cmd.kd * share, cmd.torque_nm
         )
-
-    def _law(self, motor: str, cmd: MitCommand, state: MotorState) -> float:
-        """The larger of the law of ``cmd`` at the state and where it is heading, held over
-        the horizon; with the command the state answered, the state's error taken to now and
-        held for the rest of the horizon (at least the half that is the command's own)."""
-        answered = self.answered_of(motor) if self.answered_of is not None else None
-        if answered is None:
-            law_now, hold_s = _mit_law(cmd, state), self.horizon_s
-        else:
-            then, age_s = answered
-            error = then.position_rad - state.position_rad
-            error += (then.velocity_rad_s - state.velocity_rad_s) * age_s
-            law_now = cmd.kp * error + cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
-            hold_s = max(self.horizon_s - age_s, 0.5 * self.horizon_s)
-        drift = cmd.kp * state.velocity_rad_s * hold_s
-        return max(law_now, law_now - drift, key=abs)
-
-
-def _mit_law(cmd: MitCommand, state: MotorState) -> float:
-    """The MIT law of ``cmd`` at ``state`` (its feed-forward torque left out)."""
-    return cmd.kp * (cmd.position_rad - state.position_rad) + cmd.kd * (
-        cmd.velocity_rad_s - state.velocity_rad_s
-    )
-
-
-#: Share of the driver's refusal torque a softened command keeps to (its check may see a
-#: newer state than the one the command was softened for).
-REFUSE_MARGIN = 0.95
-
-
-def _share(law_nm: float, room_nm: float) -> float:
-    """The share of the gains that keeps a law of ``law_nm`` within ``room_nm`` (1: all)."""
-    if abs(law_nm) <= room_nm or abs(law_nm) < 1e-12:
-        return 1.0
-    return max(min(room_nm / abs(law_nm), 1.0), 0.0)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-from benchrig.devices import Ak60Motor, MitCommand, MotorState
+from benchrig.devices import Ak60Motor, MotorState
 from benchrig.devices.callbacks import call_quietly
 from benchrig.devices.timing import Pacer
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
@@ -68,14 +68,8 @@ class Streamer:
         self.missed_replies_max = missed_replies_max
         self.missed = dict.fromkeys(motors, 0)
         self.missed_total = dict.fromkeys(motors, 0)
-        #: Per motor: (ticket, monotonic send time, command) of each command not answered yet.
-        self._unanswered: dict[str, deque[tuple[int, float, MitCommand]]] = {
-            m: deque() for m in motors
-        }
-        #: Per motor: the command its reply in ``states`` answered and when it was sent
-        #: (monotonic s): the state was measured as the motor took that command, whenever the
-        #: reply came.
-        self.answered: dict[str, tuple[MitCommand, float]] = {}
+        #: Per motor: (ticket, monotonic send time) of each command not answered yet.
+        self._unanswered: dict[str, deque[tuple[int, float]]] = {m: deque() for m in motors}
         #: Per motor: when the next missed reply may be counted (None: a reply timeout after
         #: the oldest command still unanswered).
         self._next_miss_s: dict[str, float | None] = dict.fromkeys(motors)
@@ -203,7 +197,7 @@ class Streamer:
             ticket = motor.send_command(
                 setpoint.command, kind=setpoint.kind, current_a=setpoint.current_a
             )
-            self._unanswered[name].append((ticket, sent_s, setpoint.command))
+            self._unanswered[name].append((ticket, sent_s))
         if self.interlock is not None and self.cycles % INTERLOCK_EVERY == 0:
             self.interlock(self.states)
 
@@ -218,15 +212,14 @@ class Streamer:
             raise fault
         waiting = self._unanswered[name]
         replies = motor.replies_received
-        answered = None
+        answered = False
         while waiting and waiting[0][0] < replies:
-            _, sent_s, command = waiting.popleft()
-            answered = (command, sent_s)
-        if answered is not None:
+            waiting.popleft()
+            answered = True
+        if answered:
             state = motor.state
             if state is not None:
                 self.states[name] = state
-                self.answered[name] = answered
             self.missed[name] = 0
             self._next_miss_s[name] = None
         if not waiting:

@@ -1,7 +1,9 @@
 """The simulated physical bench: two joints under the MIT law, the clamp, link lengths, forces.
 
 Time is the wall clock (``time.monotonic``) and the state is integrated lazily up to "now" each
-time anything looks at it, so the world needs no thread of its own. Free joints are a reflected
+time anything looks at it, so the world needs no thread of its own; a motor's frame takes effect
+at its bus time, and while frames come a look integrates only up to the last
+(``benchrig.sim.frame_clock``). Free joints are a reflected
 rotor inertia with damping and Coulomb friction, integrated semi-implicitly (stable at any Kp,
 Kd of the MIT ranges). Clamped joints sit at the clamp pose plus a small compliance, and the foot
 pushes with F = J^-T tau_actual (``benchrig.model``). A free foot may walk on the rail's carriage
