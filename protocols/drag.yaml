@@ -32,9 +32,10 @@ steps:
       load: {mass: 5 lb, static_friction: 1.2, kinetic_friction: 1.1}
 expectations:
   walking:
-    # The largest error is a single moment and spreads run to run on the twin: 4.7-4.8 mm in
-    # most runs, 7.5-8.6 mm in some, 20-35 mm on a rare transient (2026-12-16; RMS 1.7-2.2 mm).
-    # 10 mm holds the usual spread; a leg at 40 % torque misses it by 70 mm.
+    # The largest error is a single moment and spreads run to run on the twin: 4.7-7.2 mm in
+    # five runs on a loaded host (2026-12-16; RMS 1.8-2.6 mm; the rare 20-45 mm transients
+    # before were the twin obeying its frames late). 10 mm holds the spread; a leg at 40 %
+    # torque misses it by 70 mm.
     tracking: {rms: 3 mm, max: 10 mm}
     stance_flatness: {rms: 10 mm/s}
     stance_speed: {band: 10 %}

@@ -59,14 +59,8 @@ def _drag_text(cycles: int) -> str:
 
 @pytest.fixture(scope="module")
 def drag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """A two-cycle drag, run once more when the first did not pass. On this VM about one drag
-    in ten shows one large transient (2026-12-16: a slip in a stance core, or a 20-35 mm
-    tracking spike with no slip, while the other runs agree to 0.1 mm): known and open, see the
-    README. Two failing drags in a row fail the tests, as they should."""
-    first = _run(tmp_path_factory.mktemp("drag"), _drag_text(2), write=True)
-    if first[1]["outcome"] == "pass":
-        return first
-    return _run(tmp_path_factory.mktemp("drag-again"), _drag_text(2), write=True)
+    """A two-cycle drag (run once for the module)."""
+    return _run(tmp_path_factory.mktemp("drag"), _drag_text(2), write=True)
 
 
 def test_the_drag_passes_with_every_check_judged_in_the_contracts_shape(drag):
