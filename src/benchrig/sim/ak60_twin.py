@@ -152,6 +152,11 @@ class Ak60Twin:
         with self._lock:
             return self.received[-1] if self.received else None
 
+    def pass_by(self) -> None:
+        """A frame on another motor's id went by (counted as seen, not read)."""
+        with self._lock:
+            self.counters.seen += 1
+
     def handle(self, msg: can.Message) -> can.Message | None:
         """Obey one frame from the bus; the reply to send, if any."""
         now = self.world.now_s()
@@ -174,17 +179,18 @@ class Ak60Twin:
             with self._lock:
                 self.counters.ignored += 1
             return None
-        self._obey(decoded.kind, msg, now)
+        at = self.world.frame_time(msg.timestamp)  # when the frame reached the motor
+        self._obey(decoded.kind, msg, now, at)
         if self.silent_from_s is not None and now >= self.silent_from_s:
             return None
         if self.protocol == MIT_LEGACY and decoded.kind == "zero":
             return None  # answers again once the pause is over
-        reply = self._reply()
+        reply = self._reply(at)
         with self._lock:
             self.counters.replies += 1
         return reply
 
-    def _obey(self, kind: str, msg: can.Message, now: float) -> None:
+    def _obey(self, kind: str, msg: can.Message, now: float, at: float | None = None) -> None:
         """Act on a well-formed frame. Servo-mode frames are received and answered but not
         obeyed: this twin models MIT mode only."""
         world, joint = self.world, self.joint
@@ -194,7 +200,7 @@ class Ak60Twin:
             cmd = self.codec.decode_command(bytes(msg.data))
             if self.protocol == MIT_LEGACY and not world.joints[joint].active:
                 return  # outside motor mode commands are answered, not obeyed
-            world.command(joint, cmd)
+            world.command(joint, cmd, at)
         elif kind == "enter":
             world.set_active(joint, True)
         elif kind == "exit":
@@ -204,8 +210,8 @@ class Ak60Twin:
             if kind == "zero":
                 self._paused_until_s = now + self.zero_pause_s
 
-    def _reply(self) -> can.Message:
-        r = self.world.reading(self.joint)
+    def _reply(self, at: float | None = None) -> can.Message:
+        r = self.world.reading(self.joint, at)
         legacy = self.protocol == MIT_LEGACY
         return self.codec.encode_reply(
             MotorReply(
@@ -246,6 +252,11 @@ class CanTwinNode:
         self.last_handler_error: str | None = None
         self._thread = threading.Thread(target=self._run, name="sim-ak60-node", daemon=True)
         self._started = False
+        #: The twins a frame on each motor id goes to (the id's low byte, in both protocols);
+        #: a frame on no twin's id goes to all of them.
+        self._by_id: dict[int, list[Ak60Twin]] = {}
+        for twin in twins:
+            self._by_id.setdefault(twin.motor_id & 0xFF, []).append(twin)
 
     def start(self) -> None:
         """Start answering."""
@@ -285,7 +296,11 @@ class CanTwinNode:
                     continue
                 due = time.perf_counter() + self.reply_latency_s
                 self.frames_seen += 1
+                addressed = self._by_id.get(msg.arbitration_id & 0xFF, self.twins)
                 for twin in self.twins:
+                    if twin not in addressed:
+                        twin.pass_by()
+                        continue
                     reply = self._handle(twin, msg)
                     if reply is not None:
                         pending.append((due, reply))
