@@ -144,10 +144,39 @@ def run_on_twin(tmp_path: Path):
     return twin_runner(tmp_path)
 
 
-@pytest.fixture(scope="module")
-def quick_pull_run(tmp_path_factory: pytest.TempPathFactory) -> TwinRun:
-    """One run of quick_pull.yaml shared by the tests of a module."""
-    return twin_runner(tmp_path_factory.mktemp("quick"))("quick_pull.yaml")
+@dataclass
+class LiveTwinRun:
+    """A twin run recorded live to Rerun as well: the run, its sink (closed, stats kept), and
+    the .rrd the sink saved (in a folder of its own, not the run's output folder)."""
+
+    run: TwinRun
+    sink: Any  # benchrig.viz.RerunSink
+    rrd: Path
+    out_dir: Path  # what the run was given as --out: it holds the run directory alone
+
+
+@pytest.fixture(scope="session")
+def quick_pull_live(tmp_path_factory: pytest.TempPathFactory) -> LiveTwinRun:
+    """One run of quick_pull.yaml for the whole session, with the live Rerun sink saving an
+    .rrd: the runner's, the live view's and the log tests assert on this one run (nine real-time
+    seconds each module would otherwise spend on its own run of the same protocol)."""
+    from benchrig.viz import RerunSink, ViewerTarget
+
+    out, views = tmp_path_factory.mktemp("quick"), tmp_path_factory.mktemp("quick-views")
+    protocol, rig = load_protocol(FIXTURES / "quick_pull.yaml"), load_rig(None)
+    plan = make_plan(protocol, rig)
+    sink = RerunSink(ViewerTarget(save=views / "live.rrd"), plan=plan.to_json_dict())
+    try:
+        run = twin_runner(out)("quick_pull.yaml", extra_sinks=[sink])
+    finally:
+        sink.close()
+    return LiveTwinRun(run, sink, views / "live.rrd", out)
+
+
+@pytest.fixture(scope="session")
+def quick_pull_run(quick_pull_live: LiveTwinRun) -> TwinRun:
+    """The session's one run of quick_pull.yaml (see ``quick_pull_live``)."""
+    return quick_pull_live.run
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -184,8 +183,10 @@ def test_the_live_foot_force_ceiling_aborts_a_pull_stronger_than_planned(tmp_pat
     assert "above the rig's foot force ceiling 15 N" in result.reason
 
 
-def test_runs_leave_no_stray_files_outside_their_directory(tmp_path):
-    protocol, rig = load_protocol(FIXTURES / "one_pull.yaml"), load_rig(None)
-    result = run_plan(make_plan(protocol, rig), protocol, rig, _yes, RunOptions(out_dir=tmp_path))
-    assert [p.name for p in tmp_path.iterdir()] == [result.run_dir.name]
-    shutil.rmtree(result.run_dir)
+def test_runs_leave_no_stray_files_outside_their_directory(quick_pull_live):
+    # The session's quick_pull run had a folder of its own as its output folder (its live .rrd
+    # went to another): the run wrote nothing there but its run directory.
+    result = quick_pull_live.run.result
+    assert result.outcome == "completed", result.reason
+    assert result.run_dir.parent == quick_pull_live.out_dir
+    assert [p.name for p in quick_pull_live.out_dir.iterdir()] == [result.run_dir.name]

@@ -43,8 +43,8 @@ def test_prompts_are_answered_by_the_simulated_operator_and_logged(quick_pull_ru
     assert transcript == ["clamp", "release"] * 4
 
 
-def test_the_bus_carried_ramps_to_one_amp_and_ended_with_zero_torque(one_pull_run):
-    run = one_pull_run
+def test_the_bus_carried_ramps_to_one_amp_and_ended_with_zero_torque(quick_pull_run):
+    run = quick_pull_run
     assert run.result.outcome == "completed", run.result.reason
     kt = run.plan.torque_constant_nm_per_a["A"]
     for joint, twin in run.sim.twins.items():
@@ -60,8 +60,8 @@ def test_the_bus_carried_ramps_to_one_amp_and_ended_with_zero_torque(one_pull_ru
         assert last.data_hex == V3MitCodec().encode_command(twin.motor_id, ZERO_COMMAND).data.hex()
 
 
-def test_every_frame_on_the_twin_bus_is_in_the_log(one_pull_run):
-    run = one_pull_run
+def test_every_frame_on_the_twin_bus_is_in_the_log(quick_pull_run):
+    run = quick_pull_run
     tx = run.log.table("/can/tx")
     rx = run.log.table("/can/rx")
     assert run.sim.node.frames_seen == len(tx)
@@ -70,11 +70,11 @@ def test_every_frame_on_the_twin_bus_is_in_the_log(one_pull_run):
     assert set(tx["arbitration_id"] & 0xFF) == {104, 105}
 
 
-def test_attachments_are_the_files_byte_for_byte(one_pull_run):
+def test_attachments_are_the_files_byte_for_byte(quick_pull_run):
     from importlib import resources
 
-    run = one_pull_run
-    assert run.log.attachments["protocol.yaml"].data == (FIXTURES / "one_pull.yaml").read_bytes()
+    run = quick_pull_run
+    assert run.log.attachments["protocol.yaml"].data == (FIXTURES / "quick_pull.yaml").read_bytes()
     rig_bytes = resources.files("benchrig.data").joinpath("sim-rig.yaml").read_bytes()
     assert run.log.attachments["rig.yaml"].data == rig_bytes
     assert run.log.metadata["benchrig"]["simulated"] == "true"
@@ -125,18 +125,18 @@ def test_a_legacy_firmware_rig_runs_and_ends_with_exit_motor_mode(tmp_path):
         assert not seen["sim"].world.joints[twin.joint].active
 
 
-def test_replay_tells_the_same_story_as_the_run(one_pull_run, run_cli):
+def test_replay_tells_the_same_story_as_the_run(quick_pull_run, run_cli):
     import json
 
     from benchrig.record import describe
 
-    story = describe(one_pull_run.log)
-    result = one_pull_run.result
+    story = describe(quick_pull_run.log)
+    result = quick_pull_run.result
     assert story["run"]["outcome"] == result.outcome
     assert story["run"]["reason"] == result.reason
     assert story["run"]["exit_code"] == result.exit_code
     assert story["run"]["simulated"] is True
-    assert len(story["steps"]) == result.steps_done == len(one_pull_run.plan.steps)
+    assert len(story["steps"]) == result.steps_done == len(quick_pull_run.plan.steps)
     cli = run_cli("replay", str(result.log_path), "--json")
     assert cli.exit_code == 0, cli.stderr
     assert json.loads(cli.stdout)["run"] == story["run"]

@@ -13,12 +13,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from vizkit import PASS_LOG, QUICK_PULL, compare_recordings
+from vizkit import PASS_LOG, compare_recordings
 
-from benchrig.protocol import load_protocol, load_rig
-from benchrig.protocol.planner import make_plan
 from benchrig.record import BenchLog, open_log
-from benchrig.runner import RunOptions, RunResult, run_plan
+from benchrig.runner import RunResult
 from benchrig.viz import (
     RerunSink,
     RrdContents,
@@ -42,29 +40,18 @@ class LiveRun:
 
 
 @pytest.fixture(scope="module")
-def live_run(tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
-    """quick_pull on the built-in simulated rig with the live sink saving an .rrd."""
+def live_run(quick_pull_live, tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
+    """quick_pull on the built-in simulated rig with the live sink saving an .rrd (the session's
+    run, ``quick_pull_live`` in tests/conftest.py), and its views rebuilt from its MCAP."""
     folder = tmp_path_factory.mktemp("live")
-    protocol, rig = load_protocol(QUICK_PULL), load_rig(None)
-    plan = make_plan(protocol, rig)
-    sink = RerunSink(ViewerTarget(save=folder / "live.rrd"), plan=plan.to_json_dict())
-    try:
-        result = run_plan(
-            plan,
-            protocol,
-            rig,
-            lambda text, action: "yes",
-            RunOptions(out_dir=folder / "runs", extra_sinks=[sink]),
-        )
-    finally:
-        sink.close()
+    result = quick_pull_live.run.result
     rebuild_from_log(result.log_path, save=folder / "rebuilt.rrd")
     return LiveRun(
         result,
         open_log(result.log_path),
-        read_rrd(folder / "live.rrd"),
+        read_rrd(quick_pull_live.rrd),
         read_rrd(folder / "rebuilt.rrd"),
-        sink,
+        quick_pull_live.sink,
     )
 
 
