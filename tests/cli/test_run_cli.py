@@ -17,12 +17,17 @@ BAD = ROOT / "tests" / "protocol" / "bad"
 
 @pytest.fixture(scope="module")
 def weak_run(tmp_path_factory: pytest.TempPathFactory):
-    """`benchrig run quick_pull.yaml --sim-fault weak_motor=0.7` in a subprocess-free way."""
+    """`benchrig run quick_pull.yaml --sim-fault weak_motor=0.7` in a subprocess-free way, one
+    repeat per configuration (both configurations are what the report must name)."""
     from benchrig.cli import main
 
     out = tmp_path_factory.mktemp("weak")
+    text = QUICK.read_text(encoding="utf-8")
+    assert "      times: 2\n" in text
+    protocol = tmp_path_factory.mktemp("weak-protocol") / "quick_pull.yaml"
+    protocol.write_text(text.replace("      times: 2\n", "      times: 1\n"), encoding="utf-8")
     try:
-        main(["run", str(QUICK), "--out", str(out), "--sim-fault", "weak_motor=0.7"])
+        main(["run", str(protocol), "--out", str(out), "--sim-fault", "weak_motor=0.7"])
         code = 0
     except SystemExit as done:
         code = int(done.code or 0)

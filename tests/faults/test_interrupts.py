@@ -114,6 +114,20 @@ def test_an_exception_in_a_step_aborts_safely_with_the_traceback_logged(run_on_t
         _last_frame_is_off(twin)
 
 
+@pytest.fixture(scope="module")
+def fault_run(twin_runs):
+    """``fault_run(fault)`` -> one_pull on the twin with ``fault``, run once for the module (the
+    over-temperature run serves its reason and its detection time)."""
+    runs = {}
+
+    def get(fault: str):
+        if fault not in runs:
+            runs[fault] = twin_runs("one_pull.yaml", [fault])
+        return runs[fault]
+
+    return get
+
+
 @pytest.mark.parametrize(
     ("fault", "reason"),
     [
@@ -122,8 +136,8 @@ def test_an_exception_in_a_step_aborts_safely_with_the_traceback_logged(run_on_t
         ("scale_disconnect=1.0", "scale"),
     ],
 )
-def test_device_faults_abort_safely_with_the_reason(run_on_twin, fault, reason):
-    run = run_on_twin("one_pull.yaml", faults=[fault])
+def test_device_faults_abort_safely_with_the_reason(fault_run, fault, reason):
+    run = fault_run(fault)
     assert run.result.outcome == "aborted", run.result.reason
     assert run.result.exit_code == 3
     assert reason in run.result.reason
@@ -132,7 +146,8 @@ def test_device_faults_abort_safely_with_the_reason(run_on_twin, fault, reason):
         _last_frame_is_off(twin)
 
 
-def test_over_temperature_is_detected_within_one_tenth_of_a_second(run_on_twin):
-    run = run_on_twin("one_pull.yaml", faults=["over_temperature=D@1.5"])
+def test_over_temperature_is_detected_within_one_tenth_of_a_second(fault_run):
+    run = fault_run("over_temperature=D@1.5")  # the run the reason was asserted on above
+    assert run.result.outcome == "aborted", run.result.reason
     for twin in run.sim.twins.values():
         assert twin.received[-1].at_s - 1.5 < 0.1

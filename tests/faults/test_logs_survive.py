@@ -67,7 +67,7 @@ def test_a_full_disk_stops_the_run_safely_and_keeps_what_was_written(small_disk)
     assert log.table("/run/lifecycle")["event"].iloc[0] == "started"
 
 
-def test_sigkill_mid_ramp_leaves_a_log_with_everything_older_than_half_a_second(tmp_path):
+def test_sigkill_mid_ramp_leaves_a_log_with_everything_older_than_half_a_second(tmp_path, run_cli):
     out = tmp_path / "runs"
     command = [
         sys.executable,
@@ -96,33 +96,15 @@ def test_sigkill_mid_ramp_leaves_a_log_with_everything_older_than_half_a_second(
     assert killed_ns - newest < 0.5e9, f"lost {(killed_ns - newest) / 1e9:.2f} s"
     steps = log.table("/protocol/step")
     assert "ramp_current" in set(steps["kind"])
-    replay = subprocess.run(
-        [sys.executable, "-m", "benchrig", "replay", str(log_path)],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=60,
-    )
-    assert replay.returncode == 0, replay.stderr
+    # The cut log is read by the other commands (in this process: the kill above is the one
+    # process boundary this test is about).
+    replay = run_cli("replay", str(log_path))
+    assert replay.exit_code == 0, replay.stderr
     assert "never ended" in replay.stdout
-    export = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "benchrig",
-            "export",
-            str(log_path),
-            "--to",
-            "csv",
-            str(tmp_path / "csv"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=60,
-    )
-    assert export.returncode == 0, export.stderr
-    assert (tmp_path / "csv" / "can.tx.csv").exists()
+    export = run_cli("export", str(log_path), "--to", "csv", str(tmp_path / "csv"))
+    assert export.exit_code == 0, export.stderr
+    exported = (tmp_path / "csv" / "can.tx.csv").read_text().splitlines()
+    assert len(exported) == 1 + len(log.table("/can/tx"))  # a header, then every frame
 
 
 def _wait_for_ramp(out: Path, process: subprocess.Popen, stderr: Path) -> Path:
