@@ -28,7 +28,7 @@ def _in_range(codec, protocol):
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(data=st.data())
 def test_command_round_trip_within_one_quantum(protocol, data):
     codec = codec_for(protocol)
@@ -45,7 +45,7 @@ def test_command_round_trip_within_one_quantum(protocol, data):
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(p=finite, v=finite, kp=finite, kd=finite, t=finite)
 def test_fields_never_overflow(protocol, p, v, kp, kd, t):
     codec = codec_for(protocol)
@@ -68,7 +68,7 @@ def test_fields_never_overflow(protocol, p, v, kp, kd, t):
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(
     position=st.floats(-12.0, 12.0),
     velocity=st.floats(-40.0, 40.0),

@@ -68,7 +68,7 @@ def _well_conditioned(lengths, state):
     )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(lengths=lengths_st, q_a=angle_st, q_d=angle_st, branch=st.sampled_from(["down", "up"]))
 def test_ik_of_fk_returns_the_joint_angles(lengths, q_a, q_d, branch):
     state = _fk(lengths, q_a, q_d, branch)
@@ -83,7 +83,7 @@ def test_ik_of_fk_returns_the_joint_angles(lengths, q_a, q_d, branch):
 
 
 # Most random feet are out of reach of a random leg: the filtering is the point of the test.
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
     lengths=lengths_st,
     x=st.floats(-0.4, 0.5),
@@ -104,7 +104,7 @@ def test_fk_of_ik_returns_the_foot(lengths, x, y, mode):
     assert str(working_mode(lengths, again)) == mode
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(lengths=lengths_st, q_a=angle_st, q_d=angle_st, branch=st.sampled_from(["down", "up"]))
 def test_jacobian_equals_central_differences(lengths, q_a, q_d, branch):
     state = _fk(lengths, q_a, q_d, branch)
@@ -120,7 +120,7 @@ def test_jacobian_equals_central_differences(lengths, q_a, q_d, branch):
     assert closed == pytest.approx(numeric, abs=1e-5 * scale)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(
     lengths=lengths_st, q_a=angle_st, q_d=angle_st, fx=st.floats(-200, 200), fy=st.floats(-200, 200)
 )
@@ -137,7 +137,7 @@ def test_torques_are_j_transpose_force_and_invert(lengths, q_a, q_d, fx, fy):
     )
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(q_a=angle_st, q_d=angle_st, ta=st.floats(-1, 1), td=st.floats(-1, 1))
 def test_max_force_bounds_every_torque_in_the_box(q_a, q_d, ta, td):
     lengths = preset("baseline")

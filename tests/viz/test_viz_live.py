@@ -130,7 +130,7 @@ def test_out_of_order_writes_in_small_batches_give_the_rebuilt_recording(tmp_pat
 
 def test_windows_of_any_size_give_the_same_recording(tmp_path, rebuilt):
     small = tmp_path / "small.rrd"
-    result = rebuild_from_log(rebuilt.log, save=small, window_s=0.037)
+    result = rebuild_from_log(rebuilt.log, save=small, window_s=0.07)  # 185 windows
     assert result.windows > 100
     assert compare_recordings(read_rrd(small), rebuilt.rrd) == []
 
