@@ -203,7 +203,8 @@ def test_a_run_on_the_calibrated_rig_says_so_in_its_report(
     from benchrig.report import build_report, to_json_dict
 
     out: Path = everything["_out"]
-    run = twin_runs("one_pull.yaml", [], out)
+    run = twin_runs("pose_only.yaml", [], out)  # the shortest fixture run: only its rig matters
+    assert run.result.outcome == "completed", run.result.reason
     (report,) = to_json_dict(build_report([run.result.log_path]))["runs"]
     found = report["rig_calibration"]
     assert found["rig_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
