@@ -64,7 +64,7 @@ def frames(draw: st.DrawFn, max_payload: int = 9) -> can.Message:
 
 
 @pytest.mark.parametrize("protocol", PROTOCOLS)
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=600, deadline=None)
 @given(msg=frames())
 def test_classify_then_decode_never_raises(protocol, msg):
     codec = codec_for(protocol)
@@ -160,7 +160,7 @@ def test_the_driver_survives_any_frame_and_still_makes_the_motors_safe(rig):
     dispatcher = motors[0]._dispatcher
     codec = motors[0].codec
 
-    @settings(max_examples=125, deadline=None)
+    @settings(max_examples=250, deadline=None)
     @given(msg=frames())
     def feed(msg):
         for motor in motors:
@@ -244,7 +244,7 @@ def test_a_twin_never_raises_and_answers_only_well_formed_frames(protocol):
         twin = bench.twins["A"]
         codec = twin.codec
 
-        @settings(max_examples=200, deadline=None)
+        @settings(max_examples=400, deadline=None)
         @given(msg=frames())
         def handle(msg):
             frame = codec.classify(msg)
@@ -261,7 +261,7 @@ def test_a_twin_never_raises_and_answers_only_well_formed_frames(protocol):
         assert sum(twin.counters.rejected.values()) > 0
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(msg=frames())
 def test_slcan_lines_of_any_frame_parse_back(msg):
     """What the adapter twin writes for a frame is what it reads back: remote frames as
@@ -292,7 +292,7 @@ def test_the_slcan_twin_answers_any_line():
     try:
         assert twin.handle("O") == b"\r"
 
-        @settings(max_examples=150, deadline=None)
+        @settings(max_examples=300, deadline=None)
         @given(line=st.text(alphabet="tTrRSOCVNx0123456789abcdefABCDEF#\x07 ", max_size=30))
         def answer(line):
             assert twin.handle(line) in (b"\r", b"\a", b"z\r", b"Z\r", b"V1013\r", b"NSIM0\r")

@@ -1,6 +1,5 @@
-# Bus-injection tests: pose 6 cm above the foot of the leg hanging at rest (0.0375, -0.342) m, a
-# short approach, clamp, ramp both motors to 1 A, hold (another node injects its frames here),
-# ramp down, release. Short on purpose: one run per case.
+# Bus-injection tests: pose near the rest pose, clamp, ramp both motors to 1 A, hold (another
+# node injects its frames here), ramp down, release. Short on purpose: one run per case.
 protocol: hold_pull
 configurations:
   - name: baseline
@@ -8,7 +7,7 @@ configurations:
 steps:
   - set_geometry: {}
   - pose:
-      foot: [3.75 cm, -28 cm]
+      foot: [-2 cm, -20 cm]
       speed: 0.3 m/s
   - clamp: {}
   - ramp_current: {to: 1 A, duration: 0.1 s}
