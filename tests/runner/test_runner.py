@@ -108,7 +108,8 @@ def test_a_legacy_firmware_rig_runs_and_ends_with_exit_motor_mode(tmp_path):
     text = resources.files("benchrig.data").joinpath("sim-rig.yaml").read_text()
     rig_path = tmp_path / "legacy-rig.yaml"
     rig_path.write_text(text.replace("protocol: mit-v3", "protocol: mit-legacy"))
-    protocol, rig = load_protocol(FIXTURES / "one_pull.yaml"), load_rig(rig_path)
+    # The shortest fixture run: enter motor mode, stream a pose in legacy frames, exit.
+    protocol, rig = load_protocol(FIXTURES / "pose_only.yaml"), load_rig(rig_path)
     seen = {}
     result = run_plan(
         make_plan(protocol, rig),
@@ -121,6 +122,7 @@ def test_a_legacy_firmware_rig_runs_and_ends_with_exit_motor_mode(tmp_path):
     for twin in seen["sim"].twins.values():
         kinds = [f.kind for f in twin.received]
         assert kinds[:2] == ["command", "enter"]  # zero command, then enter motor mode
+        assert kinds.count("command") > 100  # the pose, streamed in legacy frames
         assert kinds[-1] == "exit"  # the last word: exit motor mode
         assert not seen["sim"].world.joints[twin.joint].active
 
