@@ -168,7 +168,7 @@ def test_an_existing_cluster_gives_identical_results(local_run, cluster, tmp_pat
     pd.testing.assert_frame_equal(read_results(remote), read_results(out), check_exact=True)
 
 
-def test_a_killed_sweep_resumes_and_loses_nothing(cluster, tmp_path):
+def test_a_killed_sweep_resumes_and_loses_nothing(cluster, tmp_path, run_cli):
     out = tmp_path / "killed.parquet"
     args = ["sim", "sweep", "--vary", "A=8cm:12cm:1cm", "--vary", "N=6cm:14cm:1cm",
             "--resolution-mm", "3", "--batch-size", "1", "--scheduler", cluster, "--out", str(out)]  # fmt: skip
@@ -186,8 +186,8 @@ def test_a_killed_sweep_resumes_and_loses_nothing(cluster, tmp_path):
     assert written < 45, "the sweep finished before it could be killed: nothing tested"
     assert not list(out.glob(".*.tmp")) or True  # a temp file of the batch in flight may stay
     before = read_results(out)
-    refused = _benchrig(*args)
-    assert refused.returncode == 2 and "--resume" in refused.stderr
+    refused = run_cli(*args)  # refused before any cluster is reached: in this process
+    assert refused.exit_code == 2 and "--resume" in refused.stderr
     resumed = _benchrig(*args, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout)
