@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import xml.etree.ElementTree as ET
 
+import pytest
+
+from benchrig.plots.jobs import DrawPool
 from benchrig.report import build_report
 from benchrig.report.figures import FigureMaker
 from benchrig.report.text import repeat_text
@@ -43,3 +48,31 @@ def test_png_figures_are_pngs(fixture_logs) -> None:
     figure = FigureMaker("png").comparison(run)
     assert figure.media_type == "image/png"
     assert figure.svg.startswith(b"\x89PNG\r\n\x1a\n")
+
+
+def _every_figure(maker: FigureMaker, report) -> list[bytes]:
+    figures = []
+    for run in report.runs:
+        figures.append(maker.comparison(run).svg)
+        for config in run.configurations:
+            for figure in (maker.ramps(run, config), maker.force_map(config)):
+                assert figure is not None
+                figures.append(figure.svg)
+    return figures + [maker.trend(trend).svg for trend in report.trends]
+
+
+def test_figures_drawn_by_forked_workers_are_the_bytes_drawn_here(fixture_logs) -> None:
+    report = build_report([fixture_logs["pass"], fixture_logs["weak"]])
+    assert report.trends  # every kind of figure
+    here = _every_figure(FigureMaker(), report)
+    pool = DrawPool.start()
+    if pool is None:
+        pytest.skip("no fork here (one core, or threads in this process)")
+    # One worker killed before it gets its share: its figures are drawn here instead.
+    os.kill(pool.workers[0].pid, signal.SIGKILL)
+    pooled = FigureMaker()
+    pooled.prefetch(report, pool)
+    assert 0 < len(pooled._drawn) < len(here)  # the live worker's share only
+    assert not pool.workers  # done and reaped
+    assert _every_figure(pooled, report) == here
+    assert not pooled._drawn  # every figure drawn by the worker was used

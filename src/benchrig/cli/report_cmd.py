@@ -166,10 +166,15 @@ def report_cmd(
     logs: list[Path] = _LOGS_ARG, out: Path | None = _OUT_OPT, as_json: bool = _JSON_OPT
 ) -> None:
     """Judge run logs against the model; write HTML, Markdown, JSON and JUnit XML."""
+    from benchrig.plots.jobs import DrawPool
+
+    pool = DrawPool.start()  # its workers load matplotlib while the logs are read and judged
     from benchrig.report import report_logs
 
     shown = err_console if as_json else console
-    result = report_logs(logs, out, on_judged=lambda judged: print_verdicts(judged, shown))
+    result = report_logs(
+        logs, out, on_judged=lambda judged: print_verdicts(judged, shown), pool=pool
+    )
     print_files(result, shown)
     if as_json:
         print_json(report_json(result))

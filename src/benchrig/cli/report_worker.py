@@ -106,6 +106,7 @@ def _serve(ready_fd: int) -> int:
     from benchrig.cli.report_cmd import print_files, print_verdicts
     from benchrig.errors import LogError
     from benchrig.plots.canvas import load_matplotlib
+    from benchrig.plots.jobs import DrawPool
     from benchrig.report import report_for_run
 
     route_library_logs()
@@ -122,6 +123,7 @@ def _serve(ready_fd: int) -> int:
             request["log"],
             request["out"],
             on_judged=lambda judged: print_verdicts(judged, out=console, run_notes=False),
+            pool=DrawPool.start(),  # forked with matplotlib loaded: they draw at once
         )
     except LogError as err:
         err_console.print(f"[bold red]no report:[/] {err}", soft_wrap=True)

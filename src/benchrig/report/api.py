@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchrig.errors import InputError
+from benchrig.plots.jobs import DrawPool
 from benchrig.report.analysis import analyse_run
 from benchrig.report.results import Outcome, Report
 from benchrig.report.source import read_run
@@ -148,12 +149,27 @@ def report_logs(
     out_dir: str | os.PathLike[str] | None = None,
     *,
     on_judged: OnJudged | None = None,
+    pool: DrawPool | None = None,
 ) -> ReportResult:
     """Build the report of ``log_paths`` and write it to ``out_dir`` (default: the folder of the
     first log). Raises ``LogError``/``InputError`` (exit code 2) for an unreadable log.
 
     ``on_judged`` sees the result as soon as every verdict is known, before the figures are
-    drawn and the files written (most of the time a report takes): the summary comes first."""
+    drawn and the files written (most of the time a report takes): the summary comes first.
+    ``pool`` draws the figures on other cores (``write_report``); it is closed here."""
+    try:
+        return _report_logs(log_paths, out_dir, on_judged, pool)
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+def _report_logs(
+    log_paths: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str] | None,
+    on_judged: OnJudged | None,
+    pool: DrawPool | None,
+) -> ReportResult:
     report = build_report(log_paths)
     folder = Path(out_dir) if out_dir is not None else Path(log_paths[0]).parent
     result = ReportResult(
@@ -161,7 +177,7 @@ def report_logs(
     )
     if on_judged is not None:
         on_judged(result)
-    write_report(report, folder)
+    write_report(report, folder, pool)
     return result
 
 
@@ -170,7 +186,8 @@ def report_for_run(
     out_dir: str | os.PathLike[str] | None = None,
     *,
     on_judged: OnJudged | None = None,
+    pool: DrawPool | None = None,
 ) -> ReportResult:
     """The report ``benchrig run`` writes at the end of a run, from the log it has just closed
     (byte-identical to ``benchrig report LOG`` on the same log)."""
-    return report_logs([log_path], out_dir, on_judged=on_judged)
+    return report_logs([log_path], out_dir, on_judged=on_judged, pool=pool)

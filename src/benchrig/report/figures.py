@@ -1,31 +1,35 @@
 """The report's figures from its results: comparison bars, ramps, force maps, trends.
 
-One ``FigureMaker`` renders every figure of one report. It computes each geometry's workspace
-grid once and draws every configuration's ramps, and every force map, on one reused figure
-each (building a figure costs as much as drawing it); what a figure shows is set in full on
-every draw, so a figure's bytes depend on its data alone.
+One ``FigureMaker`` renders every figure of one report. Each figure is first a job of plain
+data (``benchrig.plots.jobs``); the maker draws it on figure objects reused for the whole
+report (building a figure costs as much as drawing it), or, given a ``DrawPool``, hands every
+job of the report to the pool's workers at once (``prefetch``) and takes their bytes. What a
+figure shows is set in full on every draw, so a figure's bytes depend on its data alone.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from benchrig.errors import UnreachablePose
-from benchrig.model import LinkLengths, WorkspaceGrid, forward_kinematics, workspace
+from benchrig.model import forward_kinematics
 from benchrig.plots.canvas import MEDIA_TYPES, ImageFormat
-from benchrig.plots.ramps import RampCanvas, RampRepeat
-from benchrig.plots.report_plots import (
-    ComparisonBar,
-    ForceMapCanvas,
-    TrendSeries,
-    comparison_image,
-    trend_image,
+from benchrig.plots.jobs import (
+    Canvases,
+    ComparisonJob,
+    DrawPool,
+    FigureJob,
+    ForceMapJob,
+    RampsJob,
+    TrendJob,
 )
-from benchrig.report.results import ConfigurationResult, RunReport, Trend
+from benchrig.plots.ramps import RampRepeat
+from benchrig.plots.report_plots import ComparisonBar, TrendSeries
+from benchrig.report.results import ConfigurationResult, Report, RunReport, Trend
 from benchrig.report.text import repeat_text
 
 #: Grid of the force maps: coarse enough to be quick, fine enough to read.
@@ -44,25 +48,73 @@ class Figure:
     media_type: str = MEDIA_TYPES["svg"]
 
 
+@dataclass(frozen=True)
+class _Planned:
+    """A figure before it is drawn: its caption, alt text and job."""
+
+    title: str
+    alt: str
+    job: FigureJob
+
+
+def shows_comparison(run: RunReport) -> bool:
+    """The run has a pull test to compare (walks alone have no measured-against-predicted)."""
+    return any(check.name == "force" for c in run.configurations for check in c.checks)
+
+
 class FigureMaker:
     """Renders the figures of one report (grids computed once, figure objects reused)."""
 
     def __init__(self, image_format: ImageFormat = IMAGE_FORMAT) -> None:
         self.image_format = image_format
-        self._grids: dict[LinkLengths, WorkspaceGrid] = {}
-        self._ramps: RampCanvas | None = None
-        self._maps: ForceMapCanvas | None = None
+        self._canvases = Canvases()
+        self._drawn: dict[Hashable, bytes] = {}
 
-    def _figure(self, title: str, alt: str, data: bytes) -> Figure:
-        return Figure(title, alt, data, MEDIA_TYPES[self.image_format])
+    def prefetch(self, report: Report, pool: DrawPool) -> None:
+        """Have ``pool`` draw every figure of ``report`` now; later calls take its bytes (a
+        figure it did not draw is drawn here as before)."""
+        planned: list[tuple[Hashable, _Planned | None]] = []
+        for run in report.runs:
+            if shows_comparison(run):
+                planned.append((("comparison", id(run)), self._comparison(run)))
+            for config in run.configurations:
+                planned.append((("ramps", id(run), id(config)), self._ramps(run, config)))
+                planned.append((("map", id(config)), self._force_map(config)))
+        planned += [(("trend", id(trend)), self._trend(trend)) for trend in report.trends]
+        jobs = [(key, found.job) for key, found in planned if found is not None]
+        pool.submit(jobs, self.image_format)
+        self._drawn.update(pool.results())
 
-    def _grid(self, lengths: LinkLengths) -> WorkspaceGrid:
-        if lengths not in self._grids:
-            self._grids[lengths] = workspace(lengths, FORCE_MAP_RESOLUTION_M)
-        return self._grids[lengths]
+    def _figure(self, key: Hashable, planned: _Planned | None) -> Figure | None:
+        if planned is None:
+            return None
+        data = self._drawn.pop(key, None)
+        if data is None:
+            data = planned.job.draw(self._canvases, self.image_format)
+        return Figure(planned.title, planned.alt, data, MEDIA_TYPES[self.image_format])
 
     def comparison(self, run: RunReport) -> Figure:
         """Measured vs predicted bars for every configuration of a run."""
+        figure = self._figure(("comparison", id(run)), self._comparison(run))
+        assert figure is not None
+        return figure
+
+    def ramps(self, run: RunReport, config: ConfigurationResult) -> Figure | None:
+        """Every repeat's current ramp and scale force on one time line, windows marked."""
+        return self._figure(("ramps", id(run), id(config)), self._ramps(run, config))
+
+    def force_map(self, config: ConfigurationResult) -> Figure | None:
+        """The max-|F_x| map of the configuration with its planned and reported pose."""
+        return self._figure(("map", id(config)), self._force_map(config))
+
+    def trend(self, trend: Trend) -> Figure:
+        """Measured and predicted force per configuration across the runs of one protocol."""
+        figure = self._figure(("trend", id(trend)), self._trend(trend))
+        assert figure is not None
+        return figure
+
+    @staticmethod
+    def _comparison(run: RunReport) -> _Planned:
         bars = [
             ComparisonBar(
                 name=c.name,
@@ -76,15 +128,15 @@ class FigureMaker:
             )
             for c in run.configurations
         ]
-        return self._figure(
+        return _Planned(
             "Measured against predicted",
             "Bars per configuration: measured F_x with its 95 % interval, the prediction from "
             "the reported motor states with its tolerance, and the model-only prediction.",
-            comparison_image(bars, self.image_format),
+            ComparisonJob(bars),
         )
 
-    def ramps(self, run: RunReport, config: ConfigurationResult) -> Figure | None:
-        """Every repeat's current ramp and scale force on one time line, windows marked."""
+    @staticmethod
+    def _ramps(run: RunReport, config: ConfigurationResult) -> _Planned | None:
         traces = [t for t in run.traces if t.configuration == config.name]
         if not traces:
             return None
@@ -106,17 +158,15 @@ class FigureMaker:
             )
             for t in traces
         ]
-        if self._ramps is None:
-            self._ramps = RampCanvas()
-        return self._figure(
+        return _Planned(
             f"Repeats of {config.name}",
             f"Motor currents and scale force over time for the repeats of {config.name} side "
             "by side, the sampled windows shaded and the samples kept marked.",
-            self._ramps.draw(f"{config.name}: repeats", repeats, self.image_format),
+            RampsJob(f"{config.name}: repeats", repeats),
         )
 
-    def force_map(self, config: ConfigurationResult) -> Figure | None:
-        """The max-|F_x| map of the configuration with its planned and reported pose."""
+    @staticmethod
+    def _force_map(config: ConfigurationResult) -> _Planned | None:
         pose = config.pose
         if pose is None or not {"A", "D"} <= set(pose.q_rad):
             return None
@@ -129,23 +179,17 @@ class FigureMaker:
         kappa = pose.condition_number
         kappa_text = f", κ {kappa:.1f}" if kappa is not None and math.isfinite(kappa) else ""
         title = f"{config.name}: foot ({pose.foot_m[0]:.3f}, {pose.foot_m[1]:.3f}) m{kappa_text}"
-        if self._maps is None:
-            self._maps = ForceMapCanvas()
-        return self._figure(
+        return _Planned(
             f"Force map of {config.name}",
             f"Largest |F_x| per N·m over the usable workspace of {config.name}, with the leg at "
             "its planned pose.",
-            self._maps.draw(
-                self._grid(config.lengths),
-                title,
-                planned,
-                _measured_foot(config),
-                self.image_format,
+            ForceMapJob(
+                config.lengths, FORCE_MAP_RESOLUTION_M, title, planned, _measured_foot(config)
             ),
         )
 
-    def trend(self, trend: Trend) -> Figure:
-        """Measured and predicted force per configuration across the runs of one protocol."""
+    @staticmethod
+    def _trend(trend: Trend) -> _Planned:
         labels = list(trend.run_labels)
         series = []
         for name, points in trend.series:
@@ -158,11 +202,11 @@ class FigureMaker:
                     [_value(by_run, r, "predicted_n") for r in labels],
                 )
             )
-        return self._figure(
+        return _Planned(
             f"Trend of {trend.protocol}",
             f"Measured and predicted F_x per configuration across {len(labels)} runs of "
             f"{trend.protocol}.",
-            trend_image(labels, series, self.image_format),
+            TrendJob(labels, series),
         )
 
 

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from benchrig import __version__
 from benchrig.report import text
-from benchrig.report.figures import Figure, FigureMaker
+from benchrig.report.figures import Figure, FigureMaker, shows_comparison
 from benchrig.report.html_build import Html, el, join
 from benchrig.report.results import (
     SCHEMA_VERSION,
@@ -354,7 +354,7 @@ def _configuration(run: RunReport, config: ConfigurationResult, maker: FigureMak
 
 def _run(run: RunReport, index: int, maker: FigureMaker) -> Html:
     notes = [*run.integrity, *run.warnings]
-    pulls = any(check.name == "force" for c in run.configurations for check in c.checks)
+    pulls = shows_comparison(run)
     return el(
         "section",
         el("h2", run.label, " ", _badge(run.outcome.value, run.outcome.word)),

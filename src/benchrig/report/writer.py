@@ -8,6 +8,7 @@ from pathlib import Path
 
 from benchrig.errors import InputError
 from benchrig.files import write_atomic
+from benchrig.plots.jobs import DrawPool
 from benchrig.report.figures import FigureMaker
 from benchrig.report.render_html import render_html
 from benchrig.report.render_json import render_json
@@ -44,8 +45,11 @@ def report_paths(out_dir: str | os.PathLike[str]) -> ReportPaths:
     )
 
 
-def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths:
-    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created)."""
+def write_report(
+    report: Report, out_dir: str | os.PathLike[str], pool: DrawPool | None = None
+) -> ReportPaths:
+    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created);
+    ``pool`` draws the figures on other cores (the same bytes as drawn here)."""
     folder = Path(out_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -56,8 +60,11 @@ def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
     paths = report_paths(folder)
+    maker = FigureMaker()
+    if pool is not None:
+        maker.prefetch(report, pool)
     contents = (
-        render_html(report, FigureMaker()),
+        render_html(report, maker),
         render_markdown(report),
         render_json(report),
         render_junit(report),
