@@ -11,6 +11,7 @@ by ``result``/``close``.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import signal
@@ -121,17 +122,13 @@ class ForkedCall(Generic[T]):
                 _close(fd)
         self._args_fd = self._result_fd = None
         if running:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
             self._reap()
 
     def _reap(self) -> None:
-        try:
+        with contextlib.suppress(ChildProcessError):
             os.waitpid(self.pid, 0)
-        except ChildProcessError:
-            pass
 
 
 def _close(fd: int) -> None:
@@ -153,7 +150,7 @@ def _child(
             value = work(*pickle.loads(data))
             _write_all(result_fd, pickle.dumps((True, value), protocol=pickle.HIGHEST_PROTOCOL))
         code = 0
-    except BaseException:  # noqa: BLE001 - the parent does the work itself instead
+    except BaseException:  # the parent does the work itself instead
         code = 1
     finally:
         os._exit(code)

@@ -9,7 +9,7 @@ module only computes, with ``benchrig.model`` and the rig's budget, and caches w
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from benchrig.model import (
@@ -34,7 +34,7 @@ from benchrig.plan import (
     stance_sweep,
 )
 from benchrig.protocol import schema as spec
-from benchrig.protocol.stance_cache import cached_stance
+from benchrig.protocol.stance_cache import StancePrefetch, cached_stance
 
 
 def _finite(value: float) -> float | None:
@@ -78,6 +78,25 @@ class RampPrediction:
     other_end: EndPrediction | None
 
 
+#: What ``PlanPredictor.stance`` is asked: target, lengths, mode, ceiling, clearance.
+StanceRequest = tuple[spec.StanceStart, LinkLengths, str, float, float]
+
+
+def _stance_search(
+    target: spec.StanceStart, lengths: LinkLengths, mode: str, kappa_max: float, clearance_m: float
+) -> tuple[tuple[object, ...], Callable[[], Stance]]:
+    """The cache inputs of a stance and the search that finds it."""
+    sweep = stance_sweep(target.direction)
+    inputs = (lengths, target.stride, target.resolution, mode, sweep)
+
+    def search() -> Stance:
+        return best_stance(
+            *inputs, kappa_max=kappa_max, clearance_m=clearance_m, friction=target.friction
+        )
+
+    return (*inputs, kappa_max, clearance_m, target.friction), search
+
+
 @dataclass
 class PlanPredictor:
     """Stances and ramp predictions for one plan, each computed once."""
@@ -87,6 +106,7 @@ class PlanPredictor:
     uncertainty: PlanUncertainty
     _stances: dict[tuple[object, ...], Stance] = field(default_factory=dict)
     _ramps: dict[tuple[object, ...], RampPrediction] = field(default_factory=dict)
+    _ahead: StancePrefetch = field(default_factory=StancePrefetch)
 
     def stance(
         self,
@@ -100,15 +120,19 @@ class PlanPredictor:
         ``UnreachablePose`` when none fits."""
         key = (lengths, target, mode, kappa_max, clearance_m)
         if key not in self._stances:
-            sweep = stance_sweep(target.direction)
-            inputs = (lengths, target.stride, target.resolution, mode, sweep)
-            self._stances[key] = cached_stance(
-                (*inputs, kappa_max, clearance_m, target.friction),
-                lambda: best_stance(
-                    *inputs, kappa_max=kappa_max, clearance_m=clearance_m, friction=target.friction
-                ),
-            )
+            inputs, compute = _stance_search(target, lengths, mode, kappa_max, clearance_m)
+            self._stances[key] = cached_stance(inputs, compute, self._ahead)
         return self._stances[key]
+
+    def search_ahead(self, requests: Sequence[StanceRequest]) -> None:
+        """Start the searches of stances ``stance`` will be asked for after the first one
+        (which is the caller's to search meanwhile) on other cores."""
+        for request in list(dict.fromkeys(requests))[1:]:
+            self._ahead.start(*_stance_search(*request))
+
+    def close(self) -> None:
+        """Stop the searches ahead that were not asked for."""
+        self._ahead.close()
 
     def _at(
         self, name: str, lengths: LinkLengths, foot: Point, mode: str, currents: Mapping[str, float]

@@ -9,6 +9,7 @@ The result is a typed ``benchrig.plan.Plan``.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Literal, TypedDict
 
@@ -68,7 +69,12 @@ from benchrig.protocol.bus_budget import bus_problem
 from benchrig.protocol.expectations import WalkingExpectations
 from benchrig.protocol.loader import Loaded
 from benchrig.protocol.morph_pose import morph_geometries, morph_hold_angles
-from benchrig.protocol.plan_predictions import PlanPredictor, pose_sensitivity_per_mm, stance_info
+from benchrig.protocol.plan_predictions import (
+    PlanPredictor,
+    StanceRequest,
+    pose_sensitivity_per_mm,
+    stance_info,
+)
 from benchrig.protocol.rig_schema import Rig
 from benchrig.protocol.yaml_source import PathKey
 
@@ -76,6 +82,15 @@ from benchrig.protocol.yaml_source import PathKey
 FIRST_APPROACH_DISTANCE_M = 0.1
 #: Foot speed of the approach to a walk's start (m/s).
 WALK_APPROACH_SPEED_M_S = 0.1
+
+
+def _unrolled(steps: list[spec.Step]) -> Iterator[spec.Step]:
+    """The steps with the steps of each repeat once (the stances a walk asks for)."""
+    for step in steps:
+        if isinstance(step, spec.RepeatStep):
+            yield from _unrolled(step.steps)
+        else:
+            yield step
 
 
 @dataclass
@@ -158,6 +173,36 @@ class Planner:
 
     def plan(self) -> Plan:
         """The plan, or ``ProtocolError`` listing every problem found."""
+        self.predictor.search_ahead(self._stance_requests())
+        try:
+            return self._plan()
+        finally:
+            self.predictor.close()
+
+    def _stance_requests(self) -> list[StanceRequest]:
+        """The stances the configurations' pose steps will ask for, in walk order, on the
+        geometry each configuration sets (a guess the walk checks: a stance asked for is the
+        one searched, a request the walk does not make is wasted work only)."""
+        requests: list[StanceRequest] = []
+        for config in self.protocol.configurations:
+            try:
+                lengths = preset(config.preset).with_overrides(**config.lengths)
+            except ValueError:
+                continue  # a problem the walk reports
+            for step in _unrolled(config.steps or self.protocol.steps):
+                if isinstance(step, spec.PoseStep) and step.stance_start is not None:
+                    target = step.stance_start
+                    requests.append((target, lengths, step.mode, *self._stance_limits(target)))
+        return requests
+
+    def _stance_limits(
+        self, target: spec.StanceStart, swing_height_m: float = 0.0
+    ) -> tuple[float, float]:
+        """The condition-number ceiling and the swing clearance a stance is searched with."""
+        ceiling = target.kappa_max or self.rig.limits.condition_number_max
+        return ceiling, max(target.clearance, swing_height_m)
+
+    def _plan(self) -> Plan:
         # The motors start at their zero (the twin's start; a calibrated motor's power-up).
         start = {m: float(self._cal(m).link_angle(0.0)) for m in MOTORS}
         state = _State(lengths=LinkLengths(**self.rig.geometry), q_rad=start)
@@ -402,8 +447,7 @@ class Planner:
         """The best stance in the present geometry (its swing clearance: the target's, or a
         walk's swing height if higher) and what the plan records of it, or None with the reason
         as a problem."""
-        ceiling = target.kappa_max or self.rig.limits.condition_number_max
-        clearance = max(target.clearance, swing_height_m)
+        ceiling, clearance = self._stance_limits(target, swing_height_m)
         try:
             stance = self.predictor.stance(target, state.lengths, mode, ceiling, clearance)
         except UnreachablePose as err:

@@ -7,6 +7,11 @@ source file of ``benchrig.model``), so an edited model or another input never re
 result. Entries are pickles written atomically into a folder of this user's
 (``$BENCHRIG_CACHE_DIR``, else ``$XDG_CACHE_HOME/benchrig``, else ``~/.cache/benchrig``); one that
 cannot be read is computed again, and a folder that cannot be written leaves planning as it was.
+
+A plan's stances not in the cache are searched on every core at once (``StancePrefetch``):
+the planner names them before it walks the protocol, forked children search all but the
+first while the planner itself reaches and searches the first. A child's stance is the same
+pure function computed elsewhere; a child that fails leaves the search to the planner.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from benchrig.forked import ForkedCall
 from benchrig.model import Stance
 
 #: Environment variable naming the cache folder; ``off`` turns the cache off.
@@ -54,19 +60,67 @@ def stance_key(inputs: tuple[object, ...]) -> str:
     return digest.hexdigest()
 
 
-def cached_stance(inputs: tuple[object, ...], compute: Callable[[], Stance]) -> Stance:
-    """The stance of ``inputs`` from the cache, or ``compute()`` (then kept for next time)."""
-    folder = cache_dir()
+def _path(folder: Path, inputs: tuple[object, ...]) -> Path:
+    return folder / f"stance-{stance_key(inputs)}.pickle"
+
+
+def _read(folder: Path | None, inputs: tuple[object, ...]) -> Stance | None:
+    """The kept stance of ``inputs``, if there is one that reads."""
     if folder is None:
-        return compute()
-    path = folder / f"stance-{stance_key(inputs)}.pickle"
+        return None
     try:
-        found = pickle.loads(path.read_bytes())  # this user's own cache folder
+        found = pickle.loads(_path(folder, inputs).read_bytes())  # this user's own cache folder
     except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError):
-        found = None
-    if isinstance(found, Stance):
-        return found
-    stance = compute()
+        return None
+    return found if isinstance(found, Stance) else None
+
+
+class StancePrefetch:
+    """Stance searches started ahead, one forked child each (``benchrig.forked``)."""
+
+    def __init__(self) -> None:
+        self._calls: dict[str, ForkedCall[Stance]] = {}
+
+    def start(self, inputs: tuple[object, ...], compute: Callable[[], Stance]) -> None:
+        """Search the stance of ``inputs`` in a child unless it is kept or already searched
+        (nothing happens where no child can be forked)."""
+        key = stance_key(inputs)
+        if key in self._calls or _read(cache_dir(), inputs) is not None:
+            return
+        call = ForkedCall.start(compute)
+        if call is not None:
+            call.submit()
+            self._calls[key] = call
+
+    def take(self, inputs: tuple[object, ...]) -> Stance | None:
+        """The child's stance of ``inputs`` (waiting for it), or None if none was started or
+        it failed."""
+        call = self._calls.pop(stance_key(inputs), None)
+        found = call.result() if call is not None else None
+        return found if isinstance(found, Stance) else None
+
+    def close(self) -> None:
+        """Stop the searches not taken (a plan that ended early) and reap them."""
+        for call in self._calls.values():
+            call.close()
+        self._calls.clear()
+
+
+def cached_stance(
+    inputs: tuple[object, ...],
+    compute: Callable[[], Stance],
+    prefetch: StancePrefetch | None = None,
+) -> Stance:
+    """The stance of ``inputs`` from the cache, or searched ahead by ``prefetch``, or
+    ``compute()`` (then kept for next time)."""
+    folder = cache_dir()
+    kept = _read(folder, inputs)
+    if kept is not None:
+        return kept
+    stance = (prefetch.take(inputs) if prefetch is not None else None) or compute()
+    if folder is None:
+        return stance
+    path = _path(folder, inputs)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         _keep(path, pickle.dumps(stance, protocol=pickle.HIGHEST_PROTOCOL))
