@@ -72,7 +72,9 @@ def test_figures_drawn_by_forked_workers_are_the_bytes_drawn_here(fixture_logs) 
     os.kill(pool.workers[0].pid, signal.SIGKILL)
     pooled = FigureMaker()
     pooled.prefetch(report, pool)
-    assert 0 < len(pooled._drawn) < len(here)  # the live worker's share only
+    assert pool.workers  # drawing while this process goes on
+    pooled.trend(report.trends[0])  # the first figure asked for waits for the workers
     assert not pool.workers  # done and reaped
+    assert 0 < len(pooled._drawn) < len(here) - 1  # the live worker's share only
     assert _every_figure(pooled, report) == here
     assert not pooled._drawn  # every figure drawn by the worker was used

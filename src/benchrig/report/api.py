@@ -12,6 +12,7 @@ from pathlib import Path
 from benchrig.errors import InputError
 from benchrig.plots.jobs import DrawPool
 from benchrig.report.analysis import analyse_run
+from benchrig.report.figures import FigureMaker
 from benchrig.report.results import Outcome, Report
 from benchrig.report.source import read_run
 from benchrig.report.text import check_value, force, percent
@@ -156,7 +157,7 @@ def report_logs(
 
     ``on_judged`` sees the result as soon as every verdict is known, before the figures are
     drawn and the files written (most of the time a report takes): the summary comes first.
-    ``pool`` draws the figures on other cores (``write_report``); it is closed here."""
+    ``pool`` draws the figures on other cores (``FigureMaker.prefetch``); it is closed here."""
     try:
         return _report_logs(log_paths, out_dir, on_judged, pool)
     finally:
@@ -171,13 +172,16 @@ def _report_logs(
     pool: DrawPool | None,
 ) -> ReportResult:
     report = build_report(log_paths)
+    maker = FigureMaker()
+    if pool is not None:
+        maker.prefetch(report, pool)  # drawn on the other cores from now on
     folder = Path(out_dir) if out_dir is not None else Path(log_paths[0]).parent
     result = ReportResult(
         report.outcome, report.exit_code, report_paths(folder), summary_rows(report), report
     )
     if on_judged is not None:
         on_judged(result)
-    write_report(report, folder, pool)
+    write_report(report, folder, maker)
     return result
 
 

@@ -69,10 +69,11 @@ class FigureMaker:
         self.image_format = image_format
         self._canvases = Canvases()
         self._drawn: dict[Hashable, bytes] = {}
+        self._pool: DrawPool | None = None
 
     def prefetch(self, report: Report, pool: DrawPool) -> None:
-        """Have ``pool`` draw every figure of ``report`` now; later calls take its bytes (a
-        figure it did not draw is drawn here as before)."""
+        """Have ``pool`` draw every figure of ``report`` while this process goes on; the first
+        figure asked for waits for them all (one the pool did not draw is drawn here)."""
         planned: list[tuple[Hashable, _Planned | None]] = []
         for run in report.runs:
             if shows_comparison(run):
@@ -83,11 +84,14 @@ class FigureMaker:
         planned += [(("trend", id(trend)), self._trend(trend)) for trend in report.trends]
         jobs = [(key, found.job) for key, found in planned if found is not None]
         pool.submit(jobs, self.image_format)
-        self._drawn.update(pool.results())
+        self._pool = pool
 
     def _figure(self, key: Hashable, planned: _Planned | None) -> Figure | None:
         if planned is None:
             return None
+        if self._pool is not None:
+            self._drawn.update(self._pool.results())
+            self._pool = None
         data = self._drawn.pop(key, None)
         if data is None:
             data = planned.job.draw(self._canvases, self.image_format)

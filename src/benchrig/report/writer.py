@@ -8,7 +8,6 @@ from pathlib import Path
 
 from benchrig.errors import InputError
 from benchrig.files import write_atomic
-from benchrig.plots.jobs import DrawPool
 from benchrig.report.figures import FigureMaker
 from benchrig.report.render_html import render_html
 from benchrig.report.render_json import render_json
@@ -46,10 +45,10 @@ def report_paths(out_dir: str | os.PathLike[str]) -> ReportPaths:
 
 
 def write_report(
-    report: Report, out_dir: str | os.PathLike[str], pool: DrawPool | None = None
+    report: Report, out_dir: str | os.PathLike[str], maker: FigureMaker | None = None
 ) -> ReportPaths:
-    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created);
-    ``pool`` draws the figures on other cores (the same bytes as drawn here)."""
+    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created), the
+    figures by ``maker`` (one whose workers draw them already: ``FigureMaker.prefetch``)."""
     folder = Path(out_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -60,15 +59,8 @@ def write_report(
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
     paths = report_paths(folder)
-    maker = FigureMaker()
-    if pool is not None:
-        maker.prefetch(report, pool)
-    contents = (
-        render_html(report, maker),
-        render_markdown(report),
-        render_json(report),
-        render_junit(report),
-    )
+    others = (render_markdown(report), render_json(report), render_junit(report))
+    contents = (render_html(report, maker or FigureMaker()), *others)  # figures drawn meanwhile
     try:
         for path, data in zip(paths.all(), contents, strict=True):
             write_atomic(path, data)
