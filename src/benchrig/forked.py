@@ -80,6 +80,7 @@ class ForkedCall(Generic[T]):
         if pid == 0:  # the child
             for fd in (args_write, result_read, *_PARENT_FDS):
                 os.close(fd)
+            _PARENT_FDS.clear()  # the child's own children are its to track
             _child(work, prepare, args_read, result_write)
         os.close(args_read)
         os.close(result_write)

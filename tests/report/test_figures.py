@@ -68,13 +68,18 @@ def test_figures_drawn_by_forked_workers_are_the_bytes_drawn_here(fixture_logs) 
     pool = DrawPool.start()
     if pool is None:
         pytest.skip("no fork here (one core, or threads in this process)")
-    # One worker killed before it gets its share: its figures are drawn here instead.
-    os.kill(pool.workers[0].pid, signal.SIGKILL)
     pooled = FigureMaker()
     pooled.prefetch(report, pool)
-    assert pool.workers  # drawing while this process goes on
-    pooled.trend(report.trends[0])  # the first figure asked for waits for the workers
-    assert not pool.workers  # done and reaped
-    assert 0 < len(pooled._drawn) < len(here) - 1  # the live worker's share only
+    assert pool.worker is not None  # drawing while this process goes on
+    pooled.trend(report.trends[0])  # the first figure asked for waits for the worker
+    assert pool.worker is None and len(pooled._drawn) == len(here) - 1  # done and reaped
     assert _every_figure(pooled, report) == here
     assert not pooled._drawn  # every figure drawn by the worker was used
+    # A worker that dies leaves its figures to be drawn here.
+    run = report.runs[0]
+    lost = DrawPool.start()
+    assert lost is not None and lost.worker is not None
+    os.kill(lost.worker.pid, signal.SIGKILL)
+    again = FigureMaker()
+    again.prefetch(report, lost)
+    assert again.comparison(run).svg == here[0] and not again._drawn

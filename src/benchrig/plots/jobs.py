@@ -4,8 +4,9 @@ A job holds what one figure shows (numbers, arrays, link lengths: ``benchrig.plo
 ``benchrig.model`` types only, so that a worker needs neither pandas nor the report's code) and
 draws it on a ``Canvases``, the reused figure objects. A figure's bytes depend on its job alone,
 not on the figures drawn before it on the same canvas, so the same report is byte-identical
-whichever process drew which figure. ``DrawPool`` forks its workers before the report is
-analysed: they load matplotlib on the other core meanwhile, then each draws a share.
+whichever process drew which figure. ``DrawPool`` forks its worker before the report is
+analysed: it loads matplotlib on the other core meanwhile, then draws half of the figures and
+a process forked from it (matplotlib already loaded: no second import) the other half.
 """
 
 from __future__ import annotations
@@ -24,9 +25,6 @@ from benchrig.plots.report_plots import (
     comparison_image,
     trend_image,
 )
-
-#: Workers of a pool: the report's figures split in two about evenly (seven for a pull test).
-POOL_WORKERS = 2
 
 
 @dataclass
@@ -115,55 +113,64 @@ def draw_jobs(jobs: Sequence[FigureJob], image_format: ImageFormat) -> list[byte
     return [job.draw(canvases, image_format) for job in jobs]
 
 
-def _shares(costs: Sequence[float], workers: int) -> list[list[int]]:
-    """Job indices per worker, the costliest first to the least loaded (ties: the first)."""
-    loads = [0.0] * workers
-    shares: list[list[int]] = [[] for _ in range(workers)]
+def draw_on_two_cores(jobs: Sequence[FigureJob], image_format: ImageFormat) -> list[bytes]:
+    """``draw_jobs``, half of the jobs by cost in a process forked from this one (matplotlib
+    loaded once, before the fork), where one can be."""
+    mine, theirs = _halves([job.cost for job in jobs])
+    helper = ForkedCall.start(draw_jobs) if theirs else None
+    if helper is None:
+        return draw_jobs(jobs, image_format)
+    helper.submit([jobs[i] for i in theirs], image_format)
+    drawn = dict(zip(mine, draw_jobs([jobs[i] for i in mine], image_format), strict=True))
+    found = helper.result()
+    if found is None or len(found) != len(theirs):
+        found = draw_jobs([jobs[i] for i in theirs], image_format)
+    drawn.update(zip(theirs, found, strict=True))
+    return [drawn[i] for i in range(len(jobs))]
+
+
+def _halves(costs: Sequence[float]) -> tuple[list[int], list[int]]:
+    """Job indices in two shares of about equal cost, the costliest first to the lighter one
+    (ties: the first share)."""
+    shares: tuple[list[int], list[int]] = ([], [])
+    loads = [0.0, 0.0]
     for i in sorted(range(len(costs)), key=lambda i: -costs[i]):
-        w = loads.index(min(loads))
-        shares[w].append(i)
-        loads[w] += costs[i]
-    return [sorted(share) for share in shares]
+        lighter = 0 if loads[0] <= loads[1] else 1
+        shares[lighter].append(i)
+        loads[lighter] += costs[i]
+    return sorted(shares[0]), sorted(shares[1])
 
 
 class DrawPool:
-    """Forked workers that draw figure jobs; a job a worker did not draw (it failed or there
-    was none) is left to the caller."""
+    """A forked worker that loads matplotlib at once and draws the figure jobs it is given on
+    two cores (``draw_on_two_cores``); a job it did not draw is left to the caller."""
 
-    def __init__(self, workers: list[ForkedCall[list[bytes]]]) -> None:
-        self.workers = workers
-        self._keys: list[list[Hashable]] = []
+    def __init__(self, worker: ForkedCall[list[bytes]]) -> None:
+        self.worker: ForkedCall[list[bytes]] | None = worker
+        self._keys: list[Hashable] = []
 
     @classmethod
-    def start(cls, workers: int = POOL_WORKERS) -> DrawPool | None:
-        """A pool of workers loading matplotlib now, or None where none can be forked."""
-        started = []
-        for _ in range(workers):
-            call = ForkedCall.start(draw_jobs, prepare=load_matplotlib)
-            if call is None:
-                break
-            started.append(call)
-        return cls(started) if started else None
+    def start(cls) -> DrawPool | None:
+        """A pool whose worker loads matplotlib now, or None where none can be forked."""
+        worker = ForkedCall.start(draw_on_two_cores, prepare=load_matplotlib)
+        return cls(worker) if worker is not None else None
 
     def submit(self, jobs: Sequence[tuple[Hashable, FigureJob]], image_format: ImageFormat) -> None:
-        """Split ``(key, job)`` pairs between the workers (each gets its share once)."""
-        shares = _shares([job.cost for _, job in jobs], len(self.workers))
-        for worker, share in zip(self.workers, shares, strict=True):
-            worker.submit([jobs[i][1] for i in share], image_format)
-            self._keys.append([jobs[i][0] for i in share])
+        """Hand the ``(key, job)`` pairs to the worker (once)."""
+        if self.worker is not None:
+            self.worker.submit([job for _, job in jobs], image_format)
+            self._keys = [key for key, _ in jobs]
 
     def results(self) -> dict[Hashable, bytes]:
-        """The drawn figures by key (waiting for the workers); the pool is then done."""
-        drawn: dict[Hashable, bytes] = {}
-        for worker, keys in zip(self.workers, self._keys, strict=False):
-            found = worker.result()
-            if found is not None and len(found) == len(keys):
-                drawn.update(zip(keys, found, strict=True))
+        """The drawn figures by key (waiting for the worker); the pool is then done."""
+        found = self.worker.result() if self.worker is not None else None
         self.close()
-        return drawn
+        if found is None or len(found) != len(self._keys):
+            return {}
+        return dict(zip(self._keys, found, strict=True))
 
     def close(self) -> None:
-        """Stop and reap every worker (those without work see their arguments end)."""
-        for worker in self.workers:
-            worker.close()
-        self.workers = []
+        """Stop and reap the worker (one without work sees its arguments end)."""
+        if self.worker is not None:
+            self.worker.close()
+        self.worker = None
