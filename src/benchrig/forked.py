@@ -12,6 +12,7 @@ by ``result``/``close``.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import pickle
 import signal
@@ -71,9 +72,11 @@ class ForkedCall(Generic[T]):
             return None
         args_read, args_write = os.pipe()
         result_read, result_write = os.pipe()
+        gc.freeze()  # the child's collections leave the parent's objects alone (fewer copied pages)
         try:
             pid = os.fork()
         except OSError:
+            gc.unfreeze()
             for fd in (args_read, args_write, result_read, result_write):
                 os.close(fd)
             return None
@@ -82,6 +85,7 @@ class ForkedCall(Generic[T]):
                 os.close(fd)
             _PARENT_FDS.clear()  # the child's own children are its to track
             _child(work, prepare, args_read, result_write)
+        gc.unfreeze()
         os.close(args_read)
         os.close(result_write)
         _PARENT_FDS.update((args_write, result_read))
