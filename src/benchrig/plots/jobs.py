@@ -11,6 +11,7 @@ a process forked from it (matplotlib already loaded: no second import) the other
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 
@@ -105,6 +106,7 @@ class TrendJob:
 
 
 FigureJob = ComparisonJob | RampsJob | ForceMapJob | TrendJob
+_KIND_ORDER = (ForceMapJob, RampsJob, ComparisonJob, TrendJob)
 
 
 def draw_jobs(jobs: Sequence[FigureJob], image_format: ImageFormat) -> list[bytes]:
@@ -116,8 +118,8 @@ def draw_jobs(jobs: Sequence[FigureJob], image_format: ImageFormat) -> list[byte
 def draw_on_two_cores(jobs: Sequence[FigureJob], image_format: ImageFormat) -> list[bytes]:
     """``draw_jobs``, half of the jobs by cost in a process forked from this one (matplotlib
     loaded once, before the fork), where one can be."""
-    mine, theirs = _halves([job.cost for job in jobs])
-    helper = ForkedCall.start(draw_jobs) if theirs else None
+    mine, theirs = _halves(jobs)
+    helper = ForkedCall.start(draw_jobs) if mine and theirs else None
     if helper is None:
         return draw_jobs(jobs, image_format)
     helper.submit([jobs[i] for i in theirs], image_format)
@@ -129,16 +131,19 @@ def draw_on_two_cores(jobs: Sequence[FigureJob], image_format: ImageFormat) -> l
     return [drawn[i] for i in range(len(jobs))]
 
 
-def _halves(costs: Sequence[float]) -> tuple[list[int], list[int]]:
-    """Job indices in two shares of about equal cost, the costliest first to the lighter one
-    (ties: the first share)."""
-    shares: tuple[list[int], list[int]] = ([], [])
-    loads = [0.0, 0.0]
-    for i in sorted(range(len(costs)), key=lambda i: -costs[i]):
-        lighter = 0 if loads[0] <= loads[1] else 1
-        shares[lighter].append(i)
-        loads[lighter] += costs[i]
-    return sorted(shares[0]), sorted(shares[1])
+def _halves(jobs: Sequence[FigureJob]) -> tuple[list[int], list[int]]:
+    """Job indices in two shares of about equal cost, each kind of figure kept together as far
+    as the balance allows (a process draws on a figure object of its own per kind, and
+    building one costs as much as a draw): the jobs in kind order, cut where the first share's
+    cost comes nearest to half."""
+    order = sorted(range(len(jobs)), key=lambda i: _KIND_ORDER.index(type(jobs[i])))
+    total = sum(job.cost for job in jobs)
+    cut, best, running = 0, math.inf, 0.0
+    for k, i in enumerate(order[:-1], start=1):
+        running += jobs[i].cost
+        if abs(running - total / 2) < best:
+            cut, best = k, abs(running - total / 2)
+    return sorted(order[:cut]), sorted(order[cut:])
 
 
 class DrawPool:
