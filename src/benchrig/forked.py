@@ -35,6 +35,18 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+def core_free() -> bool:
+    """Another core is free now: fewer runnable tasks than cores, this process among them
+    (Linux's ``/proc/loadavg``; elsewhere assumed). Where none is, a second process only
+    shares this one's core and adds its own start: callers then do the work themselves."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as file:
+            runnable = int(file.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return True
+    return runnable < cores()
+
+
 def can_fork() -> bool:
     """A fork is possible and safe here: POSIX, more than one core, and a single thread (a
     fork copies only the calling thread; a lock another one holds would stay held)."""

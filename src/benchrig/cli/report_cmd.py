@@ -166,9 +166,11 @@ def report_cmd(
     logs: list[Path] = _LOGS_ARG, out: Path | None = _OUT_OPT, as_json: bool = _JSON_OPT
 ) -> None:
     """Judge run logs against the model; write HTML, Markdown, JSON and JUnit XML."""
+    from benchrig.forked import core_free
     from benchrig.plots.jobs import DrawPool
 
-    pool = DrawPool.start()  # its workers load matplotlib while the logs are read and judged
+    # Its worker loads matplotlib while the logs are read and judged (on a free core only).
+    pool = DrawPool.start() if core_free() else None
     from benchrig.report import report_logs
 
     shown = err_console if as_json else console

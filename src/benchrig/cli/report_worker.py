@@ -105,6 +105,7 @@ def _serve(ready_fd: int) -> int:
     from benchrig.cli.output import PipeSafeStream, console, err_console, route_library_logs
     from benchrig.cli.report_cmd import print_files, print_verdicts
     from benchrig.errors import LogError
+    from benchrig.forked import core_free
     from benchrig.plots.canvas import load_matplotlib
     from benchrig.plots.jobs import DrawPool
     from benchrig.report import report_for_run
@@ -123,7 +124,7 @@ def _serve(ready_fd: int) -> int:
             request["log"],
             request["out"],
             on_judged=lambda judged: print_verdicts(judged, out=console, run_notes=False),
-            pool=DrawPool.start(),  # forked with matplotlib loaded: they draw at once
+            pool=DrawPool.start() if core_free() else None,  # matplotlib loaded: draws at once
         )
     except LogError as err:
         err_console.print(f"[bold red]no report:[/] {err}", soft_wrap=True)

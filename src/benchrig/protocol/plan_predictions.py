@@ -12,6 +12,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from benchrig.forked import core_free
 from benchrig.model import (
     LinkLengths,
     MotorModel,
@@ -126,7 +127,9 @@ class PlanPredictor:
 
     def search_ahead(self, requests: Sequence[StanceRequest]) -> None:
         """Start the searches of stances ``stance`` will be asked for after the first one
-        (which is the caller's to search meanwhile) on other cores."""
+        (which is the caller's to search meanwhile) on other cores, if one is free."""
+        if not core_free():
+            return
         for request in list(dict.fromkeys(requests))[1:]:
             self._ahead.start(*_stance_search(*request))
 
