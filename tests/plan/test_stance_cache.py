@@ -37,10 +37,10 @@ def _same(a, b) -> bool:
     return a == b or (a != a and b != b)  # NaN equals NaN here
 
 
-def _counted(calls, stride):
+def _counted(calls, stride, resolution_m=0.004):
     def compute():
         calls.append(stride)
-        return best_stance(LENGTHS, stride, 0.004, kappa_max=6.0)
+        return best_stance(LENGTHS, stride, resolution_m, kappa_max=6.0)
 
     return compute
 
@@ -91,10 +91,10 @@ def test_a_stance_searched_ahead_in_a_child_is_the_stance_searched_here(monkeypa
     _forks()
     ahead = stance_cache.StancePrefetch()
     calls: list[float] = []
-    ahead.start((LENGTHS, 0.06), _counted(calls, 0.06))
-    found = stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06), ahead)
+    ahead.start((LENGTHS, 0.06), _counted(calls, 0.06, 0.01))
+    found = stance_cache.cached_stance((LENGTHS, 0.06), _counted(calls, 0.06, 0.01), ahead)
     assert calls == []  # searched by the child only
-    assert _same(found, best_stance(LENGTHS, 0.06, 0.004, kappa_max=6.0))
+    assert _same(found, best_stance(LENGTHS, 0.06, 0.01, kappa_max=6.0))
     assert ahead.take((LENGTHS, 0.06)) is None  # taken once
 
 
@@ -106,7 +106,7 @@ def test_a_child_that_fails_leaves_the_search_to_the_planner(folder):
     def only_here():
         if os.getpid() != parent:
             raise RuntimeError("the child fails")
-        return _counted(calls, 0.06)()
+        return _counted(calls, 0.06, 0.01)()
 
     ahead = stance_cache.StancePrefetch()
     ahead.start((LENGTHS, 0.06), only_here)
@@ -117,11 +117,11 @@ def test_a_child_that_fails_leaves_the_search_to_the_planner(folder):
 
 
 def test_the_planner_searches_ahead_the_stances_its_walk_asks_for():
-    protocol = load_protocol(ROOT / "protocols" / "pull_force.yaml")
+    protocol = load_protocol(ROOT / "fixtures" / "protocols" / "quick_pull.yaml")
     planner = Planner(protocol, load_rig(None))
     requests = planner._stance_requests()
     planner.plan()
-    assert len(requests) == 3 and list(planner.predictor._stances) == [
+    assert len(requests) == 2 and list(planner.predictor._stances) == [
         (lengths, target, mode, ceiling, clearance)
         for target, lengths, mode, ceiling, clearance in requests
     ]

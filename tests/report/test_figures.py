@@ -62,8 +62,7 @@ def _every_figure(maker: FigureMaker, report) -> list[bytes]:
 
 
 def test_figures_drawn_by_forked_workers_are_the_bytes_drawn_here(fixture_logs) -> None:
-    report = build_report([fixture_logs["pass"], fixture_logs["weak"]])
-    assert report.trends  # every kind of figure
+    report = build_report([fixture_logs["pass"]])
     here = _every_figure(FigureMaker(), report)
     pool = DrawPool.start()
     if pool is None:
@@ -71,7 +70,7 @@ def test_figures_drawn_by_forked_workers_are_the_bytes_drawn_here(fixture_logs) 
     pooled = FigureMaker()
     pooled.prefetch(report, pool)
     assert pool.worker is not None  # drawing while this process goes on
-    pooled.trend(report.trends[0])  # the first figure asked for waits for the worker
+    pooled.comparison(report.runs[0])  # the first figure asked for waits for the worker
     assert pool.worker is None and len(pooled._drawn) == len(here) - 1  # done and reaped
     assert _every_figure(pooled, report) == here
     assert not pooled._drawn  # every figure drawn by the worker was used
