@@ -6,8 +6,13 @@ Figures (``python benchmarks/run.py --only report``):
   ``pull_force`` log recorded on the twin by ``benchrig run protocols/pull_force.yaml`` in the
   same benchmark (``--quick``: on ``fixtures/logs/quick_pull_pass.mcap``; the environment
   variable ``BENCHRIG_BENCH_PULL_LOG`` names an existing pull_force log to use instead);
-  target <= 1.5 s; ``report_cli_median_s`` beside it;
-- ``rebuild_identical``: the three reports written by the command are byte for byte the same;
+  target <= 1.5 s; ``report_cli_median_s`` beside it; ``report_cli_one_core_s`` the same
+  command pinned to one core (best of three, interleaved: its serial path, where no figure
+  worker is forked), and ``report_cli_vs_one_core_ratio``; ``load_before``/``load_after``
+  the 1-minute load average around them (a busy machine leaves no core free: the command
+  then draws in its own process);
+- ``rebuild_identical``: the three reports written by the command, and the one on one core,
+  are byte for byte the same;
 - in-process, on the same log: ``read_tables_s`` (``open_log`` and the tables the analysis
   reads: the floor), ``analyse_s`` (``build_report``) and ``write_s`` (rendering the HTML with
   its figures, Markdown, JSON, JUnit and writing them); ``html_bytes``.
@@ -56,17 +61,31 @@ def _pull_force_log(folder: Path) -> Path:
 
 def _cli(log: Path, folder: Path) -> dict[str, Any]:
     command_s("report", str(log), "--out", str(folder / "warm"), check=False)
-    times = [
-        command_s("report", str(log), "--out", str(folder / f"r{i}"), check=False) for i in range(3)
-    ]
+    load_before = os.getloadavg()[0]
+    times, serial = [], []
+    for i in range(3):
+        times.append(command_s("report", str(log), "--out", str(folder / f"r{i}"), check=False))
+        serial.append(
+            command_s(
+                "report", str(log), "--out", str(folder / "one"), check=False, on_one_core=True
+            )
+        )
     identical = all(
         (folder / "r0" / name).read_bytes() == (folder / f"r{i}" / name).read_bytes()
         for i in (1, 2)
         for name in FILES
     )
+    identical = identical and all(
+        (folder / "r0" / name).read_bytes() == (folder / "one" / name).read_bytes()
+        for name in FILES
+    )
     return {
         "report_cli_s": round(min(times), 3),
         "report_cli_median_s": round(statistics.median(times), 3),
+        "report_cli_one_core_s": round(min(serial), 3),
+        "report_cli_vs_one_core_ratio": round(min(times) / min(serial), 3),
+        "load_before": round(load_before, 2),
+        "load_after": round(os.getloadavg()[0], 2),
         "rebuild_identical": identical,
     }
 

@@ -10,7 +10,9 @@ the process start here. Figures (``python benchmarks/run.py --only run``):
   ``plan_printed_s`` (the plan line: loading and planning done) and ``recording_s`` (the rig
   open, just before the first frame); ``plan_printed_cold_s`` the dry run's plan line (the
   stance searches done) and ``first_frame_cold_s`` the first frame with them (warm figure plus
-  the cold plan's extra time);
+  the cold plan's extra time); ``plan_printed_cold_one_core_s`` a cold dry run pinned to one
+  core just before (its serial path: no stance searched ahead in a child, as on a machine
+  with no core free), ``load_before`` the 1-minute load average then;
 - ``plan_estimate_s`` (the plan's ``estimated_duration_s``, as ``benchrig validate`` shows it)
   against ``run_span_s`` (first step start to last step end in the log): ``estimate_error_ratio``
   (estimate / span - 1, target within +-0.05), and per step kind the estimate and the time
@@ -34,25 +36,28 @@ import time
 from pathlib import Path
 from typing import Any
 
-from clitime import benchrig_command
+from clitime import benchrig_command, one_core
 
 from benchrig.record import open_log
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _timed_lines(args: list[str], cache: Path) -> tuple[int, list[tuple[float, str]], float, int]:
-    """Run ``benchrig ARGS`` unbuffered (stances cached in ``cache``); its start (ns since the
-    epoch), each output line with the seconds since the start it was read at, the wall time,
-    and the exit code."""
+def _timed_lines(
+    args: list[str], cache: Path, on_one_core: bool = False
+) -> tuple[int, list[tuple[float, str]], float, int]:
+    """Run ``benchrig ARGS`` unbuffered (stances cached in ``cache``; ``on_one_core``: pinned to
+    one core); its start (ns since the epoch), each output line with the seconds since the
+    start it was read at, the wall time, and the exit code."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["PYTHONUNBUFFERED"] = "1"
     env["BENCHRIG_CACHE_DIR"] = str(cache)
     started_ns = time.time_ns()
     started = time.perf_counter()
-    proc = subprocess.Popen(
-        [*benchrig_command(), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env
-    )
+    with one_core(on_one_core):
+        proc = subprocess.Popen(
+            [*benchrig_command(), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env
+        )
     assert proc.stdout is not None
     lines = [(time.perf_counter() - started, raw.decode(errors="replace")) for raw in proc.stdout]
     code = proc.wait()
@@ -99,6 +104,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         cache = out / "cache"  # empty: the dry run plans cold, the run after it warm
+        load_before = os.getloadavg()[0]
+        _, serial, _, _ = _timed_lines(["run", str(protocol), "--dry-run"], out / "c1", True)
         _, dry, _, _ = _timed_lines(["run", str(protocol), "--dry-run"], cache)
         started_ns, lines, wall_s, code = _timed_lines(
             ["run", str(protocol), "--yes", "--out", str(out / "runs")], cache
@@ -113,6 +120,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         last_frame_s = (int(tx.max()) - started_ns) / 1e9
         span_s, kinds = _steps(log, plan)
     plan_cold_s, plan_warm_s = _first(dry, "plan:"), _first(lines, "plan:")
+    plan_one_core_s = _first(serial, "plan:")
     cold_extra_s = (plan_cold_s or 0.0) - (plan_warm_s or 0.0)
     summary = _after(lines, "log:")  # the summary's first line follows the run's log line
     files = _first(lines, "report:")
@@ -122,6 +130,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         "exit_code": code,
         "plan_printed_s": plan_warm_s,
         "plan_printed_cold_s": plan_cold_s,
+        "plan_printed_cold_one_core_s": plan_one_core_s,
+        "load_before": round(load_before, 2),
         "recording_s": _first(lines, "recording to"),
         "first_frame_s": round(first_frame_s, 3),
         "first_frame_cold_s": round(first_frame_s + cold_extra_s, 3),

@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -15,12 +17,29 @@ def benchrig_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "benchrig"]
 
 
-def command_s(*args: str, check: bool = True) -> float:
+@contextmanager
+def one_core(pinned: bool = True) -> Iterator[None]:
+    """Inside, this process (and so each command started) runs on one core only: a command's
+    serial path, where ``benchrig.forked`` finds no other core and does all the work itself."""
+    cores = os.sched_getaffinity(0)
+    if pinned:
+        os.sched_setaffinity(0, {min(cores)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, cores)
+
+
+def command_s(*args: str, check: bool = True, on_one_core: bool = False) -> float:
     """Wall time of one whole ``benchrig`` command, bytecode cached as on an installed copy
-    (this sandbox sets PYTHONDONTWRITEBYTECODE, which a user's shell does not)."""
+    (this sandbox sets PYTHONDONTWRITEBYTECODE, which a user's shell does not);
+    ``on_one_core``: pinned to one core."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    started = time.perf_counter()
-    done = subprocess.run([*benchrig_command(), *args], capture_output=True, env=env, check=False)
+    with one_core(on_one_core):
+        started = time.perf_counter()
+        done = subprocess.run(
+            [*benchrig_command(), *args], capture_output=True, env=env, check=False
+        )
     elapsed = time.perf_counter() - started
     if check and done.returncode != 0:
         raise RuntimeError(
