@@ -269,13 +269,17 @@ def refine(
     if best is None or best_candidate is None:
         return None
     cand = best_candidate
+    rows: dict[float, tuple[float, float]] = {}  # each height searched once: the last is again
+
+    def row(yy: float) -> tuple[float, float]:
+        if yy not in rows:
+            rows[yy] = _row_best(problem, cand, yy)
+        return rows[yy]
+
     y = golden_max(
-        lambda yy: _row_best(problem, cand, yy)[1],
-        cand.y_m - cand.step_m,
-        cand.y_m + cand.step_m,
-        tol=HEIGHT_TOL_M,
+        lambda yy: row(yy)[1], cand.y_m - cand.step_m, cand.y_m + cand.step_m, tol=HEIGHT_TOL_M
     )
-    x0, m = _row_best(problem, cand, y)
+    x0, m = row(y)
     if math.isfinite(m) and m > best[2]:
         return x0, y, m
     return best
