@@ -10,7 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchrig.errors import InputError
+from benchrig.plots.jobs import DrawPool
 from benchrig.report.analysis import analyse_run
+from benchrig.report.figures import FigureMaker
 from benchrig.report.results import Outcome, Report
 from benchrig.report.source import read_run
 from benchrig.report.text import check_value, force, percent
@@ -148,20 +150,38 @@ def report_logs(
     out_dir: str | os.PathLike[str] | None = None,
     *,
     on_judged: OnJudged | None = None,
+    pool: DrawPool | None = None,
 ) -> ReportResult:
     """Build the report of ``log_paths`` and write it to ``out_dir`` (default: the folder of the
     first log). Raises ``LogError``/``InputError`` (exit code 2) for an unreadable log.
 
     ``on_judged`` sees the result as soon as every verdict is known, before the figures are
-    drawn and the files written (most of the time a report takes): the summary comes first."""
+    drawn and the files written (most of the time a report takes): the summary comes first.
+    ``pool`` draws the figures on other cores (``FigureMaker.prefetch``); it is closed here."""
+    try:
+        return _report_logs(log_paths, out_dir, on_judged, pool)
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+def _report_logs(
+    log_paths: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str] | None,
+    on_judged: OnJudged | None,
+    pool: DrawPool | None,
+) -> ReportResult:
     report = build_report(log_paths)
+    maker = FigureMaker()
+    if pool is not None:
+        maker.prefetch(report, pool)  # drawn on the other cores from now on
     folder = Path(out_dir) if out_dir is not None else Path(log_paths[0]).parent
     result = ReportResult(
         report.outcome, report.exit_code, report_paths(folder), summary_rows(report), report
     )
     if on_judged is not None:
         on_judged(result)
-    write_report(report, folder)
+    write_report(report, folder, maker)
     return result
 
 
@@ -170,7 +190,8 @@ def report_for_run(
     out_dir: str | os.PathLike[str] | None = None,
     *,
     on_judged: OnJudged | None = None,
+    pool: DrawPool | None = None,
 ) -> ReportResult:
     """The report ``benchrig run`` writes at the end of a run, from the log it has just closed
     (byte-identical to ``benchrig report LOG`` on the same log)."""
-    return report_logs([log_path], out_dir, on_judged=on_judged)
+    return report_logs([log_path], out_dir, on_judged=on_judged, pool=pool)

@@ -44,8 +44,11 @@ def report_paths(out_dir: str | os.PathLike[str]) -> ReportPaths:
     )
 
 
-def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths:
-    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created)."""
+def write_report(
+    report: Report, out_dir: str | os.PathLike[str], maker: FigureMaker | None = None
+) -> ReportPaths:
+    """Render ``report`` as HTML, Markdown, JSON and JUnit XML into ``out_dir`` (created), the
+    figures by ``maker`` (one whose workers draw them already: ``FigureMaker.prefetch``)."""
     folder = Path(out_dir)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -56,12 +59,8 @@ def write_report(report: Report, out_dir: str | os.PathLike[str]) -> ReportPaths
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
     paths = report_paths(folder)
-    contents = (
-        render_html(report, FigureMaker()),
-        render_markdown(report),
-        render_json(report),
-        render_junit(report),
-    )
+    others = (render_markdown(report), render_json(report), render_junit(report))
+    contents = (render_html(report, maker or FigureMaker()), *others)  # figures drawn meanwhile
     try:
         for path, data in zip(paths.all(), contents, strict=True):
             write_atomic(path, data)
