@@ -1,8 +1,10 @@
 """The CAN bus seam: a factory from the rig file, a TX tap, and one dispatcher per bus.
 
-Two motors on one bus must share one socket and one ``can.Notifier`` (python-can refuses a
-second Notifier on a bus). :class:`CanDispatcher` owns that Notifier and routes each received
-frame to the listener of the motor it comes from, plus any taps (the recorder sees RX and TX).
+Two motors on one bus must share one socket and one receive side. :class:`CanDispatcher` owns
+it (a thread reading the bus) and routes each received frame to the listener of the motor it
+comes from, plus any taps (the recorder sees RX and TX). A control loop can take the receive
+side over while it runs (:meth:`CanDispatcher.take_receive`) and read the bus itself between
+its cycles: no thread wakes up per frame to contend with the loop for the GIL.
 """
 
 from __future__ import annotations
@@ -181,14 +183,17 @@ class BusCounters:
 
 
 class CanDispatcher(can.Listener):
-    """One Notifier per bus: frames go to motor listeners by motor ID and to every tap.
+    """One receive side per bus: frames go to motor listeners by motor ID and to every tap.
 
     Every received frame is classified (per protocol, by the codec's classifier) before any
     field is read: well-formed replies go to their motor, well-formed commands that another
     node sent to one of our motors go to that motor (a foreign command), everything else is
-    counted by reason. Nothing a frame does can raise into python-can's Notifier, and the
+    counted by reason. Nothing a frame does can raise into the receive thread, and the
     receive path has no say over :meth:`send`: a frame is always attempted.
     """
+
+    #: Frames one :meth:`poll` routes at most (a flood is read over several cycles).
+    POLL_MAX_FRAMES = 64
 
     _registry: ClassVar[dict[int, CanDispatcher]] = {}
     _registry_lock: ClassVar[threading.Lock] = threading.Lock()
@@ -206,9 +211,16 @@ class CanDispatcher(can.Listener):
         #: ``on_first_ignored(reason, message)``: called once per reason (for a log event).
         self.on_first_ignored: Callable[[str, can.Message], None] | None = None
         self.bus.add_tx_listener(self._on_tx)
-        self._notifier: can.Notifier | None = can.Notifier(
-            self.bus, [self], timeout=notifier_timeout_s
+        self._receive_timeout_s = notifier_timeout_s
+        #: Who reads the bus: the receive thread, or (``_lent``) a loop that took it over.
+        self._receive_cond = threading.Condition()
+        self._lent = False
+        self._reading = False
+        self._closing = threading.Event()
+        self._receiver: threading.Thread | None = threading.Thread(
+            target=self._receive, name=f"benchrig-can-rx {self.channel_info}", daemon=True
         )
+        self._receiver.start()
 
     # ---- sharing ------------------------------------------------------------------------
     @classmethod
@@ -227,7 +239,7 @@ class CanDispatcher(can.Listener):
             return dispatcher
 
     def release(self) -> None:
-        """One user less; the last one stops the Notifier (the bus stays open)."""
+        """One user less; the last one stops the receive thread (the bus stays open)."""
         with self._registry_lock:
             self._users -= 1
             last = self._users <= 0
@@ -315,12 +327,68 @@ class CanDispatcher(can.Listener):
         except can.CanError as err:
             raise DeviceError(f"cannot send on CAN bus {self.channel_info}: {err}") from err
 
+    # ---- the receive side ---------------------------------------------------------------
+    def _receive(self) -> None:
+        """The receive thread: read and route frames, except while a loop has taken over."""
+        cond = self._receive_cond
+        while True:
+            with cond:
+                while self._lent and not self._closing.is_set():
+                    cond.wait(0.1)
+                if self._closing.is_set():
+                    return
+                self._reading = True
+            try:
+                msg = self.bus.recv(self._receive_timeout_s)
+                if msg is not None:
+                    self.on_message_received(msg)
+            except Exception as exc:  # the interface failed: count it, back off, go on
+                self.on_error(exc)
+            finally:
+                with cond:
+                    self._reading = False
+                    cond.notify_all()
+
+    def take_receive(self, timeout_s: float = 1.0) -> bool:
+        """Take the receive side over from the thread (it parks after the frame it is reading):
+        from now on the caller reads the bus with :meth:`poll` until :meth:`give_back_receive`.
+        False if the thread did not let go within ``timeout_s`` (it keeps receiving)."""
+        with self._receive_cond:
+            self._lent = True
+            if self._receive_cond.wait_for(lambda: not self._reading, timeout_s):
+                return True
+            self._lent = False
+            return False
+
+    def give_back_receive(self) -> None:
+        """Hand the receive side back to the thread (after :meth:`take_receive`)."""
+        with self._receive_cond:
+            self._lent = False
+            self._receive_cond.notify_all()
+
+    def poll(self) -> int:
+        """Route the frames that came (at most ``POLL_MAX_FRAMES``), without waiting; how many.
+        Only for the holder of the receive side. A failing interface is counted as the thread
+        counts it, without its back-off (the loop's missed replies report a dead bus)."""
+        routed = 0
+        while routed < self.POLL_MAX_FRAMES:
+            try:
+                msg = self.bus.recv(0.0)
+            except Exception as exc:
+                self._receive_failed(exc)
+                break
+            if msg is None:
+                break
+            self.on_message_received(msg)
+            routed += 1
+        return routed
+
     # ---- can.Listener -------------------------------------------------------------------
     def on_message_received(self, msg: can.Message) -> None:
-        """Notifier thread: taps first, then the motor the frame concerns; never raises."""
+        """The receiver: taps first, then the motor the frame concerns; never raises."""
         try:
             self._dispatch(msg)
-        except Exception:  # nothing received may reach the Notifier (it would call on_error)
+        except Exception:  # nothing received may stop the receive side
             self._listener_failed("routing a received frame")
 
     def _dispatch(self, msg: can.Message) -> None:
@@ -379,15 +447,18 @@ class CanDispatcher(can.Listener):
             )
 
     def on_error(self, exc: Exception) -> None:
-        """The receive path failed under the Notifier (the interface raised in ``recv``):
-        count it and back off. Sending is not affected; a dead receive path shows as missing
-        replies, which the motors report."""
+        """The receive path failed (the interface raised in ``recv``): count it and back off.
+        Sending is not affected; a dead receive path shows as missing replies, which the
+        motors report."""
+        self._receive_failed(exc)
+        time.sleep(0.05)  # the thread retries at once; do not spin on a dead bus
+
+    def _receive_failed(self, exc: Exception) -> None:
         self.counters.receive_errors += 1
         self.counters.last_receive_error = f"{type(exc).__name__}: {exc}"
         if self.failure is None:
             log.error("CAN bus %s: receiving failed: %s", self.channel_info, exc)
         self.failure = exc
-        time.sleep(0.05)  # the Notifier retries at once; do not spin on a dead bus
 
     def _on_tx(self, msg: can.Message) -> None:
         with self._lock:
@@ -398,14 +469,18 @@ class CanDispatcher(can.Listener):
     # ---- lifetime -----------------------------------------------------------------------
     @property
     def closed(self) -> bool:
-        """True once the Notifier is stopped."""
-        return self._notifier is None
+        """True once the receive thread is stopped."""
+        return self._receiver is None
 
     def close(self) -> None:
-        """Stop the Notifier thread (safe to call twice); the bus is the owner's to shut."""
-        notifier, self._notifier = self._notifier, None
-        if notifier is not None:
-            notifier.stop(timeout=2.0)
+        """Stop the receive thread (safe to call twice); the bus is the owner's to shut."""
+        receiver, self._receiver = self._receiver, None
+        if receiver is not None:
+            with self._receive_cond:
+                self._closing.set()
+                self._receive_cond.notify_all()
+            if receiver is not threading.current_thread():
+                receiver.join(timeout=2.0)
             self.bus.remove_tx_listener(self._on_tx)
             if self._own_wrapper:
                 self.bus.shutdown()  # the wrapper only: it does not own the bus

@@ -15,16 +15,26 @@ import ctypes
 import math
 import sys
 import time
+from collections.abc import Callable
 
 DEFAULT_SPIN_S = 0.0003
 _PR_SET_TIMERSLACK = 29
 
 
-def sleep_until(deadline_s: float, *, spin_s: float = DEFAULT_SPIN_S) -> float:
-    """Wait until ``time.perf_counter() >= deadline_s``; return how late it woke (s)."""
+def sleep_until(
+    deadline_s: float,
+    *,
+    spin_s: float = DEFAULT_SPIN_S,
+    before_spin: Callable[[], object] | None = None,
+) -> float:
+    """Wait until ``time.perf_counter() >= deadline_s``; return how late it woke (s).
+    ``before_spin`` runs once the sleep is over, in the stretch that would be spun anyway
+    (short work that should be done before the deadline, such as reading what came in)."""
     remaining = deadline_s - time.perf_counter()
     if remaining > spin_s:
         time.sleep(remaining - spin_s)
+    if before_spin is not None:
+        before_spin()
     while True:
         now = time.perf_counter()
         if now >= deadline_s:
@@ -61,13 +71,14 @@ class Pacer:
         self.late_cycles = 0
         self._next_s: float | None = None
 
-    def wait(self) -> float:
-        """Sleep until the next slot; how late it woke (s)."""
+    def wait(self, before_spin: Callable[[], object] | None = None) -> float:
+        """Sleep until the next slot; how late it woke (s). ``before_spin``: short work done
+        in the last ``spin_s`` before the slot instead of spinning (see :func:`sleep_until`)."""
         if self._next_s is None:
             tighten_timer_slack()
             self._next_s = time.perf_counter()
         self._next_s += self.period_s
-        late = sleep_until(self._next_s, spin_s=self.spin_s)
+        late = sleep_until(self._next_s, spin_s=self.spin_s, before_spin=before_spin)
         if late > self.period_s:  # a stall: drop the slots already gone, keep the phase
             slots = math.floor(late / self.period_s)
             self._next_s += slots * self.period_s

@@ -6,11 +6,12 @@ Steps only swap the program. Any fault (no reply, a limit, an error code, the fo
 ceiling) stops the stream at once and makes every motor safe before the step hears of it.
 
 The loop never blocks on the receive side: a cycle sends every motor its command, then the
-thread sleeps to the next slot; replies come in on the bus's Notifier meanwhile, and the next
-cycle collects them (a latched fault is raised before anything more is sent; silence as long
-as ``missed_replies_max`` reply timeouts is a motor that stopped answering). So the period is
-the timer's, not the timer's plus the round trip, and while the thread waits for its slot the
-Notifier, the recorder and the views have the GIL.
+thread sleeps to the next slot; replies queue on the bus meanwhile, and the next cycle reads
+and routes them itself (it takes the bus's receive side over while it runs, so no receive
+thread wakes per frame to contend for the GIL), then collects them (a latched fault is raised
+before anything more is sent; silence as long as ``missed_replies_max`` reply timeouts is a
+motor that stopped answering). So the period is the timer's, not the timer's plus the round
+trip, and while the thread waits for its slot the recorder and the views have the GIL.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from collections.abc import Callable
 
 from benchrig.devices import Ak60Motor, MotorState
 from benchrig.devices.callbacks import call_quietly
+from benchrig.devices.canbus import CanDispatcher
 from benchrig.devices.timing import Pacer
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
 from benchrig.runner.programs import Limp, Program
@@ -74,6 +76,8 @@ class Streamer:
         #: the oldest command still unanswered).
         self._next_miss_s: dict[str, float | None] = dict.fromkeys(motors)
         self._on_event = on_event
+        #: The buses whose receive side this loop reads itself while it runs.
+        self._receivers: tuple[CanDispatcher, ...] = ()
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
     # -- control from the step thread -------------------------------------------------------------
@@ -155,11 +159,16 @@ class Streamer:
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(min(switch_interval, SWITCH_INTERVAL_S))
         self.states = {n: m.state for n, m in self.motors.items() if m.state is not None}
+        taken: list[CanDispatcher] = []
         try:
+            for dispatcher in {id(m.dispatcher): m.dispatcher for m in self.motors.values()}.values():
+                if dispatcher.take_receive():
+                    taken.append(dispatcher)
+            self._receivers = tuple(taken)
             while not self._stop.is_set():
                 self._cycle()
                 self.cycles += 1
-                pacer.wait()
+                pacer.wait(self._poll)
         except BaseException as err:
             self.fault = (
                 err
@@ -176,6 +185,9 @@ class Streamer:
                 ),
             )
         finally:
+            self._receivers = ()
+            for dispatcher in taken:
+                dispatcher.give_back_receive()
             sys.setswitchinterval(switch_interval)
             self._stopped.set()
 
@@ -183,12 +195,19 @@ class Streamer:
         """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
         call_quietly(self._on_event, level, message, what="the streamer's event callback")
 
+    def _poll(self) -> None:
+        """Read and route the frames that came (the replies to this cycle's commands): done
+        just before the next slot, so the slot starts with nothing left to route."""
+        for dispatcher in self._receivers:
+            dispatcher.poll()
+
     def _cycle(self) -> None:
         with self._lock:
             now = time.perf_counter()
             self._program_clock_s += min(now - self._last_tick, MAX_STEP_PERIODS * self.period_s)
             self._last_tick = now
             program, t = self._program, self._program_clock_s
+        self._poll()  # anything that came after the last look (normally nothing)
         sent_s = time.monotonic()
         for name, motor in self.motors.items():
             self._collect(name, motor, sent_s)

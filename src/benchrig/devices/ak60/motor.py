@@ -260,6 +260,11 @@ class Ak60Motor:
         self._fault = None
 
     @property
+    def dispatcher(self) -> CanDispatcher:
+        """The receive side of this motor's bus (a control loop may read it itself)."""
+        return self._dispatcher
+
+    @property
     def replies_received(self) -> int:
         """Replies received so far: a command sent with ticket ``t`` is answered once this
         exceeds ``t`` (the motors answer once per command)."""
