@@ -78,7 +78,7 @@ class TappedBus(can.BusABC):
     def __init__(self, bus: can.BusABC, *, owns_bus: bool = True) -> None:
         self._bus = bus
         self._owns_bus = owns_bus
-        self._tx_listeners: list[Callable[[can.Message], None]] = []
+        self._tx_listeners: tuple[Callable[[can.Message], None], ...] = ()  # replaced whole
         self._tx_lock = threading.Lock()
         self.listener_errors = 0
         self.channel_info = f"tapped {bus.channel_info}"
@@ -91,11 +91,13 @@ class TappedBus(can.BusABC):
 
     def add_tx_listener(self, listener: Callable[[can.Message], None]) -> None:
         """Call ``listener(msg)`` after each successful send (from the sending thread)."""
-        self._tx_listeners.append(listener)
+        self._tx_listeners = (*self._tx_listeners, listener)
 
     def remove_tx_listener(self, listener: Callable[[can.Message], None]) -> None:
         """Stop calling ``listener``."""
-        self._tx_listeners.remove(listener)
+        listeners = list(self._tx_listeners)
+        listeners.remove(listener)
+        self._tx_listeners = tuple(listeners)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """Send on the wrapped bus, stamp the frame with the send time, then show it. Another
@@ -120,7 +122,7 @@ class TappedBus(can.BusABC):
 
     def show_tx(self, msg: can.Message) -> None:
         """Show a sent frame to the TX listeners; their exceptions are logged, not raised."""
-        for listener in list(self._tx_listeners):
+        for listener in self._tx_listeners:
             try:
                 listener(msg)
             except Exception:  # a broken listener must never make a sent frame look unsent
@@ -204,6 +206,9 @@ class CanDispatcher(can.Listener):
         self._raw_bus = bus
         self._routes: dict[str, _Route] = {}
         self._taps: list[FrameTap] = []
+        #: What a frame goes through, replaced whole on a change (read without the lock).
+        self._route_list: tuple[_Route, ...] = ()
+        self._tap_list: tuple[FrameTap, ...] = ()
         self._lock = threading.Lock()
         self._users = 0
         self.counters = BusCounters()
@@ -259,6 +264,7 @@ class CanDispatcher(can.Listener):
             if motor_id in route.callbacks:
                 raise RigError(f"two motors with CAN ID {motor_id} ({protocol}) on one bus")
             route.callbacks[motor_id] = callback
+            self._route_list = tuple(self._routes.values())
 
     def remove_motor(self, protocol: str, motor_id: int) -> None:
         """Stop delivering the frames of ``motor_id``."""
@@ -271,12 +277,14 @@ class CanDispatcher(can.Listener):
         """Show every frame, received (``"rx"``) and sent (``"tx"``), to ``tap``."""
         with self._lock:
             self._taps.append(tap)
+            self._tap_list = tuple(self._taps)
 
     def remove_tap(self, tap: FrameTap) -> None:
         """Stop showing frames to ``tap``."""
         with self._lock:
             if tap in self._taps:
                 self._taps.remove(tap)
+            self._tap_list = tuple(self._taps)
 
     @property
     def frames_seen(self) -> int:
@@ -366,14 +374,15 @@ class CanDispatcher(can.Listener):
             self._lent = False
             self._receive_cond.notify_all()
 
-    def poll(self) -> int:
-        """Route the frames that came (at most ``POLL_MAX_FRAMES``), without waiting; how many.
-        Only for the holder of the receive side. A failing interface is counted as the thread
-        counts it, without its back-off (the loop's missed replies report a dead bus)."""
+    def poll(self, wait_s: float = 0.0) -> int:
+        """Route the frames that came (at most ``POLL_MAX_FRAMES``); how many. With ``wait_s``
+        the first frame is waited for that long (the GIL is free meanwhile). Only for the
+        holder of the receive side. A failing interface is counted as the thread counts it,
+        without its back-off (the loop's missed replies report a dead bus)."""
         routed = 0
         while routed < self.POLL_MAX_FRAMES:
             try:
-                msg = self.bus.recv(0.0)
+                msg = self.bus.recv(wait_s if routed == 0 and wait_s > 0 else 0.0)
             except Exception as exc:
                 self._receive_failed(exc)
                 break
@@ -392,9 +401,7 @@ class CanDispatcher(can.Listener):
             self._listener_failed("routing a received frame")
 
     def _dispatch(self, msg: can.Message) -> None:
-        with self._lock:
-            taps = list(self._taps)
-            routes = list(self._routes.values())
+        taps, routes = self._tap_list, self._route_list
         for tap in taps:
             try:
                 tap(msg, "rx")
@@ -461,9 +468,7 @@ class CanDispatcher(can.Listener):
         self.failure = exc
 
     def _on_tx(self, msg: can.Message) -> None:
-        with self._lock:
-            taps = list(self._taps)
-        for tap in taps:
+        for tap in self._tap_list:
             tap(msg, "tx")
 
     # ---- lifetime -----------------------------------------------------------------------

@@ -25,16 +25,16 @@ def sleep_until(
     deadline_s: float,
     *,
     spin_s: float = DEFAULT_SPIN_S,
-    before_spin: Callable[[], object] | None = None,
+    before_spin: Callable[[float], object] | None = None,
 ) -> float:
     """Wait until ``time.perf_counter() >= deadline_s``; return how late it woke (s).
-    ``before_spin`` runs once the sleep is over, in the stretch that would be spun anyway
-    (short work that should be done before the deadline, such as reading what came in)."""
+    ``before_spin(deadline_s)`` runs once the sleep is over, in the stretch that would be spun
+    anyway (short work due before the deadline, such as reading what came in)."""
     remaining = deadline_s - time.perf_counter()
     if remaining > spin_s:
         time.sleep(remaining - spin_s)
     if before_spin is not None:
-        before_spin()
+        before_spin(deadline_s)
     while True:
         now = time.perf_counter()
         if now >= deadline_s:
@@ -71,7 +71,7 @@ class Pacer:
         self.late_cycles = 0
         self._next_s: float | None = None
 
-    def wait(self, before_spin: Callable[[], object] | None = None) -> float:
+    def wait(self, before_spin: Callable[[float], object] | None = None) -> float:
         """Sleep until the next slot; how late it woke (s). ``before_spin``: short work done
         in the last ``spin_s`` before the slot instead of spinning (see :func:`sleep_until`)."""
         if self._next_s is None:

@@ -37,6 +37,8 @@ log = logging.getLogger(__name__)
 MAX_STEP_PERIODS = 3.0
 #: Check the live interlocks (foot force) every this many cycles, to keep the loop light.
 INTERLOCK_EVERY = 10
+#: A reply still to come is waited for until this long before the next slot (then spun).
+REPLY_WAIT_MARGIN_S = 0.0001
 #: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
 #: 5 ms, would let a busy recorder or view thread delay a cycle by five periods at 1 kHz).
 SWITCH_INTERVAL_S = 0.0005
@@ -195,11 +197,27 @@ class Streamer:
         """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
         call_quietly(self._on_event, level, message, what="the streamer's event callback")
 
-    def _poll(self) -> None:
-        """Read and route the frames that came (the replies to this cycle's commands): done
-        just before the next slot, so the slot starts with nothing left to route."""
+    def _poll(self, deadline_s: float | None = None) -> None:
+        """Read and route the frames that came (the replies to this cycle's commands). Before
+        the slot at ``deadline_s``: a reply still to come is waited for on the bus until
+        ``REPLY_WAIT_MARGIN_S`` before the slot, with the GIL free (the motors' side may need it
+        to answer), so the slot starts with nothing left to route."""
         for dispatcher in self._receivers:
             dispatcher.poll()
+        if deadline_s is None:
+            return
+        while (waiting := self._awaited()) is not None:
+            wait_s = deadline_s - REPLY_WAIT_MARGIN_S - time.perf_counter()
+            if wait_s <= 0 or waiting.poll(wait_s) == 0:
+                return
+
+    def _awaited(self) -> CanDispatcher | None:
+        """The bus of a motor with a command not answered yet (None: every reply is in)."""
+        for name, motor in self.motors.items():
+            waiting = self._unanswered[name]
+            if waiting and waiting[-1][0] >= motor.replies_received:
+                return motor.dispatcher if motor.dispatcher in self._receivers else None
+        return None
 
     def _cycle(self) -> None:
         with self._lock:

@@ -158,32 +158,30 @@ class Ak60Twin:
             self.counters.seen += 1
 
     def handle(self, msg: can.Message) -> can.Message | None:
-        """Obey one frame from the bus; the reply to send, if any."""
+        """Obey one frame from the bus; the reply to send, if any. (The hot path of the twin:
+        one classification, one decode of what is obeyed, one lock per frame.)"""
         now = self.world.now_s()
-        with self._lock:
-            self.counters.seen += 1
         frame = self.codec.classify(msg)
-        if frame.motor_id != self.motor_id or frame.kind == REPLY:
-            return None  # another motor's, or a reply: not for this firmware
-        if frame.reason is not None:
-            with self._lock:
-                rejected = self.counters.rejected
-                rejected[frame.reason] = rejected.get(frame.reason, 0) + 1
-            return None
-        decoded = self.codec.decode(msg, frame)
+        mine = frame.motor_id == self.motor_id and frame.kind != REPLY
         with self._lock:
-            self.counters.received += 1
-            self.counters.by_kind[decoded.kind] = self.counters.by_kind.get(decoded.kind, 0) + 1
+            counters = self.counters
+            counters.seen += 1
+            if not mine:
+                return None  # another motor's, or a reply: not for this firmware
+            if frame.reason is not None:
+                counters.rejected[frame.reason] = counters.rejected.get(frame.reason, 0) + 1
+                return None
+            counters.received += 1
+            counters.by_kind[frame.kind] = counters.by_kind.get(frame.kind, 0) + 1
             self.received.append(now, msg)
-        if now < self._paused_until_s:  # legacy: control stops for a while after zeroing
-            with self._lock:
-                self.counters.ignored += 1
-            return None
+            if now < self._paused_until_s:  # legacy: control stops for a while after zeroing
+                counters.ignored += 1
+                return None
         at = self.world.frame_time(msg.timestamp)  # when the frame reached the motor
-        self._obey(decoded.kind, msg, now, at)
+        self._obey(frame.kind, msg, now, at)
         if self.silent_from_s is not None and now >= self.silent_from_s:
             return None
-        if self.protocol == MIT_LEGACY and decoded.kind == "zero":
+        if self.protocol == MIT_LEGACY and frame.kind == "zero":
             return None  # answers again once the pause is over
         reply = self._reply(at)
         with self._lock:
