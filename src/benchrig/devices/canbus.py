@@ -368,6 +368,11 @@ class CanDispatcher(can.Listener):
             self._lent = False
             return False
 
+    @property
+    def receive_taken(self) -> bool:
+        """True while a loop reads the bus itself (the receive thread is parked)."""
+        return self._lent
+
     def give_back_receive(self) -> None:
         """Hand the receive side back to the thread (after :meth:`take_receive`)."""
         with self._receive_cond:

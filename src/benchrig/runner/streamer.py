@@ -37,6 +37,8 @@ log = logging.getLogger(__name__)
 MAX_STEP_PERIODS = 3.0
 #: Check the live interlocks (foot force) every this many cycles, to keep the loop light.
 INTERLOCK_EVERY = 10
+#: Times that differ by less than this are the same instant (sums of floats round).
+_CLOCK_TOLERANCE_S = 1e-9
 #: A reply still to come is waited for until this long before the next slot (then spun).
 REPLY_WAIT_MARGIN_S = 0.0001
 #: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
@@ -143,6 +145,7 @@ class Streamer:
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 log.error("command streamer did not stop within %.1f s", timeout_s)
+                self._release_receive()  # the safe state's replies must be read all the same
 
     @property
     def running(self) -> bool:
@@ -161,12 +164,8 @@ class Streamer:
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(min(switch_interval, SWITCH_INTERVAL_S))
         self.states = {n: m.state for n, m in self.motors.items() if m.state is not None}
-        taken: list[CanDispatcher] = []
         try:
-            for dispatcher in {id(m.dispatcher): m.dispatcher for m in self.motors.values()}.values():
-                if dispatcher.take_receive():
-                    taken.append(dispatcher)
-            self._receivers = tuple(taken)
+            self._take_receive()
             while not self._stop.is_set():
                 self._cycle()
                 self.cycles += 1
@@ -178,6 +177,7 @@ class Streamer:
                 else DeviceError(f"command stream failed: {err!r}")
             )
             log.info("command stream stopped: %s", self.fault)  # the run reports it once
+            self._release_receive()  # the replies to the safe sequence are read as before
             verified = self._make_safe()
             self._event(
                 "error",
@@ -187,11 +187,22 @@ class Streamer:
                 ),
             )
         finally:
-            self._receivers = ()
-            for dispatcher in taken:
-                dispatcher.give_back_receive()
+            self._release_receive()
             sys.setswitchinterval(switch_interval)
             self._stopped.set()
+
+    def _take_receive(self) -> None:
+        """Read the motors' buses from this thread from now on (each bus once)."""
+        buses = {id(m.dispatcher): m.dispatcher for m in self.motors.values()}
+        for dispatcher in buses.values():
+            if dispatcher.take_receive():
+                self._receivers = (*self._receivers, dispatcher)
+
+    def _release_receive(self) -> None:
+        """Hand the buses back to their receive threads (safe to call twice)."""
+        receivers, self._receivers = self._receivers, ()
+        for dispatcher in receivers:
+            dispatcher.give_back_receive()
 
     def _event(self, level: str, message: str) -> None:
         """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
@@ -264,7 +275,7 @@ class Streamer:
         due = self._next_miss_s[name]
         if due is None:
             due = self._next_miss_s[name] = waiting[0][1] + motor.reply_timeout_s
-        if now_s >= due:
+        if now_s >= due - _CLOCK_TOLERANCE_S:  # a whole timeout, up to float rounding
             self._next_miss_s[name] = now_s + motor.reply_timeout_s
             self._missed(name, _no_reply(motor, now_s - waiting[0][1]))
 
