@@ -5,7 +5,8 @@ simulated rig (AK60-6 twins on a virtual CAN bus, the drivers, dispatcher and ta
 ``build_bench``), every frame, command and state going to a ``Recorder`` writing the log, at
 1 kHz, a slow sine on each motor's position. The baseline is the bare timer: the same pacing
 with no work, on a thread of its own set up like the control thread. The two alternate in
-1 s blocks (five each; ``--quick``: two) so that both see the same machine, in two conditions:
+1 s blocks (five each, which of the two goes first alternating too; ``--quick``: two) so that
+both see the same machine, in two conditions:
 ``quiet`` (whatever else runs on this shared machine) and ``busy`` (two processes spinning on
 the CPU beside it, as a viewer and a browser would on a bench PC).
 
@@ -16,6 +17,9 @@ Figures per condition (``python benchmarks/run.py --only mit_loop``):
 - ``<cond>_loop_skipped_slots`` and ``<cond>_bare_skipped_slots``: slots of the 1 ms grid that
   had no cycle start (target: the loop no more than the bare timer);
 - ``<cond>_loop_rate_hz``, ``<cond>_missed_replies`` (replies that missed the 50 ms timeout);
+- ``<cond>_loop_cpu_cores``: the process's CPU during the loop's blocks by thread (from
+  ``/proc/self/task``, in cores: 1.0 is one core busy), with ``total``;
+- ``load_avg_1min_start``/``_end``: the machine's load average around the run;
 - ``target_met``: both targets in both conditions.
 The machine is shared: figures move by tens of percent from run to run; the ratios, measured
 in the same run under the same conditions, are what to compare.
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -102,18 +107,40 @@ def _bare_block(seconds: float) -> list[float]:
     return starts
 
 
+def _thread_cpu_s() -> dict[str, float]:
+    """CPU seconds (user + system) used so far by each live thread of this process, by name
+    (threads of one name summed: python-can's and ours are named after their job)."""
+    names = {str(t.native_id): t.name for t in threading.enumerate()}
+    tick = os.sysconf("SC_CLK_TCK")
+    used: dict[str, float] = {}
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended meanwhile
+            continue
+        name = names.get(tid, "main" if tid == str(os.getpid()) else "other")
+        name = "benchrig-can-rx" if name.startswith("benchrig-can-rx") else name
+        used[name] = used.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return used
+
+
 def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float) -> tuple:
-    """One block of the run's streamer; its cycle starts and the replies it missed."""
+    """One block of the run's streamer; its cycle starts, the replies it missed and the CPU
+    seconds each thread used meanwhile."""
     starts: list[float] = []
     streamer = Streamer(motors, RATE_HZ)
     streamer.set_program(_TimedSine(centre, next(iter(motors)), starts))
+    before = _thread_cpu_s()
     streamer.start()
     try:
         streamer.wait(seconds)
+        during = _thread_cpu_s()
     finally:
         streamer.stop()
     streamer.check()
-    return starts, sum(streamer.missed_total.values())
+    cpu = {name: used - before.get(name, 0.0) for name, used in during.items()}
+    return starts, sum(streamer.missed_total.values()), cpu
 
 
 def _figures(blocks: list[list[float]]) -> dict[str, float]:
@@ -160,11 +187,17 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
     bare: list[list[float]] = []
     loop: list[list[float]] = []
     missed = 0
-    for _ in range(blocks):
-        bare.append(_bare_block(BLOCK_S))
-        starts, lost = _loop_block(motors, centre, BLOCK_S)
+    cpu: dict[str, float] = {}
+    for block in range(blocks):
+        if block % 2 == 0:
+            bare.append(_bare_block(BLOCK_S))
+        starts, lost, used = _loop_block(motors, centre, BLOCK_S)
         loop.append(starts)
         missed += lost
+        for thread, seconds in used.items():
+            cpu[thread] = cpu.get(thread, 0.0) + seconds
+        if block % 2 == 1:
+            bare.append(_bare_block(BLOCK_S))
     b, lo = _figures(bare), _figures(loop)
     return {
         f"{name}_loop_period_error_p99_ms": round(lo["p99_ms"], 3),
@@ -177,13 +210,22 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
         f"{name}_bare_skipped_slots": b["skipped"],
         f"{name}_loop_rate_hz": round(lo["rate_hz"], 1),
         f"{name}_missed_replies": missed,
+        f"{name}_loop_cpu_cores": _cores(cpu, blocks * BLOCK_S),
     }
+
+
+def _cores(cpu_s: dict[str, float], seconds: float) -> dict[str, float]:
+    """CPU seconds by thread over ``seconds`` as cores, busiest first, with the total."""
+    cores = {t: round(s / seconds, 3) for t, s in sorted(cpu_s.items(), key=lambda i: -i[1])}
+    kept = {t: c for t, c in cores.items() if c >= 0.005}
+    return {**kept, "total": round(sum(cpu_s.values()) / seconds, 3)}
 
 
 def run(quick: bool = False) -> dict[str, object]:
     blocks = 2 if quick else 5
     figures: dict[str, Any] = {"rate_hz": RATE_HZ, "motors": 2, "block_s": BLOCK_S}
     figures["blocks"] = blocks
+    figures["load_avg_1min_start"] = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         recorder = Recorder(Path(tmp) / "loop.mcap")
         recorder.start({"benchrig": {"rig_name": "simulated-bench"}}, [])
@@ -201,6 +243,7 @@ def run(quick: bool = False) -> dict[str, object]:
             recorder.close("completed", "benchmark")
         figures["messages_logged"] = recorder.stats.messages_written
         figures["dropped"] = recorder.stats.dropped_total
+    figures["load_avg_1min_end"] = os.getloadavg()[0]
     figures["target_met"] = all(
         figures[f"{c}_loop_vs_bare_p99_ratio"] <= 1.2
         and figures[f"{c}_loop_skipped_slots"] <= figures[f"{c}_bare_skipped_slots"]
