@@ -10,6 +10,7 @@ its cycles: no thread wakes up per frame to contend with the loop for the GIL.
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 from collections.abc import Callable
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import can
+from can.interfaces.virtual import VirtualBus
 
 from benchrig.devices.ak60.frames import (
     R_ERROR_FRAME,
@@ -58,6 +60,8 @@ def open_bus(
     if bitrate is not None:
         options["bitrate"] = bitrate
     try:
+        if interface == "virtual":
+            return LeanVirtualBus(channel=channel, **options)
         return can.Bus(interface=interface, channel=channel, **options)
     except can.CanInterfaceNotImplementedError as err:
         raise RigError(
@@ -66,6 +70,42 @@ def open_bus(
         ) from err
     except (can.CanError, OSError, ValueError, ImportError) as err:
         raise RigError(f"cannot open CAN {interface} channel {channel!r}: {err}") from err
+
+
+class LeanVirtualBus(VirtualBus):
+    """python-can's ``virtual`` bus (the same channels: it talks to any other virtual bus of
+    its channel), sending each receiver its copy of a frame built directly instead of through
+    ``copy.deepcopy`` (a fifth of the cost, on the control loop's path); the rest is as is."""
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """Put a copy of ``msg`` (stamped now, unless timestamps are preserved) in every other
+        receiver's queue of the channel, as :class:`VirtualBus` does."""
+        self._check_if_open()
+        timestamp = msg.timestamp if self.preserve_timestamps else time.time()
+        all_sent = True
+        for bus_queue in self.channel:
+            if bus_queue is self.queue and not self.receive_own_messages:
+                continue
+            copy = can.Message(
+                timestamp=timestamp,
+                arbitration_id=msg.arbitration_id,
+                is_extended_id=msg.is_extended_id,
+                is_remote_frame=msg.is_remote_frame,
+                is_error_frame=msg.is_error_frame,
+                channel=self.channel_id,
+                dlc=msg.dlc,
+                data=bytearray(msg.data),
+                is_fd=msg.is_fd,
+                is_rx=bus_queue is not self.queue,
+                bitrate_switch=msg.bitrate_switch,
+                error_state_indicator=msg.error_state_indicator,
+            )
+            try:
+                bus_queue.put(copy, block=True, timeout=timeout)
+            except queue.Full:
+                all_sent = False
+        if not all_sent:
+            raise can.CanOperationError("Could not send message to one or more recipients")
 
 
 class TappedBus(can.BusABC):

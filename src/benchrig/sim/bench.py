@@ -19,6 +19,7 @@ from typing import Any, Protocol
 import can
 
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MitRanges
+from benchrig.devices.canbus import LeanVirtualBus, open_bus
 from benchrig.devices.esp32_protocol import AxisConfig
 from benchrig.errors import InputError, RigError
 from benchrig.model import Calibration, LinkLengths
@@ -232,7 +233,7 @@ class SimulatedBench:
             if candump_path is not None:
                 self._record_candump(Path(candump_path))
             self.node = CanTwinNode(
-                can.Bus(interface="virtual", channel=self.can_channel),
+                LeanVirtualBus(channel=self.can_channel),
                 list(self.twins.values()),
                 reply_latency_s=reply_latency_s,
             )
@@ -352,7 +353,7 @@ class SimulatedBench:
 
     def open_bus(self) -> can.BusABC:
         """A new python-can bus on the motors' channel (the caller shuts it down)."""
-        return can.Bus(interface=self.can_interface, channel=self.can_channel)
+        return open_bus(self.can_interface, self.can_channel)
 
     def counters(self) -> dict[str, Any]:
         """Frames seen, received and answered per motor, and the node's totals."""
