@@ -91,7 +91,7 @@ def test_a_fault_hands_the_bus_back_and_the_safe_state_is_verified(rig):
     _, pair, _ = rig
     dispatcher = pair["A"].dispatcher
     streamer = Streamer(pair, RATE_HZ)
-    streamer.set_program(_Failing(_hold(pair)))  # type: ignore[arg-type]
+    streamer.set_program(_Failing(_hold(pair)))
     streamer.start()
     try:
         with pytest.raises(FaultError, match="a step's program broke"):
@@ -125,7 +125,7 @@ def test_a_stream_that_does_not_stop_in_time_still_hands_the_bus_back(rig):
     dispatcher = pair["A"].dispatcher
     program = _Stuck(_hold(pair))
     streamer = Streamer(pair, RATE_HZ)
-    streamer.set_program(program)  # type: ignore[arg-type]
+    streamer.set_program(program)
     streamer.start()
     try:
         while program.calls <= 20:
