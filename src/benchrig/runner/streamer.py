@@ -6,11 +6,12 @@ Steps only swap the program. Any fault (no reply, a limit, an error code, the fo
 ceiling) stops the stream at once and makes every motor safe before the step hears of it.
 
 The loop never blocks on the receive side: a cycle sends every motor its command, then the
-thread sleeps to the next slot; replies come in on the bus's Notifier meanwhile, and the next
-cycle collects them (a latched fault is raised before anything more is sent; silence as long
-as ``missed_replies_max`` reply timeouts is a motor that stopped answering). So the period is
-the timer's, not the timer's plus the round trip, and while the thread waits for its slot the
-Notifier, the recorder and the views have the GIL.
+thread sleeps to the next slot; replies queue on the bus meanwhile, and the next cycle reads
+and routes them itself (it takes the bus's receive side over while it runs, so no receive
+thread wakes per frame to contend for the GIL), then collects them (a latched fault is raised
+before anything more is sent; silence as long as ``missed_replies_max`` reply timeouts is a
+motor that stopped answering). So the period is the timer's, not the timer's plus the round
+trip, and while the thread waits for its slot the recorder and the views have the GIL.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from collections.abc import Callable
 
 from benchrig.devices import Ak60Motor, MotorState
 from benchrig.devices.callbacks import call_quietly
+from benchrig.devices.canbus import CanDispatcher
 from benchrig.devices.timing import Pacer
 from benchrig.errors import BenchrigError, DeviceError, DeviceTimeout, FaultError, LimitError
 from benchrig.runner.programs import Limp, Program
@@ -35,6 +37,10 @@ log = logging.getLogger(__name__)
 MAX_STEP_PERIODS = 3.0
 #: Check the live interlocks (foot force) every this many cycles, to keep the loop light.
 INTERLOCK_EVERY = 10
+#: Times that differ by less than this are the same instant (sums of floats round).
+_CLOCK_TOLERANCE_S = 1e-9
+#: A reply still to come is waited for until this long before the next slot (then spun).
+REPLY_WAIT_MARGIN_S = 0.0001
 #: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
 #: 5 ms, would let a busy recorder or view thread delay a cycle by five periods at 1 kHz).
 SWITCH_INTERVAL_S = 0.0005
@@ -74,6 +80,8 @@ class Streamer:
         #: the oldest command still unanswered).
         self._next_miss_s: dict[str, float | None] = dict.fromkeys(motors)
         self._on_event = on_event
+        #: The buses whose receive side this loop reads itself while it runs.
+        self._receivers: tuple[CanDispatcher, ...] = ()
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
     # -- control from the step thread -------------------------------------------------------------
@@ -137,6 +145,7 @@ class Streamer:
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 log.error("command streamer did not stop within %.1f s", timeout_s)
+                self._release_receive()  # the safe state's replies must be read all the same
 
     @property
     def running(self) -> bool:
@@ -156,10 +165,11 @@ class Streamer:
         sys.setswitchinterval(min(switch_interval, SWITCH_INTERVAL_S))
         self.states = {n: m.state for n, m in self.motors.items() if m.state is not None}
         try:
+            self._take_receive()
             while not self._stop.is_set():
                 self._cycle()
                 self.cycles += 1
-                pacer.wait()
+                pacer.wait(self._poll)
         except BaseException as err:
             self.fault = (
                 err
@@ -167,6 +177,7 @@ class Streamer:
                 else DeviceError(f"command stream failed: {err!r}")
             )
             log.info("command stream stopped: %s", self.fault)  # the run reports it once
+            self._release_receive()  # the replies to the safe sequence are read as before
             verified = self._make_safe()
             self._event(
                 "error",
@@ -176,12 +187,48 @@ class Streamer:
                 ),
             )
         finally:
+            self._release_receive()
             sys.setswitchinterval(switch_interval)
             self._stopped.set()
+
+    def _take_receive(self) -> None:
+        """Read the motors' buses from this thread from now on (each bus once)."""
+        buses = {id(m.dispatcher): m.dispatcher for m in self.motors.values()}
+        for dispatcher in buses.values():
+            if dispatcher.take_receive():
+                self._receivers = (*self._receivers, dispatcher)
+
+    def _release_receive(self) -> None:
+        """Hand the buses back to their receive threads (safe to call twice)."""
+        receivers, self._receivers = self._receivers, ()
+        for dispatcher in receivers:
+            dispatcher.give_back_receive()
 
     def _event(self, level: str, message: str) -> None:
         """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
         call_quietly(self._on_event, level, message, what="the streamer's event callback")
+
+    def _poll(self, deadline_s: float | None = None) -> None:
+        """Read and route the frames that came (the replies to this cycle's commands). Before
+        the slot at ``deadline_s``: a reply still to come is waited for on the bus until
+        ``REPLY_WAIT_MARGIN_S`` before the slot, with the GIL free (the motors' side may need it
+        to answer), so the slot starts with nothing left to route."""
+        for dispatcher in self._receivers:
+            dispatcher.poll()
+        if deadline_s is None:
+            return
+        while (waiting := self._awaited()) is not None:
+            wait_s = deadline_s - REPLY_WAIT_MARGIN_S - time.perf_counter()
+            if wait_s <= 0 or waiting.poll(wait_s) == 0:
+                return
+
+    def _awaited(self) -> CanDispatcher | None:
+        """The bus of a motor with a command not answered yet (None: every reply is in)."""
+        for name, motor in self.motors.items():
+            waiting = self._unanswered[name]
+            if waiting and waiting[-1][0] >= motor.replies_received:
+                return motor.dispatcher if motor.dispatcher in self._receivers else None
+        return None
 
     def _cycle(self) -> None:
         with self._lock:
@@ -189,6 +236,7 @@ class Streamer:
             self._program_clock_s += min(now - self._last_tick, MAX_STEP_PERIODS * self.period_s)
             self._last_tick = now
             program, t = self._program, self._program_clock_s
+        self._poll()  # anything that came after the last look (normally nothing)
         sent_s = time.monotonic()
         for name, motor in self.motors.items():
             self._collect(name, motor, sent_s)
@@ -227,7 +275,7 @@ class Streamer:
         due = self._next_miss_s[name]
         if due is None:
             due = self._next_miss_s[name] = waiting[0][1] + motor.reply_timeout_s
-        if now_s >= due:
+        if now_s >= due - _CLOCK_TOLERANCE_S:  # a whole timeout, up to float rounding
             self._next_miss_s[name] = now_s + motor.reply_timeout_s
             self._missed(name, _no_reply(motor, now_s - waiting[0][1]))
 
