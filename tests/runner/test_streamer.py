@@ -9,28 +9,17 @@ import time
 
 import pytest
 
-from benchrig.devices import Ak60Motor
 from benchrig.errors import DeviceTimeout
 from benchrig.runner.programs import HoldPosition
 from benchrig.runner.streamer import Streamer
-from benchrig.sim import SimulatedBench
 
 RATE_HZ = 500.0
 
 
 @pytest.fixture
-def motors():
-    with SimulatedBench(instant=True) as bench:
-        bus = bench.open_bus()
-        pair = {"A": Ak60Motor(bus, 1, name="A"), "D": Ak60Motor(bus, 2, name="D")}
-        try:
-            for motor in pair.values():
-                motor.enable()
-            yield bench, pair
-        finally:
-            for motor in pair.values():
-                motor.close()
-            bus.shutdown()
+def motors(twin_pair):
+    """The twins and the two drivers (``twin_pair``)."""
+    return twin_pair
 
 
 def _streamer(pair) -> Streamer:

@@ -8,33 +8,22 @@ import threading
 
 import pytest
 
-from benchrig.devices import Ak60Motor
 from benchrig.errors import FaultError
 from benchrig.runner.programs import HoldPosition, Setpoint
 from benchrig.runner.safe_state import make_motors_safe
 from benchrig.runner.streamer import Streamer
-from benchrig.sim import SimulatedBench
 
 RATE_HZ = 500.0
 
 
 @pytest.fixture
-def rig():
+def rig(twin_pair):
     """The twins, two motors on one bus, and every frame the bus's taps saw."""
-    with SimulatedBench(instant=True) as bench:
-        bus = bench.open_bus()
-        pair = {"A": Ak60Motor(bus, 1, name="A"), "D": Ak60Motor(bus, 2, name="D")}
-        seen: list[tuple[str, int]] = []
-        dispatcher = pair["A"].dispatcher
-        dispatcher.add_tap(lambda msg, direction: seen.append((direction, msg.arbitration_id)))
-        try:
-            for motor in pair.values():
-                motor.enable()
-            yield bench, pair, seen
-        finally:
-            for motor in pair.values():
-                motor.close()
-            bus.shutdown()
+    bench, pair = twin_pair
+    seen: list[tuple[str, int]] = []
+    dispatcher = pair["A"].dispatcher
+    dispatcher.add_tap(lambda msg, direction: seen.append((direction, msg.arbitration_id)))
+    return bench, pair, seen
 
 
 def _hold(pair) -> HoldPosition:
