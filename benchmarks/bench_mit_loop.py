@@ -1,12 +1,12 @@
 """The control loop at 1 kHz with two motors, as a run drives it, against the bare timer.
 
 The loop is the run's own: ``benchrig.runner.streamer.Streamer`` commanding both motors of the
-simulated rig (AK60-6 twins on a virtual CAN bus, the drivers, dispatcher and taps of
-``build_bench``), every frame, command and state going to a ``Recorder`` writing the log, at
-1 kHz, a slow sine on each motor's position. The baseline is the bare timer: the same pacing
-with no work, on a thread of its own set up like the control thread. The two alternate in
-1 s blocks (five each, which of the two goes first alternating too; ``--quick``: two) so that
-both see the same machine, in two conditions:
+simulated rig (AK60-6 twins on a virtual CAN bus in this process, as ``benchrig run`` has them;
+the drivers, dispatcher and taps of ``build_bench``), every frame, command and state going to a
+``Recorder`` writing the log, at 1 kHz, a slow sine on each motor's position. The baseline is
+the bare timer: the same pacing with no work, on a thread of its own set up like the control
+thread. The two alternate in 1 s blocks (five each, which of the two goes first alternating too;
+``--quick``: two) so that both see the same machine, in two conditions:
 ``quiet`` (whatever else runs on this shared machine) and ``busy`` (two processes spinning on
 the CPU beside it, as a viewer and a browser would on a bench PC).
 
@@ -19,8 +19,18 @@ Figures per condition (``python benchmarks/run.py --only mit_loop``):
 - ``<cond>_loop_rate_hz``, ``<cond>_missed_replies`` (replies that missed the 50 ms timeout);
 - ``<cond>_loop_cpu_cores``: the process's CPU during the loop's blocks by thread (from
   ``/proc/self/task``, in cores: 1.0 is one core busy), with ``total``;
-- ``load_avg_1min_start``/``_end``: the machine's load average around the run;
+- ``<cond>_loop_run_queue_wait_ms_per_s`` and ``<cond>_bare_run_queue_wait_ms_per_s``: how
+  long the loop's thread (the bare timer's) waited runnable for a CPU, per second (the
+  kernel's schedstat): CPU contention, as against waiting for the GIL;
+- ``load_avg_1min_start``/``_middle``/``_end``: the machine's load average around each part;
 - ``target_met``: both targets in both conditions.
+
+The same figures prefixed ``room_`` measure the other arrangement (``room_target_met``): the
+twins and their world in a process of their own (``benchrig.sim.host.SimRoom``), reached over
+the inter-process CAN wire (``benchrig.devices.unix_can``) and the ptys, as hardware is. In the
+benchmark's process then: the streamer, the drivers, the dispatcher, the recorder, the scale and
+stage drivers; in the child: the world, the motor, scale and ESP32 twins. ``benchrig run`` uses
+the first arrangement (twins in its process), so the unprefixed figures are the run's.
 The machine is shared: figures move by tens of percent from run to run; the ratios, measured
 in the same run under the same conditions, are what to compare.
 """
@@ -73,12 +83,29 @@ class _TimedSine:
         return Setpoint(MitCommand(position_rad=target, kp=5.0, kd=0.1))
 
 
-def _bare_block(seconds: float) -> list[float]:
+def _run_queue_wait_s(native_id: int | None) -> float:
+    """How long a thread of this process has waited runnable for a CPU so far (s), from the
+    kernel's ``/proc/self/task/<tid>/schedstat`` (0 where there is none)."""
+    try:
+        with open(f"/proc/self/task/{native_id}/schedstat") as stat:
+            return int(stat.read().split()[1]) / 1e9
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def _bare_block(seconds: float, waited: list[float]) -> list[float]:
     """The bare timer: the streamer's pacing with no work, on a fresh thread set up like the
-    control thread; its wake-up times."""
+    control thread; its wake-up times (its run-queue wait is appended to ``waited``)."""
     starts: list[float] = []
 
     def body() -> None:
+        before = _run_queue_wait_s(threading.get_native_id())
+        try:
+            paced()
+        finally:
+            waited.append(_run_queue_wait_s(threading.get_native_id()) - before)
+
+    def paced() -> None:
         try:  # the control thread's setup, where this version has one
             from benchrig.devices.timing import Pacer
         except ImportError:
@@ -126,21 +153,24 @@ def _thread_cpu_s() -> dict[str, float]:
 
 
 def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float) -> tuple:
-    """One block of the run's streamer; its cycle starts, the replies it missed and the CPU
-    seconds each thread used meanwhile."""
+    """One block of the run's streamer; its cycle starts, the replies it missed, the CPU
+    seconds each thread used meanwhile and the loop thread's run-queue wait."""
     starts: list[float] = []
     streamer = Streamer(motors, RATE_HZ)
     streamer.set_program(_TimedSine(centre, next(iter(motors)), starts))
     before = _thread_cpu_s()
     streamer.start()
+    tid = streamer._thread.native_id
+    waited = _run_queue_wait_s(tid)
     try:
         streamer.wait(seconds)
         during = _thread_cpu_s()
+        waited = _run_queue_wait_s(tid) - waited
     finally:
         streamer.stop()
     streamer.check()
     cpu = {name: used - before.get(name, 0.0) for name, used in during.items()}
-    return starts, sum(streamer.missed_total.values()), cpu
+    return starts, sum(streamer.missed_total.values()), cpu, waited
 
 
 def _figures(blocks: list[list[float]]) -> dict[str, float]:
@@ -188,16 +218,19 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
     loop: list[list[float]] = []
     missed = 0
     cpu: dict[str, float] = {}
+    bare_waited: list[float] = []
+    loop_waited = 0.0
     for block in range(blocks):
         if block % 2 == 0:
-            bare.append(_bare_block(BLOCK_S))
-        starts, lost, used = _loop_block(motors, centre, BLOCK_S)
+            bare.append(_bare_block(BLOCK_S, bare_waited))
+        starts, lost, used, waited = _loop_block(motors, centre, BLOCK_S)
         loop.append(starts)
         missed += lost
+        loop_waited += waited
         for thread, seconds in used.items():
             cpu[thread] = cpu.get(thread, 0.0) + seconds
         if block % 2 == 1:
-            bare.append(_bare_block(BLOCK_S))
+            bare.append(_bare_block(BLOCK_S, bare_waited))
     b, lo = _figures(bare), _figures(loop)
     return {
         f"{name}_loop_period_error_p99_ms": round(lo["p99_ms"], 3),
@@ -211,6 +244,8 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
         f"{name}_loop_rate_hz": round(lo["rate_hz"], 1),
         f"{name}_missed_replies": missed,
         f"{name}_loop_cpu_cores": _cores(cpu, blocks * BLOCK_S),
+        f"{name}_loop_run_queue_wait_ms_per_s": round(loop_waited / (blocks * BLOCK_S) * 1e3, 1),
+        f"{name}_bare_run_queue_wait_ms_per_s": round(sum(bare_waited) / len(bare_waited) * 1e3, 1),
     }
 
 
@@ -221,15 +256,19 @@ def _cores(cpu_s: dict[str, float], seconds: float) -> dict[str, float]:
     return {**kept, "total": round(sum(cpu_s.values()) / seconds, 3)}
 
 
-def run(quick: bool = False) -> dict[str, object]:
-    blocks = 2 if quick else 5
-    figures: dict[str, Any] = {"rate_hz": RATE_HZ, "motors": 2, "block_s": BLOCK_S}
-    figures["blocks"] = blocks
-    figures["load_avg_1min_start"] = os.getloadavg()[0]
+def _arrangement(prefix: str, blocks: int, in_process: bool) -> dict[str, Any]:
+    """Both conditions on one simulated rig, its twins in this process or in their own."""
+    figures: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
         recorder = Recorder(Path(tmp) / "loop.mcap")
         recorder.start({"benchrig": {"rig_name": "simulated-bench"}}, [])
-        session = open_rig(load_rig(None), recorder, lambda text, action: "yes", [])  # type: ignore[arg-type]
+        session = open_rig(
+            load_rig(None),
+            recorder,
+            lambda text, action: "yes",  # type: ignore[arg-type]
+            [],
+            in_process=in_process,
+        )
         try:
             motors = session.bench.motors
             for motor in motors.values():
@@ -243,10 +282,26 @@ def run(quick: bool = False) -> dict[str, object]:
             recorder.close("completed", "benchmark")
         figures["messages_logged"] = recorder.stats.messages_written
         figures["dropped"] = recorder.stats.dropped_total
+    return {f"{prefix}{key}": value for key, value in figures.items()}
+
+
+def run(quick: bool = False) -> dict[str, object]:
+    blocks = 2 if quick else 5
+    figures: dict[str, Any] = {"rate_hz": RATE_HZ, "motors": 2, "block_s": BLOCK_S}
+    figures["blocks"] = blocks
+    figures["load_avg_1min_start"] = os.getloadavg()[0]
+    figures.update(_arrangement("", blocks, in_process=True))
+    figures["load_avg_1min_middle"] = os.getloadavg()[0]
+    figures.update(_arrangement("room_", blocks, in_process=False))
     figures["load_avg_1min_end"] = os.getloadavg()[0]
     figures["target_met"] = all(
         figures[f"{c}_loop_vs_bare_p99_ratio"] <= 1.2
         and figures[f"{c}_loop_skipped_slots"] <= figures[f"{c}_bare_skipped_slots"]
+        for c in ("quiet", "busy")
+    )
+    figures["room_target_met"] = all(
+        figures[f"room_{c}_loop_vs_bare_p99_ratio"] <= 1.2
+        and figures[f"room_{c}_loop_skipped_slots"] <= figures[f"room_{c}_bare_skipped_slots"]
         for c in ("quiet", "busy")
     )
     return figures

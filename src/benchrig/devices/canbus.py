@@ -47,6 +47,13 @@ def open_bus(
     """
     from can.interfaces import VALID_INTERFACES
 
+    from benchrig.devices.unix_can import UNIX_CAN_INTERFACE, UnixCanBus
+
+    if interface == UNIX_CAN_INTERFACE:  # the simulated rig's wire between processes
+        try:
+            return UnixCanBus(str(channel))
+        except can.CanError as err:
+            raise RigError(f"cannot open CAN {interface} channel {channel!r}: {err}") from err
     if interface not in VALID_INTERFACES:
         import difflib
 

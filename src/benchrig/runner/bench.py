@@ -146,7 +146,7 @@ def build_bench(rig: Rig, sink: Sink, ask: Ask, endpoints: dict[str, Any] | None
     try:
         bus_name = str(endpoints.get("can_channel", rig.can.channel))
         raw = open_bus(
-            rig.can.interface,
+            endpoints.get("can_interface", rig.can.interface),
             endpoints.get("can_channel", rig.can.channel),
             rig.can.bitrate,
             **rig.can.options,

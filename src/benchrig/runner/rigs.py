@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import logging
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from benchrig.errors import BenchrigError, RigError, did_you_mean
 from benchrig.protocol.loader import Loaded
@@ -25,6 +25,7 @@ from benchrig.runner.operator import Answer, Operator, Prompt, as_operator
 if TYPE_CHECKING:
     from benchrig.devices import AxisConfig, MitRanges
     from benchrig.sim import ScaleParams, ScaleTwin, SimOperator, SimulatedBench, WorldParams
+    from benchrig.sim.host import RoomOperator, RoomScale, SimRoom
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +41,7 @@ class RigSession:
 
     bench: Bench
     ask: Ask
-    sim: SimulatedBench | None = None
+    sim: SimulatedBench | SimRoom | None = None
     rehearsal: bool = False  # a person answers the prompts of a simulated rig
 
     def frames_seen(self) -> int | None:
@@ -82,7 +83,7 @@ class SimulatedOperatorAsk:
 
     answered_by = "simulated-operator"
 
-    def __init__(self, operator: SimOperator) -> None:
+    def __init__(self, operator: SimOperator | RoomOperator) -> None:
         self.operator = operator
 
     def ask(self, prompt: Prompt) -> Answer:
@@ -100,7 +101,9 @@ class RehearsalOperator:
     """A person at the twin: every prompt goes to them (a reading with what the twin's display
     shows), and the twin's operator does the physical part once they confirm."""
 
-    def __init__(self, person: Operator, twin: SimOperator, scale: ScaleTwin) -> None:
+    def __init__(
+        self, person: Operator, twin: SimOperator | RoomOperator, scale: ScaleTwin | RoomScale
+    ) -> None:
         self.person = person
         self.twin = twin
         self.scale = scale
@@ -189,13 +192,19 @@ def sim_torque_constants(rig: Rig) -> dict[str, float] | None:
 
 
 def open_rig(
-    rig: Loaded[Rig], sink: Sink, ask: Ask, sim_faults: list[str], rehearse: bool = False
+    rig: Loaded[Rig],
+    sink: Sink,
+    ask: Ask,
+    sim_faults: list[str],
+    rehearse: bool = False,
+    in_process: bool = True,
 ) -> RigSession:
     """Open ``rig``'s devices (starting the twins first for a simulated rig); ``rehearse``:
     ``ask`` (a person) answers a simulated rig's prompts instead of the twin's operator."""
     spec = rig.model
     if spec.simulated:
-        return _open_simulated(spec, sink, sim_faults, ask if rehearses(spec, rehearse) else None)
+        person = ask if rehearses(spec, rehearse) else None
+        return _open_simulated(spec, sink, sim_faults, person, in_process)
     if sim_faults:
         raise RigError("--sim-fault is for the simulated rig; this rig is hardware")
     return RigSession(build_bench(spec, sink, ask), ask)
@@ -237,33 +246,40 @@ def _sim_axes(spec: Rig) -> dict[str, AxisConfig]:
     }
 
 
-def _open_simulated(spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | None) -> RigSession:
-    """Start the twins of ``spec``, then build the drivers on their endpoints; prompts go to
-    the twin's operator, or to ``person`` rehearsing."""
+def _open_simulated(
+    spec: Rig, sink: Sink, sim_faults: list[str], person: Ask | None, in_process: bool = True
+) -> RigSession:
+    """Start the twins of ``spec`` (in a process of their own unless ``in_process``), then
+    build the drivers on their endpoints; prompts go to the twin's operator, or to ``person``
+    rehearsing."""
     from benchrig.model import LinkLengths
     from benchrig.sim import SimulatedBench
     from benchrig.sim.ground import ground_params
+    from benchrig.sim.host import SimRoom
 
     models = spec.motor_models()
-    sim = SimulatedBench(
-        protocol=_sim_protocol(spec),
-        ranges=_sim_ranges(spec),
-        lengths=LinkLengths(**spec.geometry),
-        motor_ids={name: m.id for name, m in spec.motors.items()},
-        faults=sim_faults,
-        world_params=sim_world_params(spec),
-        calibration={name: model.calibration for name, model in models.items()},
-        torque_constants=sim_torque_constants(spec),
-        axes=_sim_axes(spec),
-        reply_latency_s=float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S)),
-        scale_params=sim_scale_params(spec),
-        ground=ground_params((spec.sim or {}).get("ground")),
-        legs=spec.leg_names(),
-    )
+    latency_s = float((spec.sim or {}).get("reply_latency_s", DEFAULT_REPLY_LATENCY_S))
+    options: dict[str, Any] = {
+        "protocol": _sim_protocol(spec),
+        "ranges": _sim_ranges(spec),
+        "lengths": LinkLengths(**spec.geometry),
+        "motor_ids": {name: m.id for name, m in spec.motors.items()},
+        "faults": sim_faults,
+        "world_params": sim_world_params(spec),
+        "calibration": {name: model.calibration for name, model in models.items()},
+        "torque_constants": sim_torque_constants(spec),
+        "axes": _sim_axes(spec),
+        "reply_latency_s": latency_s,
+        "scale_params": sim_scale_params(spec),
+        "ground": ground_params((spec.sim or {}).get("ground")),
+        "legs": spec.leg_names(),
+    }
+    sim: SimulatedBench | SimRoom = SimulatedBench(**options) if in_process else SimRoom(**options)
     try:
         sim.start()
         sim.log_ground(sink.write)
         endpoints = {
+            "can_interface": sim.can_interface,
             "can_channel": sim.can_channel,
             "scale_port": sim.scale_port,
             "stage_port": sim.esp32_port,

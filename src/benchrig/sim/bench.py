@@ -19,8 +19,9 @@ from typing import Any, Protocol
 import can
 
 from benchrig.devices.ak60.ranges import DEFAULT_PROTOCOL, MitRanges
-from benchrig.devices.canbus import LeanVirtualBus, open_bus
+from benchrig.devices.canbus import open_bus
 from benchrig.devices.esp32_protocol import AxisConfig
+from benchrig.devices.unix_can import UNIX_CAN_INTERFACE, CanHub
 from benchrig.errors import InputError, RigError
 from benchrig.model import Calibration, LinkLengths
 from benchrig.model.legs import split_name
@@ -185,12 +186,13 @@ class SimulatedBench:
         channel: str | None = None,
         ground: GroundParams | None = None,
         legs: Sequence[str] = (),
+        can_interface: str = "virtual",
     ) -> None:
         self.protocol = protocol
         self.motor_ids = dict(motor_ids or DEFAULT_MOTOR_IDS)
         self.faults = parse_faults(faults)
         self.instant = instant
-        self.can_interface = "virtual"
+        self.can_interface = can_interface
         self.can_channel = channel or f"benchrig-sim-{os.getpid()}-{next(_CHANNELS)}"
         self._closed = False
         self._started = False
@@ -230,10 +232,17 @@ class SimulatedBench:
                 )
                 for joint, motor_id in self.motor_ids.items()
             }
+            # The node's bus first: with the wire between processes, the node hosts it.
+            node_bus = (
+                CanHub(self.can_channel)
+                if can_interface == UNIX_CAN_INTERFACE
+                else open_bus(self.can_interface, self.can_channel)
+            )
+            self._closers.append(_BusCloser(node_bus))  # until the node owns it
             if candump_path is not None:
                 self._record_candump(Path(candump_path))
             self.node = CanTwinNode(
-                LeanVirtualBus(channel=self.can_channel),
+                node_bus,
                 list(self.twins.values()),
                 reply_latency_s=reply_latency_s,
             )
@@ -242,7 +251,9 @@ class SimulatedBench:
             self._closers.append(self.scale)
             self.esp32 = Esp32Twin(self.shared, axes, instant=instant)
             self._closers.append(self.esp32)
-            self.slcan: SlcanTwin | None = SlcanTwin(self.can_channel) if slcan else None
+            self.slcan: SlcanTwin | None = (
+                SlcanTwin(self.can_channel, self.can_interface) if slcan else None
+            )
             if self.slcan is not None:
                 self._closers.append(self.slcan)
             self.operator = SimOperator(self.shared, self.scale)
@@ -267,7 +278,7 @@ class SimulatedBench:
     def _record_candump(self, path: Path) -> None:
         """Log every frame of the channel, both directions, to ``path`` (a listener bus opened
         before the twins' sees them all)."""
-        self._recorder_bus = can.Bus(interface="virtual", channel=self.can_channel)
+        self._recorder_bus = self.open_bus()
         self._recorder = can.Notifier(self._recorder_bus, [can.Logger(path)], timeout=0.02)
 
     # ---- lifetime -----------------------------------------------------------------------
@@ -449,6 +460,14 @@ class _Closeable(Protocol):
 
     def close(self) -> None:
         """Stop and release (safe to call twice)."""
+
+
+class _BusCloser:
+    def __init__(self, bus: can.BusABC) -> None:
+        self.bus = bus
+
+    def close(self) -> None:
+        self.bus.shutdown()
 
 
 class _TimerCloser:

@@ -13,6 +13,7 @@ import threading
 
 import can
 
+from benchrig.devices.canbus import open_bus
 from benchrig.sim.pty_port import PtyPort
 
 _OK, _ERROR = b"\r", b"\a"
@@ -24,12 +25,17 @@ def _is_hex(text: str) -> bool:
 
 
 class SlcanTwin:
-    """One adapter: a pty for python-can's slcan bus, a virtual bus on ``channel``."""
+    """One adapter: a pty for python-can's slcan bus, a bus on ``channel`` (``virtual``, or the
+    simulated rig's wire between processes)."""
 
-    def __init__(self, channel: str) -> None:
+    def __init__(self, channel: str, interface: str = "virtual") -> None:
         self.port = PtyPort()
         self.path = self.port.path
-        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.bus = (
+            can.Bus(interface="virtual", channel=channel)
+            if interface == "virtual"
+            else open_bus(interface, channel)
+        )
         self.open = False
         self.bitrate_code: str | None = None
         self.commands: list[str] = []
