@@ -278,6 +278,7 @@ def _arrangement(prefix: str, blocks: int, in_process: bool) -> dict[str, Any]:
                 figures.update(_condition("busy", motors, blocks))
         finally:
             session.bench.make_safe()
+            session.bench.wait_bus_quiet()  # the last replies routed, as a run does
             session.close()
             recorder.close("completed", "benchmark")
         figures["messages_logged"] = recorder.stats.messages_written

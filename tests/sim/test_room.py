@@ -148,6 +148,8 @@ def test_a_child_that_dies_mid_stream_stops_it_and_the_log_is_kept(tmp_path):
         report = session.bench.make_safe()
         assert not report.verified
         assert all("Broken pipe" in " ".join(m.errors) for m in report.motors.values())
+        with pytest.raises(SimRoomGone):
+            session.sim.counters()  # what only the child knows is gone with it, said so
     finally:
         session.close()
         recorder.close("failed", "the simulated rig died")
@@ -166,22 +168,29 @@ os._exit(1)  # dies without closing anything
 """
 
 
+def _running(pid: int) -> bool:
+    """True while ``pid`` runs (an ended process its new parent has not reaped yet is not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 def test_the_child_ends_when_its_parent_dies():
     with subprocess.Popen(
         [sys.executable, "-c", _PARENT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     ) as parent:
         assert parent.stdout is not None and parent.stdin is not None
         child = int(parent.stdout.readline())
-        os.kill(child, 0)  # running
+        assert _running(child)
         parent.stdin.write("\n")
         parent.stdin.flush()
         parent.wait(timeout=5.0)
     deadline = time.monotonic() + 5.0
     while time.monotonic() < deadline:
-        try:
-            os.kill(child, 0)
-        except ProcessLookupError:
+        if not _running(child):
             return
-        time.sleep(0.05)
+        time.sleep(0.02)
     os.kill(child, signal.SIGKILL)
     pytest.fail("the simulated rig's process outlived its parent")

@@ -11,7 +11,8 @@ bytes over the twins' ptys (reachable by path from this process), and a small ca
 a pipe for what a person or the test harness does: the operator's actions, faults, counters, the
 rail's log, close. The child ends when the pipe closes (this process gone or closing) and is
 killed if it does not; it ignores Ctrl-C (the runner, in this process, stops the run and then
-closes it).
+closes it). ``benchrig run`` keeps its twins in process: measured (``benchmarks/bench_mit_loop.py``,
+its ``room_`` figures), this arrangement does not make the control loop miss fewer slots.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import can
 
 from benchrig.devices.canbus import open_bus
 from benchrig.devices.unix_can import UNIX_CAN_INTERFACE
-from benchrig.errors import BenchrigError, RigError
+from benchrig.errors import RigError
 from benchrig.sim.bench import BenchEndpoints, SimulatedBench
 from benchrig.sim.ground_log import Writer
 
@@ -169,6 +170,7 @@ class SimRoom:
         self._replies: list[_Reply] = []
         self._replied = threading.Condition()
         self._ground: Writer | None = None
+        self._pipe_closed = False
         self._closed = False
         self._endpoints: BenchEndpoints | None = None
         self._started = threading.Event()
@@ -256,6 +258,7 @@ class SimRoom:
         finally:
             self._started.set()
             with self._replied:
+                self._pipe_closed = True
                 self._replied.notify_all()
 
     def _call(self, name: str, *args: Any) -> Any:
@@ -269,7 +272,7 @@ class SimRoom:
                 raise SimRoomGone(f"the simulated rig's process is gone: {err}") from err
             with self._replied:
                 if not self._replied.wait_for(
-                    lambda: self._replies or not self._reader.is_alive(), CALL_TIMEOUT_S
+                    lambda: self._replies or self._pipe_closed, CALL_TIMEOUT_S
                 ):
                     raise SimRoomGone(f"the simulated rig did not answer {name} in time")
                 if not self._replies:
@@ -362,6 +365,3 @@ class _Described:
 
     def describe(self) -> str:
         return self.text
-
-
-__all__ = ["BenchrigError", "RoomOperator", "RoomScale", "SimRoom", "SimRoomGone"]
