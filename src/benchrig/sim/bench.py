@@ -2,7 +2,9 @@
 twins on ptys, an optional slcan adapter, faults, and an operator who does what is asked.
 
 A rig is built from the endpoints (``can_channel``, ``scale_port``, ``esp32_port``,
-``slcan_port``) with the very same drivers as the hardware.
+``slcan_port``) with the very same drivers as the hardware. With ``can_interface="benchrig-unix"``
+the motors' channel is a wire other processes reach (``benchrig.devices.unix_can``, hosted by the
+twins' node): how ``benchrig.sim.host`` runs the bench in a process of its own.
 """
 
 from __future__ import annotations
