@@ -85,7 +85,7 @@ def test_a_peak_reading_is_compared_with_the_largest_prediction_since_the_clamp(
     reading = prompts[prompts["outcome"] == "reading"].iloc[0]
     assert bool(reading["peak"]) and reading["action"] == "read_scale peak"
     assert window["end_ns"] == reading["answered_ns"]
-    frames = {m: log.table(f"/motor/{m}/state") for m in ("A", "D")}
+    frames = {m: log.columns(f"/motor/{m}/state") for m in ("A", "D")}
     states = pair_states(frames, window["start_ns"], window["end_ns"])
     config = source.configurations[0]
     over_pull = predict(config.lengths, source.motors, source.scale_sign, states, "down").scale_n

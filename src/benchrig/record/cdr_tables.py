@@ -17,6 +17,7 @@ import pyarrow as pa
 
 from benchrig.record.cdr import BYTES, ENCAPSULATION, PRIMITIVES, STRING, CdrLayout
 from benchrig.record.chunks import MessageBlock
+from benchrig.record.columns import from_numpy
 from benchrig.record.tables import PayloadError
 
 _HEADER = len(ENCAPSULATION)
@@ -226,7 +227,7 @@ def cdr_table(
             dtype = kind.to_pandas_dtype()
             parts = fixed[item.name]
             column = np.concatenate(parts, dtype=dtype) if parts else np.zeros(0, dtype)
-            columns[item.column] = pa.array(column)
+            columns[item.column] = from_numpy(column)
     ranked = {name: rank for rank, name in enumerate(order)}
     names = sorted(columns, key=lambda name: ranked.get(name, len(ranked)))
     return pa.table({name: columns[name] for name in names})

@@ -8,19 +8,20 @@ raises ``LogError`` (``salvage=True`` skips damaged chunks instead and reports t
 from __future__ import annotations
 
 import json
+import math
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 
 from benchrig.errors import LogError
 from benchrig.record import cdr, schemas
 from benchrig.record.cdr_tables import cdr_table
+from benchrig.record.columns import Columns
 from benchrig.record.scan import (
     MAGIC,
     AttachmentRecord,
@@ -30,9 +31,20 @@ from benchrig.record.scan import (
     Scan,
     scan_bytes,
 )
-from benchrig.record.tables import PayloadError, channel_frame, json_table, raw_table
+from benchrig.record.tables import (
+    META_COLUMNS,
+    PayloadError,
+    channel_columns,
+    channel_frame,
+    json_table,
+    raw_table,
+)
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 Attachment = AttachmentRecord
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -124,7 +136,14 @@ class Integrity:
         return {**asdict(self), "ok": self.ok}
 
 
+def _none_if_nan(value: object) -> object:
+    """None for a missing number (NaN), as for any other missing value."""
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
 def _iso(ns: int) -> str:
+    import pandas as pd  # only for a log cut short
+
     return str(pd.Timestamp(ns, unit="ns", tz="UTC").isoformat())
 
 
@@ -152,6 +171,7 @@ class BenchLog:
             topic: self._channel_info(topic) for topic in sorted(self._by_topic)
         }
         self._frames: dict[str, pd.DataFrame] = {}
+        self._columns: dict[str, Columns] = {}
         self.tables: Mapping[str, pd.DataFrame] = _Tables(self)
         self.integrity = self._integrity()
 
@@ -167,8 +187,21 @@ class BenchLog:
         pass over every topic that needs each table once, such as an export: memory then
         holds one table at a time)."""
         frame = self._frames.get(topic)
-        if frame is not None:
-            return frame
+        if frame is None:
+            frame = self._build(topic, channel_frame)
+            if cache:
+                self._frames[topic] = frame
+        return frame
+
+    def columns(self, topic: str) -> Columns:
+        """The rows and columns of ``table(topic)`` as numpy arrays, without pandas (cached)."""
+        found = self._columns.get(topic)
+        if found is None:
+            found = self._columns[topic] = self._build(topic, channel_columns)
+        return found
+
+    def _build(self, topic: str, make: Callable[[list[MessageBlock], pa.Table], T]) -> T:
+        """One topic's payload columns of every channel, made into a table by ``make``."""
         if topic not in self._by_topic:
             raise KeyError(f"no topic {topic!r} in {self.path}; topics: {', '.join(self.topics)}")
         blocks: list[MessageBlock] = []
@@ -182,12 +215,9 @@ class BenchLog:
                 raise LogError(f"{self.path}: topic {topic}: {err}") from err
         try:
             table = tables[0] if len(tables) == 1 else _concat_tables(tables)
-            frame = channel_frame(blocks, table)
+            return make(blocks, table)
         except PayloadError as err:
             raise LogError(f"{self.path}: topic {topic}: {err}") from err
-        if cache:
-            self._frames[topic] = frame
-        return frame
 
     def log_times_ns(self, topic: str) -> np.ndarray:
         """Log times of one topic in ns, sorted, without decoding its payloads."""
@@ -198,12 +228,10 @@ class BenchLog:
 
     def messages(self, topic: str) -> list[dict[str, Any]]:
         """The payloads of a (small) topic as dicts, in log-time order."""
-        frame = self.table(topic)
-        payload = [
-            c for c in frame.columns if c not in ("log_time_ns", "publish_time_ns", "sequence")
-        ]
-        rows = frame[payload].astype(object).where(frame[payload].notna(), None)
-        return [dict(zip(payload, row, strict=True)) for row in rows.itertuples(index=False)]
+        found = self.columns(topic)
+        payload = [name for name in found.names if name not in META_COLUMNS]
+        values = [[_none_if_nan(v) for v in found.objects(name)] for name in payload]
+        return [dict(zip(payload, row, strict=True)) for row in zip(*values, strict=True)]
 
     def iter_raw(self, topic: str) -> Iterator[tuple[int, int, int, bytes]]:
         """``(log_time_ns, publish_time_ns, sequence, payload)`` in file order (for copying)."""
@@ -390,7 +418,7 @@ def _concat_tables(tables: list[pa.Table]) -> pa.Table:
         raise PayloadError(f"its channels' columns do not agree ({err})") from err
 
 
-class _Tables(Mapping[str, pd.DataFrame]):
+class _Tables(Mapping[str, "pd.DataFrame"]):
     """``log.tables[topic]``: a mapping whose DataFrames are built on first access."""
 
     def __init__(self, log: BenchLog) -> None:

@@ -1,4 +1,4 @@
-"""Turn one channel's message blocks into a typed pandas DataFrame, vectorised.
+"""Turn one channel's message blocks into typed columns (a pandas DataFrame), vectorised.
 
 The payloads of a JSON channel are joined into one NDJSON buffer (in C++: an Arrow binary-view
 array over the chunks' own bytes, cast to one contiguous binary array) and parsed by
@@ -7,21 +7,25 @@ schema (fields not in the schema are inferred). Nested objects are flattened to
 ``parent.child`` columns. The index is the log time (UTC, ns); ``log_time_ns``,
 ``publish_time_ns`` and ``sequence`` are kept as columns. Payloads that are not
 newline-terminated JSON fall back to one ``json.loads`` each. CDR channels are decoded by
-``cdr_tables``; the frame around the payload columns is built here for every encoding.
+``cdr_tables``; the frame around the payload columns is built here for every encoding, as a
+DataFrame (``channel_frame``) or as numpy columns (``channel_columns``: pandas not imported).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.json as pa_json
 
 from benchrig.record.chunks import MessageBlock
+from benchrig.record.columns import Columns, empty_table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 META_COLUMNS = ("log_time_ns", "publish_time_ns", "sequence")
 INDEX_NAME = "log_time"
@@ -195,7 +199,7 @@ def payload_table(blocks: Sequence[MessageBlock], json_schema: dict[str, Any] | 
     batches = _batches(blocks)
     if not batches:
         schema = arrow_schema(json_schema)
-        return schema.empty_table() if schema is not None else pa.table({})
+        return empty_table(schema) if schema is not None else pa.table({})
     tables = [_batch_table(batch, json_schema) for batch in batches]
     if len(tables) == 1:
         return tables[0]
@@ -231,6 +235,8 @@ def _flatten(table: pa.Table) -> pa.Table:
 
 def _to_pandas(column: pa.ChunkedArray) -> Any:
     """A column with a pandas type that says what it holds (nullable where it has nulls)."""
+    import pandas as pd
+
     kind = column.type
     if pa.types.is_integer(kind):
         if column.null_count:
@@ -258,26 +264,46 @@ def raw_table(blocks: Sequence[MessageBlock]) -> pa.Table:
     return pa.table({"data": pa.array(raw, type=pa.binary())})
 
 
-def channel_frame(blocks: Sequence[MessageBlock], table: pa.Table) -> pd.DataFrame:
-    """One channel as a DataFrame: time index, the payload columns ``table`` holds (one row
-    per message of ``blocks``, in their order), then the meta columns."""
-    log_time = _concat([block.log_time for block in blocks])
-    publish = _concat([block.publish_time for block in blocks])
-    sequence = _concat([block.sequence for block in blocks])
-    order: np.ndarray | None = None
+def _in_log_order(
+    blocks: Sequence[MessageBlock], table: pa.Table
+) -> tuple[pa.Table, dict[str, np.ndarray]]:
+    """The payload columns (renamed where they clash with a meta column) and the meta columns
+    of one channel, rows sorted by log time (stable)."""
+    meta = {
+        "log_time_ns": _concat([block.log_time for block in blocks]),
+        "publish_time_ns": _concat([block.publish_time for block in blocks]),
+        "sequence": _concat([block.sequence for block in blocks]),
+    }
+    log_time = meta["log_time_ns"]
     if len(log_time) > 1 and np.any(np.diff(log_time) < 0):
         order = np.argsort(log_time, kind="stable")
         table = table.take(pa.array(order))
-        log_time, publish, sequence = log_time[order], publish[order], sequence[order]
-    columns: dict[str, Any] = {}
-    for name, column in zip(table.column_names, table.columns, strict=True):
-        key = name if name not in META_COLUMNS else f"payload.{name}"
-        columns[key] = _to_pandas(column)
-    columns["log_time_ns"] = log_time
-    columns["publish_time_ns"] = publish
-    columns["sequence"] = sequence
-    index = pd.DatetimeIndex(log_time.view("datetime64[ns]"), name=INDEX_NAME).tz_localize("UTC")
+        meta = {name: values[order] for name, values in meta.items()}
+    names = [name if name not in META_COLUMNS else f"payload.{name}" for name in table.column_names]
+    if names != table.column_names:
+        table = table.rename_columns(names)
+    return table, meta
+
+
+def channel_frame(blocks: Sequence[MessageBlock], table: pa.Table) -> pd.DataFrame:
+    """One channel as a DataFrame: time index, the payload columns ``table`` holds (one row
+    per message of ``blocks``, in their order), then the meta columns."""
+    import pandas as pd
+
+    table, meta = _in_log_order(blocks, table)
+    columns: dict[str, Any] = {
+        name: _to_pandas(column)
+        for name, column in zip(table.column_names, table.columns, strict=True)
+    }
+    columns.update(meta)
+    times = meta["log_time_ns"]
+    index = pd.DatetimeIndex(times.view("datetime64[ns]"), name=INDEX_NAME).tz_localize("UTC")
     return pd.DataFrame(columns, index=index, copy=False)
+
+
+def channel_columns(blocks: Sequence[MessageBlock], table: pa.Table) -> Columns:
+    """One channel as numpy columns: the rows and columns of ``channel_frame``, no pandas."""
+    return Columns(*_in_log_order(blocks, table))
 
 
 def _concat(parts: list[np.ndarray]) -> np.ndarray:

@@ -13,11 +13,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
+import pyarrow as pa
 
 from benchrig.model.legs import joint_map
 from benchrig.plan import MOTORS, ClampStep, PlanStep, RampCurrentStep, SampleScaleStep
 from benchrig.record import schemas
+from benchrig.record.columns import Columns, empty_table
 from benchrig.report.source import RunSource, StepEvents
 
 #: Longest series drawn per motor and repeat (decimated by a fixed stride beyond).
@@ -26,12 +27,9 @@ TRACE_POINTS_MAX = 500
 #: reads a display: piped answers) is judged over the hold it belongs to instead, s.
 READING_WINDOW_MIN_S = 0.1
 
-_EMPTY_STATES = pd.DataFrame(
-    {
-        "log_time_ns": np.empty(0, dtype=np.int64),
-        "position_rad": np.empty(0),
-        "current_a": np.empty(0),
-    }
+_EMPTY_STATES = Columns(
+    empty_table(pa.schema([("position_rad", pa.float64()), ("current_a", pa.float64())])),
+    {"log_time_ns": np.empty(0, dtype=np.int64)},
 )
 
 
@@ -39,11 +37,11 @@ _EMPTY_STATES = pd.DataFrame(
 class Tables:
     """The topics the analysis reads (motor states always present, maybe empty)."""
 
-    motors: dict[str, pd.DataFrame]
-    commands: dict[str, pd.DataFrame | None]
-    scale: pd.DataFrame | None
-    live: pd.DataFrame | None
-    prompts: pd.DataFrame | None = None
+    motors: dict[str, Columns]
+    commands: dict[str, Columns | None]
+    scale: Columns | None
+    live: Columns | None
+    prompts: Columns | None = None
 
     @property
     def has_motors(self) -> bool:
@@ -119,23 +117,25 @@ def step_windows(
 
 
 def _typed_readings(
-    prompts: pd.DataFrame | None, step_index: int
+    prompts: Columns | None, step_index: int
 ) -> list[tuple[int, int, int | None]] | None:
     """(asked, answered, held until) of the readings typed for a step and not undone; None
     when the step asked for no typed reading (a serial scale, or a log from before)."""
-    if prompts is None or prompts.empty or not set(prompts.columns) >= _TYPED_COLUMNS:
+    if prompts is None or prompts.empty or not set(prompts.names) >= _TYPED_COLUMNS:
         return None
-    rows = prompts[_is(prompts["step"], step_index)]
-    if not _is(rows["expects"], "reading").any():
+    rows = prompts.rows(prompts.equals("step", step_index))
+    if not rows.equals("expects", "reading").any():
         return None
-    undoes = rows["undoes_ns"] if "undoes_ns" in rows else pd.Series(dtype="Int64")
-    undone = {int(t) for t in undoes[_is(rows["outcome"], "undo")].dropna()}
-    kept = rows[_is(rows["outcome"], "reading")]
-    held = kept["held_until_ns"] if "held_until_ns" in kept else pd.Series([None] * len(kept))
+    undoes = rows.rows(rows.equals("outcome", "undo")).objects("undoes_ns")
+    undone = {int(t) for t in undoes if t is not None}
+    kept = rows.rows(rows.equals("outcome", "reading"))
     return [
-        (int(asked), int(answered), None if pd.isna(until) else int(until))
+        (int(asked), int(answered), None if until is None else int(until))
         for asked, answered, until in zip(
-            kept["asked_ns"], kept["answered_ns"], held.tolist(), strict=True
+            kept.objects("asked_ns"),
+            kept.objects("answered_ns"),
+            kept.objects("held_until_ns"),
+            strict=True,
         )
         if int(answered) not in undone
     ]
@@ -143,12 +143,6 @@ def _typed_readings(
 
 #: The prompt fields a log of typed readings has.
 _TYPED_COLUMNS = {"step", "outcome", "expects", "asked_ns", "answered_ns"}
-
-
-def _is(column: pd.Series, value: object) -> np.ndarray:
-    """Where ``column`` equals ``value`` (missing values never do)."""
-    same: np.ndarray = (column.astype(object) == value).to_numpy(dtype=bool)
-    return same
 
 
 def _end_of_last(
@@ -191,12 +185,12 @@ def window_samples(
     scale = tables.scale
     if scale is None or scale.empty:
         return (), ()
-    times = scale["log_time_ns"].to_numpy(dtype=np.int64)
+    times = scale.log_time_ns
     inside = _bounds(times, start_ns, end_ns)
-    force = scale["force_n"].to_numpy(dtype=np.float64, na_value=np.nan)[inside]
+    force = scale.floats("force_n")[inside]
     keep = np.isfinite(force)
     if stable_only and "stable" in scale:
-        keep &= scale["stable"].to_numpy(dtype=bool, na_value=False)[inside]
+        keep &= scale.bools("stable")[inside]
     return tuple(int(t) for t in times[inside][keep]), tuple(float(f) for f in force[keep])
 
 
@@ -208,21 +202,21 @@ def live_predictions(
     live = tables.live
     if live is None or live.empty:
         return np.empty(0, dtype=np.int64), np.empty(0)
-    times = live["log_time_ns"].to_numpy(dtype=np.int64)
+    times = live.log_time_ns
     mask = (times >= start_ns) & (times <= end_ns)
     if "configuration" in live:
-        mask &= (live["configuration"].astype(object) == configuration).to_numpy(dtype=bool)
-    values = live["scale_force_n"].to_numpy(dtype=np.float64, na_value=np.nan)
+        mask &= live.equals("configuration", configuration)
+    values = live.floats("scale_force_n")
     return times[mask], values[mask]
 
 
 def series(
-    frame: pd.DataFrame, column: str, t0: int, t1: int, decimate: bool = True
+    frame: Columns, column: str, t0: int, t1: int, decimate: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """Times and values of ``column`` inside [t0, t1], thinned to ``TRACE_POINTS_MAX`` points."""
-    times = frame["log_time_ns"].to_numpy(dtype=np.int64)
+    times = frame.log_time_ns
     inside = _bounds(times, t0, t1)
-    values = frame[column].to_numpy(dtype=np.float64, na_value=np.nan)[inside]
+    values = frame.floats(column)[inside]
     times = times[inside]
     if decimate and len(times) > TRACE_POINTS_MAX:
         stride = math.ceil(len(times) / TRACE_POINTS_MAX)

@@ -12,12 +12,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from benchrig.model import LinkLengths, MotorModel, foot_force_at_joints
 from benchrig.model.kinematics import AssemblyBranch
 from benchrig.plan import MOTORS
+from benchrig.record.columns import Columns
 
 FloatArray = NDArray[np.float64]
 
@@ -46,15 +46,12 @@ class Prediction:
     condition: FloatArray
 
 
-def _columns(frame: pd.DataFrame) -> tuple[np.ndarray, FloatArray, FloatArray]:
-    times = frame["log_time_ns"].to_numpy(dtype=np.int64)
-    position = frame["position_rad"].to_numpy(dtype=np.float64, na_value=np.nan)
-    current = frame["current_a"].to_numpy(dtype=np.float64, na_value=np.nan)
-    return times, position, current
+def _columns(frame: Columns) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    return frame.log_time_ns, frame.floats("position_rad"), frame.floats("current_a")
 
 
 def pair_states(
-    frames: dict[str, pd.DataFrame], start_ns: int | None = None, end_ns: int | None = None
+    frames: dict[str, Columns], start_ns: int | None = None, end_ns: int | None = None
 ) -> MotorSamples:
     """States of motor A inside [start_ns, end_ns], each with the latest state of D at or before
     it (or D's first state, if none is before); empty when either motor has no state."""
@@ -72,7 +69,7 @@ def pair_states(
     return MotorSamples(times, {"A": p_a[lo:hi], "D": p_d[j]}, {"A": i_a[lo:hi], "D": i_d[j]})
 
 
-def states_at(frames: dict[str, pd.DataFrame], times_ns: np.ndarray) -> MotorSamples:
+def states_at(frames: dict[str, Columns], times_ns: np.ndarray) -> MotorSamples:
     """The latest state of each motor at or before each of ``times_ns`` (the first if none)."""
     position: dict[str, FloatArray] = {}
     current: dict[str, FloatArray] = {}

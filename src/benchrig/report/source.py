@@ -12,13 +12,11 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
-
 from benchrig.errors import LogError
 from benchrig.model import MotorModel
 from benchrig.plan import PLAN_ATTACHMENT, Plan, PlannedConfiguration, PlanStep, read_plan
 from benchrig.record import BenchLog, open_log, schemas
+from benchrig.record.columns import Columns
 
 
 @dataclass(frozen=True)
@@ -102,11 +100,11 @@ class RunSource:
         """The planned steps, in order."""
         return self.plan.steps
 
-    def table(self, topic: str) -> pd.DataFrame | None:
-        """The DataFrame of a topic, or None if the log has no such topic."""
+    def table(self, topic: str) -> Columns | None:
+        """The columns of a topic, or None if the log has no such topic."""
         if topic not in self.log.channels:
             return None
-        return self.log.table(topic)
+        return self.log.columns(topic)
 
     @property
     def start_ns(self) -> int | None:
@@ -139,19 +137,12 @@ def _plan(log: BenchLog) -> Plan:
     return read_plan(attachment.data, str(log.path))
 
 
-def _column(frame: pd.DataFrame, name: str, fill: object) -> list[object]:
-    """A column as Python objects (``fill`` where the column is absent)."""
-    if name not in frame:
-        return [fill] * len(frame)
-    return list(frame[name].astype(object).to_numpy())
-
-
 def _flag(value: object) -> bool | None:
-    return None if value is None or value is pd.NA else bool(value)
+    return None if value is None else bool(value)
 
 
 def _text(value: object) -> str | None:
-    if value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value)):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return None
     return str(value)
 
@@ -160,24 +151,24 @@ def _events(log: BenchLog) -> dict[int, StepEvents]:
     """The first start and the first end of every step index in ``/protocol/step``."""
     if schemas.PROTOCOL_STEP not in log.channels:
         return {}
-    frame = log.table(schemas.PROTOCOL_STEP)
+    frame = log.columns(schemas.PROTOCOL_STEP)
     if frame.empty:
         return {}
     starts: dict[int, int] = {}
     ends: dict[int, tuple[int | None, bool | None, str]] = {}
     rows = zip(
-        frame["log_time_ns"].to_numpy(dtype=np.int64).tolist(),
-        _column(frame, "event", None),
-        frame["index"].to_numpy(dtype=np.int64).tolist(),
-        _column(frame, "ok", None),
-        _column(frame, "detail", ""),
+        frame.log_time_ns.tolist(),
+        frame.objects("event"),
+        frame.ints("index").tolist(),
+        frame.objects("ok"),
+        frame.objects("detail", ""),
         strict=True,
     )
     for t, kind, index, ok, detail in rows:
         if kind == "start":
             starts.setdefault(index, t)
         elif kind == "end" and index not in ends:
-            ends[index] = (t, _flag(ok), "" if detail is None or detail is pd.NA else str(detail))
+            ends[index] = (t, _flag(ok), "" if detail is None else str(detail))
     return {
         i: StepEvents(i, starts.get(i), *ends.get(i, (None, None, "")))
         for i in sorted(set(starts) | set(ends))
@@ -191,7 +182,7 @@ def _lifecycle(log: BenchLog) -> Lifecycle:
     outcome = reason = None
     for message, t in zip(
         log.messages(schemas.RUN_LIFECYCLE),
-        log.table(schemas.RUN_LIFECYCLE)["log_time_ns"].tolist(),
+        log.columns(schemas.RUN_LIFECYCLE).log_time_ns.tolist(),
         strict=True,
     ):
         if message.get("event") == "started" and started is None:

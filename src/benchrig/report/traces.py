@@ -6,9 +6,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 
 from benchrig.plan import PlanStep
+from benchrig.record.columns import Columns
 from benchrig.report.gather import Span, Tables, series, span
 from benchrig.report.results import RepeatResult, RepeatTrace
 from benchrig.report.source import RunSource
@@ -20,7 +20,7 @@ def _seconds(times_ns: np.ndarray, t0: int) -> np.ndarray:
     return (times_ns - t0) / 1e9
 
 
-def _currents(frames: Mapping[str, pd.DataFrame], t0: int, t1: int) -> Series:
+def _currents(frames: Mapping[str, Columns], t0: int, t1: int) -> Series:
     """Reported current per motor: (times s, values A)."""
     times, values = {}, {}
     for motor, frame in frames.items():
@@ -29,7 +29,7 @@ def _currents(frames: Mapping[str, pd.DataFrame], t0: int, t1: int) -> Series:
     return times, values
 
 
-def _commanded(frames: Mapping[str, pd.DataFrame | None], t0: int, t1: int) -> Series:
+def _commanded(frames: Mapping[str, Columns | None], t0: int, t1: int) -> Series:
     """Commanded current per motor where a command was one: (times s, values A)."""
     times, values = {}, {}
     for motor, frame in frames.items():
@@ -50,7 +50,7 @@ def _trace_end(ran: Span, t0: int, log_end_ns: int | None) -> int:
     return t1
 
 
-def _scale(frame: pd.DataFrame | None, t0: int, t1: int) -> tuple[np.ndarray, np.ndarray]:
+def _scale(frame: Columns | None, t0: int, t1: int) -> tuple[np.ndarray, np.ndarray]:
     """Every scale sample inside [t0, t1] (not thinned: each reading is a point)."""
     if frame is None:
         return np.empty(0, dtype=np.int64), np.empty(0)

@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from benchrig.model import LinkLengths, MotorModel, foot_force, forward_kinematics, jacobian
@@ -24,6 +23,7 @@ from benchrig.model.kinematics import AssemblyBranch
 from benchrig.model.legs import joint_map
 from benchrig.plan import MOTORS, FollowPathStep
 from benchrig.record import schemas
+from benchrig.record.columns import Columns
 from benchrig.report.gather import Tables
 from benchrig.report.source import RunSource
 
@@ -82,7 +82,7 @@ class WalkSeries:
     scale_time_ns: NDArray[np.int64]
     scale_n: FloatArray
     slip_time_ns: NDArray[np.int64] | None  # None: the log has no slip sensor
-    rail: pd.DataFrame | None = field(default=None, repr=False)  # /sim/ground in the walk
+    rail: Columns | None = field(default=None, repr=False)  # /sim/ground in the walk
 
     def in_stances(self, times_ns: np.ndarray, core: bool = True) -> NDArray[np.bool_]:
         """Which of ``times_ns`` fall in a stance (its core, by default)."""
@@ -91,19 +91,6 @@ class WalkSeries:
             lo, hi = stance.core_ns if core else (stance.start_ns, stance.end_ns)
             inside |= (times_ns >= lo) & (times_ns <= hi)
         return inside
-
-
-def _rows_between(frame: pd.DataFrame, start_ns: int, end_ns: int) -> pd.DataFrame:
-    times = frame["log_time_ns"].to_numpy(dtype=np.int64)
-    lo = int(np.searchsorted(times, start_ns, side="left"))
-    hi = int(np.searchsorted(times, end_ns, side="right"))
-    return frame.iloc[lo:hi]
-
-
-def _column(frame: pd.DataFrame, name: str) -> FloatArray:
-    if name not in frame:
-        return np.full(len(frame), np.nan)
-    return np.asarray(frame[name].to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
 
 
 def _latest(times: np.ndarray, at: np.ndarray) -> NDArray[np.intp]:
@@ -132,21 +119,21 @@ class _Joints:
 
 
 def _pair(
-    frames: Mapping[str, pd.DataFrame], motors: Mapping[str, MotorModel], current: bool
+    frames: Mapping[str, Columns], motors: Mapping[str, MotorModel], current: bool
 ) -> _Joints | None:
     """Each row of A with the row of D nearest in time (the same control cycle), link frame."""
     a, d = frames["A"], frames["D"]
     if a.empty or d.empty:
         return None
-    times = a["log_time_ns"].to_numpy(dtype=np.int64)
-    j = _nearest(d["log_time_ns"].to_numpy(dtype=np.int64), times)
+    times = a.log_time_ns
+    j = _nearest(d.log_time_ns, times)
     q, w, extra = {}, {}, {}
     for motor, frame, rows in (("A", a, slice(None)), ("D", d, j)):
         model = motors[motor]
-        q[motor] = model.link_angle(_column(frame, "position_rad")[rows])
-        w[motor] = model.calibration.to_link(_column(frame, "velocity_rad_s")[rows])
+        q[motor] = model.link_angle(frame.floats("position_rad")[rows])
+        w[motor] = model.calibration.to_link(frame.floats("velocity_rad_s")[rows])
         if current:
-            extra[motor] = model.link_torque_nm(_column(frame, "current_a")[rows])
+            extra[motor] = model.link_torque_nm(frame.floats("current_a")[rows])
     return _Joints(times, q, w, extra)
 
 
@@ -199,31 +186,29 @@ def _slips(
     events = source.table(schemas.RUN_EVENT)
     if events is None or events.empty:
         return np.empty(0, dtype=np.int64)
-    rows = _rows_between(events, start_ns, end_ns)
-    slip = (rows["source"].astype(object) == GROUND_SOURCE + (f".{leg}" if leg else "")) & (
-        rows["level"].astype(object) == "warning"
-    )
-    times = rows["log_time_ns"].to_numpy(dtype=np.int64)[slip.to_numpy(dtype=bool)]
-    return np.asarray(times, dtype=np.int64)
+    rows = events.between(start_ns, end_ns)
+    slip = rows.equals("source", GROUND_SOURCE + (f".{leg}" if leg else ""))
+    slip &= rows.equals("level", "warning")
+    return np.asarray(rows.log_time_ns[slip], dtype=np.int64)
 
 
 def _scale(tables: Tables, start_ns: int, end_ns: int) -> tuple[NDArray[np.int64], FloatArray]:
     if tables.scale is None or tables.scale.empty:
         return np.empty(0, dtype=np.int64), np.empty(0)
-    rows = _rows_between(tables.scale, start_ns, end_ns)
-    force = _column(rows, "force_n")
+    rows = tables.scale.between(start_ns, end_ns)
+    force = rows.floats("force_n")
     keep = np.isfinite(force)
-    return rows["log_time_ns"].to_numpy(dtype=np.int64)[keep], force[keep]
+    return rows.log_time_ns[keep], force[keep]
 
 
-def _walk_commands(tables: Tables, start_ns: int, end_ns: int) -> dict[str, pd.DataFrame] | None:
+def _walk_commands(tables: Tables, start_ns: int, end_ns: int) -> dict[str, Columns] | None:
     frames = {}
     for motor in MOTORS:
         frame = tables.commands.get(motor)
         if frame is None or frame.empty or "kind" not in frame:
             return None
-        rows = _rows_between(frame, start_ns, end_ns)
-        frames[motor] = rows[(rows["kind"].astype(object) == WALK_KIND).to_numpy(dtype=bool)]
+        rows = frame.between(start_ns, end_ns)
+        frames[motor] = rows.rows(rows.equals("kind", WALK_KIND))
     return frames
 
 
@@ -250,7 +235,7 @@ def walk_series(
     if planned is None:
         return None
     t0, t1 = int(planned.time_ns[0]), int(planned.time_ns[-1])
-    states = {m: _rows_between(tables.motors[m], t0, t1) for m in MOTORS}
+    states = {m: tables.motors[m].between(t0, t1) for m in MOTORS}
     reported = _pair(states, models, current=True)
     if reported is None:
         return None
@@ -278,5 +263,5 @@ def walk_series(
         scale_time_ns=scale_t,
         scale_n=scale_n,
         slip_time_ns=_slips(source, t0, t1, leg),
-        rail=None if rail is None else _rows_between(rail, t0, t1),
+        rail=None if rail is None else rail.between(t0, t1),
     )
