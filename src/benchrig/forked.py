@@ -17,6 +17,7 @@ import os
 import pickle
 import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
@@ -35,16 +36,35 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+#: Looks at the runnable count ``core_free`` takes, and the time between them, s: a task that
+#: runs for a moment (a kernel thread, a shell) is not a core taken.
+_LOOKS = 3
+_LOOK_GAP_S = 0.0005
+
+
+def runnable_others(looks: int = _LOOKS, gap_s: float = _LOOK_GAP_S) -> int | None:
+    """Tasks of other processes runnable now: the fewest of a few looks at Linux's
+    ``/proc/loadavg`` (whose count includes this process, running as it reads); None where
+    there is no such file."""
+    counts = []
+    for look in range(looks):
+        if look:
+            time.sleep(gap_s)
+        try:
+            with open("/proc/loadavg", encoding="ascii") as file:
+                counts.append(int(file.read().split()[3].split("/")[0]) - 1)
+        except (OSError, ValueError, IndexError):
+            return None
+    return max(0, min(counts))
+
+
 def core_free() -> bool:
-    """Another core is free now: fewer runnable tasks than cores, this process among them
-    (Linux's ``/proc/loadavg``; elsewhere assumed). Where none is, a second process only
-    shares this one's core and adds its own start: callers then do the work themselves."""
-    try:
-        with open("/proc/loadavg", encoding="ascii") as file:
-            runnable = int(file.read().split()[3].split("/")[0])
-    except (OSError, ValueError, IndexError):
-        return True
-    return runnable < cores()
+    """Another core is (mostly) free now: other processes keep fewer tasks runnable than there
+    are cores (``runnable_others``; assumed where it cannot be read). Where each core is
+    taken, a second process only shares this one's core and adds its own start: callers then
+    do the work themselves."""
+    others = runnable_others()
+    return others is None or others < cores()
 
 
 def can_fork() -> bool:
