@@ -9,8 +9,10 @@ Figures (``python benchmarks/run.py --only report``):
   target <= 1.5 s; ``report_cli_median_s`` beside it; ``report_cli_one_core_s`` the same
   command pinned to one core (best of three, interleaved: its serial path, where no figure
   worker is forked), and ``report_cli_vs_one_core_ratio``; ``load_before``/``load_after``
-  the 1-minute load average around them (a busy machine leaves no core free: the command
-  then draws in its own process);
+  the 1-minute load average around them, and ``core_free_runs`` how many of the three
+  unpinned commands found another core free just before they started (``benchrig.forked.
+  core_free``, as the command asks it: where other processes' tasks take every core, the
+  command draws in its own process and its figure is the serial path's);
 - ``rebuild_identical``: the three reports written by the command, and the one on one core,
   are byte for byte the same;
 - in-process, on the same log: ``read_tables_s`` (``open_log`` and the tables the analysis
@@ -29,6 +31,7 @@ from typing import Any
 
 from clitime import command_s
 
+from benchrig.forked import core_free
 from benchrig.record import open_log
 from benchrig.report import build_report, write_report
 
@@ -62,8 +65,9 @@ def _pull_force_log(folder: Path) -> Path:
 def _cli(log: Path, folder: Path) -> dict[str, Any]:
     command_s("report", str(log), "--out", str(folder / "warm"), check=False)
     load_before = os.getloadavg()[0]
-    times, serial = [], []
+    times, serial, free = [], [], 0
     for i in range(3):
+        free += core_free()
         times.append(command_s("report", str(log), "--out", str(folder / f"r{i}"), check=False))
         serial.append(
             command_s(
@@ -86,6 +90,7 @@ def _cli(log: Path, folder: Path) -> dict[str, Any]:
         "report_cli_vs_one_core_ratio": round(min(times) / min(serial), 3),
         "load_before": round(load_before, 2),
         "load_after": round(os.getloadavg()[0], 2),
+        "core_free_runs": free,
         "rebuild_identical": identical,
     }
 
