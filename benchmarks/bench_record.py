@@ -214,7 +214,7 @@ def _iter_raw_rate(path: Path) -> float:
 _MEMORY_PROBE = """
 import sys, time
 from benchrig.record import open_log
-import benchrig.record.tables  # pandas and pyarrow: imports are not the reading
+import benchrig.record.tables, pandas  # pyarrow and pandas: imports are not the reading
 def hwm_kb():
     with open("/proc/self/status") as status:
         return next(int(l.split()[1]) for l in status if l.startswith("VmHWM:"))
