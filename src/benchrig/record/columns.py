@@ -95,7 +95,11 @@ class Columns:
         _index: slice | np.ndarray | None = None,
     ) -> None:
         self._table = table
-        self._full = _full if _full is not None else dict(meta)
+        if _full is None:
+            _full = dict(meta)
+            for values in _full.values():
+                values.flags.writeable = False  # shared by every subset of these rows
+        self._full = _full
         self._index = _index
         self.names: tuple[str, ...] = (*table.column_names, *meta)
         self._meta_names = tuple(meta)
@@ -119,7 +123,9 @@ class Columns:
         if found is None:
             if name not in self._table.column_names:
                 raise KeyError(f"no column {name!r}; columns: {', '.join(self.names)}")
-            found = self._full[name] = to_numpy(self._table.column(name))
+            found = to_numpy(self._table.column(name))
+            found.flags.writeable = False  # shared by every subset of these rows
+            self._full[name] = found
         return found if self._index is None else found[self._index]
 
     @property
