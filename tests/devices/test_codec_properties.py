@@ -10,6 +10,8 @@ from hypothesis import strategies as st
 
 from benchrig.devices import MitCommand, MotorReply, codec_for
 from benchrig.devices.ak60.codec import KD_BITS, KP_BITS, P_BITS, T_BITS, V_BITS, V3MitCodec
+from benchrig.devices.ak60.packing import field_spec, float_to_uint, pack_codes
+from benchrig.errors import LimitError
 
 PROTOCOLS = ("mit-v3", "mit-legacy")
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -105,3 +107,37 @@ def test_reply_round_trip(protocol, position, velocity, amps, temperature, error
         assert back.velocity_rad_s == pytest.approx(velocity, abs=codec.erpm_to_rad_s(10.0))
         assert back.current_a == pytest.approx(amps, abs=0.01 + 1e-9)
     assert (back.temperature_c, back.error) == (float(temperature), error)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x=st.one_of(finite, st.sampled_from([-12.5, 12.5, 0.0, 500.0, -0.0])),
+    x_min=st.floats(-100.0, 0.0),
+    span=st.floats(1e-3, 600.0),
+    bits=st.sampled_from([12, 16]),
+)
+def test_the_loops_packer_packs_as_float_to_uint(x, x_min, span, bits):
+    """The precomputed packer of the control loop gives float_to_uint's code, bit for bit."""
+    x_max = x_min + span
+    assert pack_codes((x,), (field_spec(x_min, x_max, bits),)) == [
+        float_to_uint(x, x_min, x_max, bits)
+    ]
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_the_loops_packer_refuses_a_value_that_is_not_finite(bad):
+    with pytest.raises(LimitError, match="not finite"):
+        pack_codes((0.0, bad), (field_spec(-1.0, 1.0, 12),) * 2)
+
+
+@pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_pack_fields_follows_a_replaced_range(protocol):
+    """The packing constants are cached per ranges object: a codec given new ranges packs
+    with them."""
+    codec = codec_for(protocol)
+    cmd = MitCommand(position_rad=1.0)
+    before = codec.pack_fields(cmd)[0]
+    codec.ranges = codec.ranges.with_overrides(p_max_rad=codec.ranges.p_max_rad * 2)
+    after = codec.pack_fields(cmd)[0]
+    r = codec.ranges
+    assert after == float_to_uint(1.0, -r.p_max_rad, r.p_max_rad, P_BITS) != before

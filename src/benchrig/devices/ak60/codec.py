@@ -8,6 +8,7 @@ bit-packed reply on ID 0 whose first byte is the motor ID. Every frame sets ``is
 from __future__ import annotations
 
 import math
+import struct
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -42,7 +43,14 @@ from benchrig.devices.ak60.frames import (
     classify_legacy,
     classify_v3,
 )
-from benchrig.devices.ak60.packing import float_to_uint, quantum, uint_to_float
+from benchrig.devices.ak60.packing import (
+    FieldSpec,
+    field_spec,
+    float_to_uint,
+    pack_codes,
+    quantum,
+    uint_to_float,
+)
 from benchrig.devices.ak60.ranges import (
     DEFAULT_MODEL,
     MIT_LEGACY,
@@ -54,6 +62,8 @@ from benchrig.devices.ak60.ranges import (
 from benchrig.errors import RigError
 
 P_BITS, V_BITS, KP_BITS, KD_BITS, T_BITS = 16, 12, 12, 12, 12
+#: A V3 status reply: int16 position, int16 speed, int16 current, int8 temperature, uint8 error.
+_V3_REPLY = struct.Struct(">hhhbB")
 MIT_PAYLOAD_BYTES = 8
 
 
@@ -162,18 +172,32 @@ class MitCodec(ABC):
 
     def __init__(self, ranges: MitRanges | None = None) -> None:
         self.ranges = ranges if ranges is not None else ranges_for(DEFAULT_MODEL, self.protocol)
+        self._specs: tuple[FieldSpec, ...] = ()
+        self._specs_of: MitRanges | None = None  # the ranges ``_specs`` were computed for
+        self._error_names: dict[int, str] = {}
 
     # ---- fields -------------------------------------------------------------------------
     def pack_fields(self, cmd: MitCommand) -> tuple[int, int, int, int, int]:
         """(p, v, kp, kd, t) codes of a command, each clamped into its field."""
-        r = self.ranges
-        return (
-            float_to_uint(cmd.position_rad, -r.p_max_rad, r.p_max_rad, P_BITS),
-            float_to_uint(cmd.velocity_rad_s, -r.v_max_rad_s, r.v_max_rad_s, V_BITS),
-            float_to_uint(cmd.kp, 0.0, r.kp_max, KP_BITS),
-            float_to_uint(cmd.kd, 0.0, r.kd_max, KD_BITS),
-            float_to_uint(cmd.torque_nm, -r.t_max_nm, r.t_max_nm, T_BITS),
+        specs = self._specs if self._specs_of is self.ranges else self._field_specs()
+        p, v, kp, kd, t = pack_codes(
+            (cmd.position_rad, cmd.velocity_rad_s, cmd.kp, cmd.kd, cmd.torque_nm), specs
         )
+        return p, v, kp, kd, t
+
+    def _field_specs(self) -> tuple[FieldSpec, ...]:
+        """The command fields' packing constants for the present ranges (kept until the
+        ranges object is replaced: it is frozen)."""
+        r = self.ranges
+        self._specs = (
+            field_spec(-r.p_max_rad, r.p_max_rad, P_BITS),
+            field_spec(-r.v_max_rad_s, r.v_max_rad_s, V_BITS),
+            field_spec(0.0, r.kp_max, KP_BITS),
+            field_spec(0.0, r.kd_max, KD_BITS),
+            field_spec(-r.t_max_nm, r.t_max_nm, T_BITS),
+        )
+        self._specs_of = r
+        return self._specs
 
     def unpack_fields(self, p: int, v: int, kp: int, kd: int, t: int) -> MitCommand:
         """The command that the firmware reads from these codes."""
@@ -198,8 +222,11 @@ class MitCodec(ABC):
         }
 
     def error_name(self, code: int) -> str:
-        """Name of a reply error code in this variant."""
-        return error_name(self.error_enum, code)
+        """Name of a reply error code in this variant (looked up once per code)."""
+        name = self._error_names.get(code)
+        if name is None:
+            name = self._error_names.setdefault(code, error_name(self.error_enum, code))
+        return name
 
     def _message(self, arbitration_id: int, data: bytes | bytearray) -> can.Message:
         return can.Message(
@@ -497,12 +524,7 @@ class V3MitCodec(MitCodec):
     def _unpack_reply(self, data: bytes, motor_id: int) -> MotorReply:
         """Big-endian: int16 position x0.1° (output shaft), int16 x10 ERPM, int16 x0.01 A,
         int8 driver-board °C, uint8 error."""
-        d = data
-        pos_raw = int.from_bytes(d[0:2], "big", signed=True)
-        spd_raw = int.from_bytes(d[2:4], "big", signed=True)
-        cur_raw = int.from_bytes(d[4:6], "big", signed=True)
-        temp = int.from_bytes(d[6:7], "big", signed=True)
-        error = d[7]
+        pos_raw, spd_raw, cur_raw, temp, error = _V3_REPLY.unpack_from(data)
         return MotorReply(
             motor_id=motor_id,
             position_rad=math.radians(pos_raw * 0.1),

@@ -17,6 +17,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NoReturn
 
 import can
 
@@ -565,6 +566,40 @@ class Ak60Motor:
 
     def _check_command(self, cmd: MitCommand, current_a: float | None) -> None:
         r, lim = self.ranges, self.limits
+        p, v, kp, kd, t = cmd.position_rad, cmd.velocity_rad_s, cmd.kp, cmd.kd, cmd.torque_nm
+        in_range = (  # every field finite and inside the protocol's range (NaN fails each test)
+            -r.p_max_rad <= p <= r.p_max_rad
+            and -r.v_max_rad_s <= v <= r.v_max_rad_s
+            and 0.0 <= kp <= r.kp_max
+            and 0.0 <= kd <= r.kd_max
+            and -r.t_max_nm <= t <= r.t_max_nm
+        )
+        if not in_range:
+            self._refuse_out_of_range(cmd)
+        if kp > 0 and lim.position_rad is not None:
+            lo, hi = lim.position_rad
+            if not lo <= p <= hi:
+                raise self._limit("position", p, "rad", lo, hi)
+        torque = t
+        state = self.state
+        if state is not None and (kp > 0 or kd > 0):
+            # What the motor will apply at the last reported state: the MIT law.
+            torque = kp * (p - state.position_rad) + kd * (v - state.velocity_rad_s) + t
+        why = "" if torque == t else " (predicted by the MIT law at the last state)"
+        if why and not self._within_limits(torque):
+            self._refuse_stale(state)
+        if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
+            raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
+        if lim.current_a is not None:
+            amps = current_a if current_a is not None else torque / self.torque_constant_nm_per_a
+            if abs(amps) > lim.current_a:
+                how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
+                raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+
+    def _refuse_out_of_range(self, cmd: MitCommand) -> NoReturn:
+        """Raise the ``LimitError`` naming the first field of ``cmd`` that is not a number or
+        lies outside the protocol's range (the check's slow path: only a refused command)."""
+        r = self.ranges
         for key, value in cmd.as_dict().items():
             if not math.isfinite(value):
                 raise LimitError(f"motor {self.name}: {key} = {value!r} is not a number")
@@ -578,29 +613,7 @@ class Ak60Motor:
         for quantity, value, unit, lo, hi in packing:
             if not lo <= value <= hi:
                 raise self._limit(quantity, value, unit, lo, hi, f" (the {self.protocol} range)")
-        if cmd.kp > 0 and lim.position_rad is not None:
-            lo, hi = lim.position_rad
-            if not lo <= cmd.position_rad <= hi:
-                raise self._limit("position", cmd.position_rad, "rad", lo, hi)
-        torque = cmd.torque_nm
-        state = self.state
-        if state is not None and (cmd.kp > 0 or cmd.kd > 0):
-            # What the motor will apply at the last reported state: the MIT law.
-            torque = (
-                cmd.kp * (cmd.position_rad - state.position_rad)
-                + cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
-                + cmd.torque_nm
-            )
-        why = "" if torque == cmd.torque_nm else " (predicted by the MIT law at the last state)"
-        if why and not self._within_limits(torque):
-            self._refuse_stale(state)
-        if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
-            raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
-        if lim.current_a is not None:
-            amps = current_a if current_a is not None else torque / self.torque_constant_nm_per_a
-            if abs(amps) > lim.current_a:
-                how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
-                raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+        raise LimitError(f"motor {self.name}: {cmd} is outside the {self.protocol} range")
 
     def _within_limits(self, torque_nm: float) -> bool:
         """The torque, and its current at the torque constant, inside the rig's limits."""
