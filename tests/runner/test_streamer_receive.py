@@ -76,9 +76,7 @@ class _Failing:
         return self.inner.setpoint(motor, t_s)
 
 
-def test_a_fault_hands_the_bus_back_and_the_safe_state_is_verified(rig):
-    _, pair, _ = rig
-    dispatcher = pair["A"].dispatcher
+def _stream_until_the_program_breaks(pair) -> None:
     streamer = Streamer(pair, RATE_HZ)
     streamer.set_program(_Failing(_hold(pair)))
     streamer.start()
@@ -87,6 +85,12 @@ def test_a_fault_hands_the_bus_back_and_the_safe_state_is_verified(rig):
             streamer.wait(2.0)
     finally:
         streamer.stop()
+
+
+def test_a_fault_hands_the_bus_back_and_the_safe_state_is_verified(rig):
+    _, pair, _ = rig
+    dispatcher = pair["A"].dispatcher
+    _stream_until_the_program_breaks(pair)
     assert not dispatcher.receive_taken
     report = make_motors_safe(pair, ack_timeout_s=0.2)  # needs the replies read again
     assert report.verified, report.summary()
@@ -127,3 +131,29 @@ def test_a_stream_that_does_not_stop_in_time_still_hands_the_bus_back(rig):
         program.release.set()
         streamer.stop()
     assert not streamer._thread.is_alive()
+
+
+def test_every_command_the_loop_sent_is_logged_in_order_the_last_ones_before_a_fault_too(rig):
+    """The loop logs its commands in the slack before the next slot: none is lost, each once,
+    in the order sent, stamped with its frame's send time, before the safe sequence's."""
+    _, pair, _ = rig
+    logged: dict[str, list] = {m: [] for m in pair}
+    sent: dict[int, list[float]] = {}
+    pair["A"].dispatcher.add_tap(
+        lambda msg, direction: (
+            sent.setdefault(msg.arbitration_id, []).append(msg.timestamp)
+            if direction == "tx"
+            else None
+        )
+    )
+    for name, motor in pair.items():
+        motor.on_command = logged[name].append
+    _stream_until_the_program_breaks(pair)
+    for name, motor in pair.items():
+        kinds = [cmd.kind for cmd in logged[name]]
+        loop = kinds.index("disable")  # the safe sequence comes after every loop command
+        assert loop == 20 and set(kinds[:loop]) == {"hold"}
+        stamps = [cmd.timestamp for cmd in logged[name]]
+        assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+        frame_id = motor.codec.encode_command(motor.motor_id, _hold(pair).setpoint(name, 0).command)
+        assert stamps[:loop] == sent[frame_id.arbitration_id][:loop]

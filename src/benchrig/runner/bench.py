@@ -201,7 +201,13 @@ def _state_writer(sink: Sink, name: str, cal: Calibration) -> Callable[[MotorSta
 
 def _command_writer(sink: Sink, name: str) -> Callable[[MotorCommand], None]:
     topic = f"/motor/{name}/command"
-    return lambda cmd: sink.write(topic, _motor_command_message(cmd))
+
+    def write(cmd: MotorCommand) -> None:
+        # At the command's send time (a control loop logs its commands a little later).
+        sent_ns = round(cmd.timestamp * 1e9) if cmd.timestamp > 0 else None
+        sink.write(topic, _motor_command_message(cmd), sent_ns)
+
+    return write
 
 
 def _event_writer(sink: Sink, source: str) -> Callable[[str, str], None]:

@@ -171,6 +171,7 @@ class Streamer:
                 self.cycles += 1
                 pacer.wait(self._poll)
         except BaseException as err:
+            call_quietly(self._record_sent, what="logging the last commands sent")
             self.fault = (
                 err
                 if isinstance(err, BenchrigError)
@@ -187,6 +188,7 @@ class Streamer:
                 ),
             )
         finally:
+            call_quietly(self._record_sent, what="logging the last commands sent")
             self._release_receive()
             sys.setswitchinterval(switch_interval)
             self._stopped.set()
@@ -220,7 +222,14 @@ class Streamer:
         while (waiting := self._awaited()) is not None:
             wait_s = deadline_s - REPLY_WAIT_MARGIN_S - time.perf_counter()
             if wait_s <= 0 or waiting.poll(wait_s) == 0:
-                return
+                break
+        self._record_sent()
+
+    def _record_sent(self) -> None:
+        """Log this cycle's commands (sent with ``record_later``: in the stretch before the
+        slot that would be spun anyway, not between the slot and the frames)."""
+        for motor in self.motors.values():
+            motor.record_sent()
 
     def _awaited(self) -> CanDispatcher | None:
         """The bus of a motor with a command not answered yet (None: every reply is in)."""
@@ -243,7 +252,10 @@ class Streamer:
         for name, motor in self.motors.items():
             setpoint = program.setpoint(name, t)
             ticket = motor.send_command(
-                setpoint.command, kind=setpoint.kind, current_a=setpoint.current_a
+                setpoint.command,
+                kind=setpoint.kind,
+                current_a=setpoint.current_a,
+                record_later=True,
             )
             self._unanswered[name].append((ticket, sent_s))
         if self.interlock is not None and self.cycles % INTERLOCK_EVERY == 0:

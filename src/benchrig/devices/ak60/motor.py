@@ -218,6 +218,8 @@ class Ak60Motor:
         self._tx_order = threading.Lock()  # one sender at a time: the bus order of _sent
         self._sent_lock = threading.Lock()
         self._sent: deque[can.Message] = deque(maxlen=4)
+        #: Commands sent with ``record_later`` and not logged yet: (frame, kind, cmd, current).
+        self._unrecorded: deque[tuple[can.Message, str, MitCommand, float | None]] = deque()
         self._order_known = True  # False after a safe frame went out past a stuck sender
         speed = self.limits.velocity_rad_s
         self._max_speed_rad_s = speed if speed is not None else self.ranges.v_max_rad_s
@@ -392,14 +394,36 @@ class Ak60Motor:
             self._jump_expected = False
 
     def send_command(
-        self, cmd: MitCommand, *, kind: str = "mit", current_a: float | None = None
+        self,
+        cmd: MitCommand,
+        *,
+        kind: str = "mit",
+        current_a: float | None = None,
+        record_later: bool = False,
     ) -> int:
-        """Check limits, send one MIT command, return the ticket for :meth:`wait_reply`."""
+        """Check limits, send one MIT command, return the ticket for :meth:`wait_reply`. With
+        ``record_later`` the command is logged (with its send time) at the next
+        :meth:`record_sent`, or before any command logged at once: a control loop logs in the
+        slack before its next slot, not between its slot and its frames."""
         self._check_usable()
         self._check_command(cmd, current_a)
         ticket = self._seq_now()
-        self._send(self.codec.encode_command(self.motor_id, cmd), kind, cmd, current_a)
+        frame = self.codec.encode_command(self.motor_id, cmd)
+        self._send(frame, kind, cmd, current_a, record=not record_later)
+        if record_later:
+            self._unrecorded.append((frame, kind, cmd, current_a))
         return ticket
+
+    def record_sent(self) -> None:
+        """Log the commands sent with ``record_later`` that are not logged yet, oldest first
+        (from any thread: each is logged once)."""
+        unrecorded = self._unrecorded
+        while unrecorded:
+            try:
+                frame, kind, cmd, current_a = unrecorded.popleft()
+            except IndexError:  # another thread logged the last one meanwhile
+                return
+            self._record_command(frame, kind, cmd, current_a)
 
     def wait_reply(
         self,
@@ -474,6 +498,7 @@ class Ak60Motor:
         logged and re-raised after detaching."""
         if self._closed:
             return
+        self.record_sent()
         error: BaseException | None = None
         if self._enabled:
             try:
@@ -512,6 +537,7 @@ class Ak60Motor:
         *,
         raw: bool = False,
         safe: bool = False,
+        record: bool = True,
     ) -> bool:
         """Send one frame to this motor and remember it in bus order (the safe state is verified
         on these), then log it; a failing log callback never makes it look unsent. A send waits
@@ -534,12 +560,15 @@ class Ak60Motor:
         finally:
             if ordered:
                 self._tx_order.release()
-        self._log_command(frame, kind, cmd, current_a)
+        if record:
+            self.record_sent()  # the log keeps the commands in the order they were sent
+            self._record_command(frame, kind, cmd, current_a)
         return ordered
 
-    def _log_command(
+    def _record_command(
         self, frame: can.Message, kind: str, cmd: MitCommand, current_a: float | None
     ) -> None:
+        """Give one sent command to ``on_command`` (stamped with its frame's send time)."""
         if self.on_command is None:
             return
         command = MotorCommand(
