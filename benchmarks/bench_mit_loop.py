@@ -19,6 +19,9 @@ Figures per condition (``python benchmarks/run.py --only mit_loop``):
 - ``<cond>_loop_rate_hz``, ``<cond>_missed_replies`` (replies that missed the 50 ms timeout);
 - ``<cond>_loop_cpu_cores``: the process's CPU during the loop's blocks by thread (from
   ``/proc/self/task``, in cores: 1.0 is one core busy), with ``total``;
+- ``<cond>_loop_cpu_us_per_cycle`` and ``<cond>_bare_cpu_us_per_cycle``: the CPU the loop's
+  thread (the bare timer's) used per cycle, in µs: the work of a cycle on top of the Pacer's
+  sleep and spin, which the two share;
 - ``<cond>_loop_run_queue_wait_ms_per_s`` and ``<cond>_bare_run_queue_wait_ms_per_s``: how
   long the loop's thread (the bare timer's) waited runnable for a CPU, per second (the
   kernel's schedstat): CPU contention, as against waiting for the GIL;
@@ -93,16 +96,19 @@ def _run_queue_wait_s(native_id: int | None) -> float:
         return 0.0
 
 
-def _bare_block(seconds: float, waited: list[float]) -> list[float]:
+def _bare_block(seconds: float, waited: list[float], used: list[float]) -> list[float]:
     """The bare timer: the streamer's pacing with no work, on a fresh thread set up like the
-    control thread; its wake-up times (its run-queue wait is appended to ``waited``)."""
+    control thread; its wake-up times (its run-queue wait is appended to ``waited``, the CPU
+    seconds it used to ``used``)."""
     starts: list[float] = []
 
     def body() -> None:
         before = _run_queue_wait_s(threading.get_native_id())
+        cpu = time.thread_time()
         try:
             paced()
         finally:
+            used.append(time.thread_time() - cpu)
             waited.append(_run_queue_wait_s(threading.get_native_id()) - before)
 
     def paced() -> None:
@@ -154,7 +160,7 @@ def _thread_cpu_s() -> dict[str, float]:
 
 def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float) -> tuple:
     """One block of the run's streamer; its cycle starts, the replies it missed, the CPU
-    seconds each thread used meanwhile and the loop thread's run-queue wait."""
+    seconds each thread used meanwhile, the loop thread's run-queue wait and its cycles."""
     starts: list[float] = []
     streamer = Streamer(motors, RATE_HZ)
     streamer.set_program(_TimedSine(centre, next(iter(motors)), starts))
@@ -170,7 +176,7 @@ def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float
         streamer.stop()
     streamer.check()
     cpu = {name: used - before.get(name, 0.0) for name, used in during.items()}
-    return starts, sum(streamer.missed_total.values()), cpu, waited
+    return starts, sum(streamer.missed_total.values()), cpu, waited, streamer.cycles
 
 
 def _figures(blocks: list[list[float]]) -> dict[str, float]:
@@ -219,18 +225,21 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
     missed = 0
     cpu: dict[str, float] = {}
     bare_waited: list[float] = []
+    bare_used: list[float] = []
     loop_waited = 0.0
+    loop_cycles = 0
     for block in range(blocks):
         if block % 2 == 0:
-            bare.append(_bare_block(BLOCK_S, bare_waited))
-        starts, lost, used, waited = _loop_block(motors, centre, BLOCK_S)
+            bare.append(_bare_block(BLOCK_S, bare_waited, bare_used))
+        starts, lost, used, waited, cycles = _loop_block(motors, centre, BLOCK_S)
         loop.append(starts)
         missed += lost
         loop_waited += waited
+        loop_cycles += cycles
         for thread, seconds in used.items():
             cpu[thread] = cpu.get(thread, 0.0) + seconds
         if block % 2 == 1:
-            bare.append(_bare_block(BLOCK_S, bare_waited))
+            bare.append(_bare_block(BLOCK_S, bare_waited, bare_used))
     b, lo = _figures(bare), _figures(loop)
     return {
         f"{name}_loop_period_error_p99_ms": round(lo["p99_ms"], 3),
@@ -244,6 +253,12 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
         f"{name}_loop_rate_hz": round(lo["rate_hz"], 1),
         f"{name}_missed_replies": missed,
         f"{name}_loop_cpu_cores": _cores(cpu, blocks * BLOCK_S),
+        f"{name}_loop_cpu_us_per_cycle": round(
+            cpu.get("benchrig-streamer", 0.0) / max(loop_cycles, 1) * 1e6, 1
+        ),
+        f"{name}_bare_cpu_us_per_cycle": round(
+            sum(bare_used) / max(sum(len(b) for b in bare), 1) * 1e6, 1
+        ),
         f"{name}_loop_run_queue_wait_ms_per_s": round(loop_waited / (blocks * BLOCK_S) * 1e3, 1),
         f"{name}_bare_run_queue_wait_ms_per_s": round(sum(bare_waited) / len(bare_waited) * 1e3, 1),
     }
