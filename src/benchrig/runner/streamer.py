@@ -11,7 +11,9 @@ and routes them itself (it takes the bus's receive side over while it runs, so n
 thread wakes per frame to contend for the GIL), then collects them (a latched fault is raised
 before anything more is sent; silence as long as ``missed_replies_max`` reply timeouts is a
 motor that stopped answering). So the period is the timer's, not the timer's plus the round
-trip, and while the thread waits for its slot the recorder and the views have the GIL.
+trip, and while the thread waits for its slot the recorder and the views have the GIL. The
+cycle's commands go to the log in that wait too (``record_later``), once the replies are in, in
+the stretch before the slot that the Pacer would otherwise spin: stamped with their send time.
 """
 
 from __future__ import annotations
