@@ -194,3 +194,12 @@ def test_the_child_ends_when_its_parent_dies():
         time.sleep(0.02)
     os.kill(child, signal.SIGKILL)
     pytest.fail("the simulated rig's process outlived its parent")
+
+
+def test_each_command_is_logged_at_its_frames_send_time(streamed):
+    """The loop logs its commands after its frames went out, with the frames' send time."""
+    log = open_log(streamed["log"])
+    sent_ns = {round(float(t) * 1e9) for t in log.columns("/can/tx").objects("timestamp")}
+    for name in ("A", "D"):
+        logged_ns = [int(t) for t in log.columns(f"/motor/{name}/command").objects("log_time_ns")]
+        assert len(logged_ns) > 50 and set(logged_ns) <= sent_ns
