@@ -17,6 +17,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NoReturn
 
 import can
 
@@ -217,6 +218,8 @@ class Ak60Motor:
         self._tx_order = threading.Lock()  # one sender at a time: the bus order of _sent
         self._sent_lock = threading.Lock()
         self._sent: deque[can.Message] = deque(maxlen=4)
+        #: Commands sent with ``record_later`` and not logged yet: (frame, kind, cmd, current).
+        self._unrecorded: deque[tuple[can.Message, str, MitCommand, float | None]] = deque()
         self._order_known = True  # False after a safe frame went out past a stuck sender
         speed = self.limits.velocity_rad_s
         self._max_speed_rad_s = speed if speed is not None else self.ranges.v_max_rad_s
@@ -391,14 +394,36 @@ class Ak60Motor:
             self._jump_expected = False
 
     def send_command(
-        self, cmd: MitCommand, *, kind: str = "mit", current_a: float | None = None
+        self,
+        cmd: MitCommand,
+        *,
+        kind: str = "mit",
+        current_a: float | None = None,
+        record_later: bool = False,
     ) -> int:
-        """Check limits, send one MIT command, return the ticket for :meth:`wait_reply`."""
+        """Check limits, send one MIT command, return the ticket for :meth:`wait_reply`. With
+        ``record_later`` the command is logged (with its send time) at the next
+        :meth:`record_sent`, or before any command logged at once: a control loop logs in the
+        slack before its next slot, not between its slot and its frames."""
         self._check_usable()
         self._check_command(cmd, current_a)
         ticket = self._seq_now()
-        self._send(self.codec.encode_command(self.motor_id, cmd), kind, cmd, current_a)
+        frame = self.codec.encode_command(self.motor_id, cmd)
+        self._send(frame, kind, cmd, current_a, record=not record_later)
+        if record_later:
+            self._unrecorded.append((frame, kind, cmd, current_a))
         return ticket
+
+    def record_sent(self) -> None:
+        """Log the commands sent with ``record_later`` that are not logged yet, oldest first
+        (from any thread: each is logged once)."""
+        unrecorded = self._unrecorded
+        while unrecorded:
+            try:
+                frame, kind, cmd, current_a = unrecorded.popleft()
+            except IndexError:  # another thread logged the last one meanwhile
+                return
+            self._record_command(frame, kind, cmd, current_a)
 
     def wait_reply(
         self,
@@ -473,6 +498,7 @@ class Ak60Motor:
         logged and re-raised after detaching."""
         if self._closed:
             return
+        self.record_sent()
         error: BaseException | None = None
         if self._enabled:
             try:
@@ -511,6 +537,7 @@ class Ak60Motor:
         *,
         raw: bool = False,
         safe: bool = False,
+        record: bool = True,
     ) -> bool:
         """Send one frame to this motor and remember it in bus order (the safe state is verified
         on these), then log it; a failing log callback never makes it look unsent. A send waits
@@ -533,12 +560,15 @@ class Ak60Motor:
         finally:
             if ordered:
                 self._tx_order.release()
-        self._log_command(frame, kind, cmd, current_a)
+        if record:
+            self.record_sent()  # the log keeps the commands in the order they were sent
+            self._record_command(frame, kind, cmd, current_a)
         return ordered
 
-    def _log_command(
+    def _record_command(
         self, frame: can.Message, kind: str, cmd: MitCommand, current_a: float | None
     ) -> None:
+        """Give one sent command to ``on_command`` (stamped with its frame's send time)."""
         if self.on_command is None:
             return
         command = MotorCommand(
@@ -565,6 +595,40 @@ class Ak60Motor:
 
     def _check_command(self, cmd: MitCommand, current_a: float | None) -> None:
         r, lim = self.ranges, self.limits
+        p, v, kp, kd, t = cmd.position_rad, cmd.velocity_rad_s, cmd.kp, cmd.kd, cmd.torque_nm
+        in_range = (  # every field finite and inside the protocol's range (NaN fails each test)
+            -r.p_max_rad <= p <= r.p_max_rad
+            and -r.v_max_rad_s <= v <= r.v_max_rad_s
+            and 0.0 <= kp <= r.kp_max
+            and 0.0 <= kd <= r.kd_max
+            and -r.t_max_nm <= t <= r.t_max_nm
+        )
+        if not in_range:
+            self._refuse_out_of_range(cmd)
+        if kp > 0 and lim.position_rad is not None:
+            lo, hi = lim.position_rad
+            if not lo <= p <= hi:
+                raise self._limit("position", p, "rad", lo, hi)
+        torque = t
+        state = self.state
+        if state is not None and (kp > 0 or kd > 0):
+            # What the motor will apply at the last reported state: the MIT law.
+            torque = kp * (p - state.position_rad) + kd * (v - state.velocity_rad_s) + t
+        why = "" if torque == t else " (predicted by the MIT law at the last state)"
+        if why and not self._within_limits(torque):
+            self._refuse_stale(state)
+        if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
+            raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
+        if lim.current_a is not None:
+            amps = current_a if current_a is not None else torque / self.torque_constant_nm_per_a
+            if abs(amps) > lim.current_a:
+                how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
+                raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+
+    def _refuse_out_of_range(self, cmd: MitCommand) -> NoReturn:
+        """Raise the ``LimitError`` naming the first field of ``cmd`` that is not a number or
+        lies outside the protocol's range (the check's slow path: only a refused command)."""
+        r = self.ranges
         for key, value in cmd.as_dict().items():
             if not math.isfinite(value):
                 raise LimitError(f"motor {self.name}: {key} = {value!r} is not a number")
@@ -578,29 +642,7 @@ class Ak60Motor:
         for quantity, value, unit, lo, hi in packing:
             if not lo <= value <= hi:
                 raise self._limit(quantity, value, unit, lo, hi, f" (the {self.protocol} range)")
-        if cmd.kp > 0 and lim.position_rad is not None:
-            lo, hi = lim.position_rad
-            if not lo <= cmd.position_rad <= hi:
-                raise self._limit("position", cmd.position_rad, "rad", lo, hi)
-        torque = cmd.torque_nm
-        state = self.state
-        if state is not None and (cmd.kp > 0 or cmd.kd > 0):
-            # What the motor will apply at the last reported state: the MIT law.
-            torque = (
-                cmd.kp * (cmd.position_rad - state.position_rad)
-                + cmd.kd * (cmd.velocity_rad_s - state.velocity_rad_s)
-                + cmd.torque_nm
-            )
-        why = "" if torque == cmd.torque_nm else " (predicted by the MIT law at the last state)"
-        if why and not self._within_limits(torque):
-            self._refuse_stale(state)
-        if lim.torque_nm is not None and abs(torque) > lim.torque_nm:
-            raise self._limit("torque", torque, "N·m", -lim.torque_nm, lim.torque_nm, why)
-        if lim.current_a is not None:
-            amps = current_a if current_a is not None else torque / self.torque_constant_nm_per_a
-            if abs(amps) > lim.current_a:
-                how = why or f" ({torque:.4g} N·m at {self.torque_constant_nm_per_a:g} N·m/A)"
-                raise self._limit("current", amps, "A", -lim.current_a, lim.current_a, how)
+        raise LimitError(f"motor {self.name}: {cmd} is outside the {self.protocol} range")
 
     def _within_limits(self, torque_nm: float) -> bool:
         """The torque, and its current at the torque constant, inside the rig's limits."""
