@@ -278,11 +278,12 @@ def _open_simulated(
     try:
         sim.start()
         sim.log_ground(sink.write)
+        ends = sim.endpoints
         endpoints = {
-            "can_interface": sim.can_interface,
-            "can_channel": sim.can_channel,
-            "scale_port": sim.scale_port,
-            "stage_port": sim.esp32_port,
+            "can_interface": ends.can_interface,
+            "can_channel": ends.can_channel,
+            "scale_port": ends.scale_port,
+            "stage_port": ends.esp32_port,
         }
         operator: Operator = SimulatedOperatorAsk(sim.operator)
         if person is not None:

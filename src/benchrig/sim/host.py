@@ -290,29 +290,10 @@ class SimRoom:
             raise SimRoomGone("the simulated rig has not started")
         return self._endpoints
 
-    @property
-    def can_channel(self) -> str:
-        return self.endpoints.can_channel
-
-    @property
-    def can_interface(self) -> str:
-        return self.endpoints.can_interface
-
-    @property
-    def scale_port(self) -> str:
-        return self.endpoints.scale_port
-
-    @property
-    def esp32_port(self) -> str:
-        return self.endpoints.esp32_port
-
-    @property
-    def slcan_port(self) -> str | None:
-        return self.endpoints.slcan_port
-
     def open_bus(self) -> can.BusABC:
         """A new python-can bus on the motors' channel (the caller shuts it down)."""
-        return open_bus(self.can_interface, self.can_channel)
+        ends = self.endpoints
+        return open_bus(ends.can_interface, ends.can_channel)
 
     def counters(self) -> dict[str, Any]:
         """Frames seen, received and answered per motor, and the node's totals."""
