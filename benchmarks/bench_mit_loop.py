@@ -12,7 +12,8 @@ the CPU beside it, as a viewer and a browser would on a bench PC).
 
 Figures per condition (``python benchmarks/run.py --only mit_loop``):
 - ``<cond>_loop_period_error_p99_ms`` and ``<cond>_bare_period_error_p99_ms``: the 99th
-  percentile of |period - 1 ms| between successive cycle starts, and
+  percentile of |period - 1 ms| between successive cycle starts (the loop's: the send stamps
+  of the first motor's command frames, as the log has them; the bare timer's: its wake-ups), and
   ``<cond>_loop_vs_bare_p99_ratio`` (target <= 1.2);
 - ``<cond>_loop_skipped_slots`` and ``<cond>_bare_skipped_slots``: slots of the 1 ms grid that
   had no cycle start (target: the loop no more than the bare timer);
@@ -25,6 +26,11 @@ Figures per condition (``python benchmarks/run.py --only mit_loop``):
 - ``<cond>_loop_run_queue_wait_ms_per_s`` and ``<cond>_bare_run_queue_wait_ms_per_s``: how
   long the loop's thread (the bare timer's) waited runnable for a CPU, per second (the
   kernel's schedstat): CPU contention, as against waiting for the GIL;
+- ``<cond>_twin_cpu_cores``: the CPU the simulated hardware (the twins) took during the loop's
+  blocks, and ``<cond>_bare_beside_twin_load_skipped_slots`` and ``..._period_error_p99_ms``:
+  the bare timer again, beside a process taking that much CPU in 1 ms beats (after each loop
+  block): on these two cores the simulated hardware competes with the loop, as a real motor
+  does not, and these figures say how much of the gap to the bare timer that alone makes;
 - ``load_avg_1min_start``/``_middle``/``_end``: the machine's load average around each part;
 - ``target_met``: both targets in both conditions.
 
@@ -61,6 +67,7 @@ from benchrig.record import Recorder
 from benchrig.runner.programs import Setpoint
 from benchrig.runner.rigs import open_rig
 from benchrig.runner.streamer import Streamer
+from benchrig.sim.host import SimRoom
 
 RATE_HZ = 1000.0
 PERIOD_S = 1.0 / RATE_HZ
@@ -69,21 +76,31 @@ BUSY_PROCESSES = 2
 
 
 @dataclass
-class _TimedSine:
-    """A slow sine on each motor's position (a program), noting when each cycle starts (the
-    streamer asks the first motor's setpoint first thing in a cycle)."""
+class _Sine:
+    """A slow sine on each motor's position (a program): the two motors in opposite phase."""
 
     centre_rad: dict[str, float]
     first: str
-    starts: list[float]
     duration_s: float = 0.0
 
     def setpoint(self, motor: str, t_s: float) -> Setpoint:
-        if motor == self.first:
-            self.starts.append(time.perf_counter())
         sign = 1.0 if motor == self.first else -1.0
         target = self.centre_rad[motor] + sign * 0.05 * math.sin(2 * math.pi * 0.5 * t_s)
         return Setpoint(MitCommand(position_rad=target, kp=5.0, kd=0.1))
+
+
+def _command_send_times(motor: Any, starts: list[float]) -> Any:
+    """A TX listener noting the send stamp of each command frame to ``motor`` (the frame's
+    own stamp, set as it went on the bus, as the log has it): when each cycle starts, as the
+    motor sees it. Returns the listener (to remove it)."""
+    command_id = motor.codec.encode_command(motor.motor_id, MitCommand()).arbitration_id
+
+    def listener(msg: Any) -> None:
+        if msg.arbitration_id == command_id:
+            starts.append(msg.timestamp)
+
+    motor.dispatcher.bus.add_tx_listener(listener)
+    return listener
 
 
 def _run_queue_wait_s(native_id: int | None) -> float:
@@ -162,8 +179,10 @@ def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float
     """One block of the run's streamer; its cycle starts, the replies it missed, the CPU
     seconds each thread used meanwhile, the loop thread's run-queue wait and its cycles."""
     starts: list[float] = []
+    first = next(iter(motors))
     streamer = Streamer(motors, RATE_HZ)
-    streamer.set_program(_TimedSine(centre, next(iter(motors)), starts))
+    streamer.set_program(_Sine(centre, first))
+    listener = _command_send_times(motors[first], starts)
     before = _thread_cpu_s()
     streamer.start()
     tid = streamer._thread.native_id
@@ -174,6 +193,7 @@ def _loop_block(motors: dict[str, Any], centre: dict[str, float], seconds: float
         waited = _run_queue_wait_s(tid) - waited
     finally:
         streamer.stop()
+        motors[first].dispatcher.bus.remove_tx_listener(listener)
     streamer.check()
     cpu = {name: used - before.get(name, 0.0) for name, used in during.items()}
     return starts, sum(streamer.missed_total.values()), cpu, waited, streamer.cycles
@@ -204,6 +224,49 @@ def _figures(blocks: list[list[float]]) -> dict[str, float]:
     }
 
 
+#: A process waking on a 1 ms grid and working ``argv[1]`` µs of each: the shape of the CPU the
+#: simulated hardware takes (the twins answer each cycle's commands), without the loop.
+_TWIN_SHAPED_LOAD = """
+import sys, time
+work_s = float(sys.argv[1]) * 1e-6
+slot = time.perf_counter()
+while True:
+    slot += 0.001
+    wait_s = slot - time.perf_counter()
+    if wait_s > 0:
+        time.sleep(wait_s)
+    done = time.perf_counter() + work_s
+    while time.perf_counter() < done:
+        pass
+"""
+
+
+@contextlib.contextmanager
+def _twin_shaped_load(cores: float) -> Iterator[None]:
+    """A process taking ``cores`` of a CPU in 1 ms beats, as the twins did in the loop's
+    blocks: the bare timer beside it sees the machine the loop saw, less the loop's own work."""
+    work_us = max(0.0, min(cores, 0.9)) * PERIOD_S * 1e6
+    proc = subprocess.Popen([sys.executable, "-c", _TWIN_SHAPED_LOAD, f"{work_us:.1f}"])
+    try:
+        time.sleep(0.2)
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def _process_cpu_s(pid: int | None) -> float:
+    """CPU seconds (user + system) another process has used so far (0 where none)."""
+    if pid is None:
+        return 0.0
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 @contextlib.contextmanager
 def _busy(count: int) -> Iterator[None]:
     """``count`` processes spinning on the CPU for the duration."""
@@ -218,10 +281,14 @@ def _busy(count: int) -> Iterator[None]:
             proc.wait()
 
 
-def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]:
+def _condition(
+    name: str, motors: dict[str, Any], blocks: int, twin_pid: int | None
+) -> dict[str, Any]:
     centre = {m: motor.state.position_rad for m, motor in motors.items()}
     bare: list[list[float]] = []
     loop: list[list[float]] = []
+    loaded: list[list[float]] = []
+    twin_s = 0.0
     missed = 0
     cpu: dict[str, float] = {}
     bare_waited: list[float] = []
@@ -231,7 +298,13 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
     for block in range(blocks):
         if block % 2 == 0:
             bare.append(_bare_block(BLOCK_S, bare_waited, bare_used))
+        child_before = _process_cpu_s(twin_pid)
         starts, lost, used, waited, cycles = _loop_block(motors, centre, BLOCK_S)
+        block_twin_s = _process_cpu_s(twin_pid) - child_before  # the twins in their own process
+        block_twin_s += sum(t for thread, t in used.items() if thread.startswith("sim-"))
+        twin_s += block_twin_s
+        with _twin_shaped_load(block_twin_s / BLOCK_S):
+            loaded.append(_bare_block(BLOCK_S, [], []))
         loop.append(starts)
         missed += lost
         loop_waited += waited
@@ -240,8 +313,11 @@ def _condition(name: str, motors: dict[str, Any], blocks: int) -> dict[str, Any]
             cpu[thread] = cpu.get(thread, 0.0) + seconds
         if block % 2 == 1:
             bare.append(_bare_block(BLOCK_S, bare_waited, bare_used))
-    b, lo = _figures(bare), _figures(loop)
+    b, lo, bl = _figures(bare), _figures(loop), _figures(loaded)
     return {
+        f"{name}_twin_cpu_cores": round(twin_s / (blocks * BLOCK_S), 3),
+        f"{name}_bare_beside_twin_load_period_error_p99_ms": round(bl["p99_ms"], 3),
+        f"{name}_bare_beside_twin_load_skipped_slots": bl["skipped"],
         f"{name}_loop_period_error_p99_ms": round(lo["p99_ms"], 3),
         f"{name}_bare_period_error_p99_ms": round(b["p99_ms"], 3),
         f"{name}_loop_vs_bare_p99_ratio": round(lo["p99_ms"] / b["p99_ms"], 3),
@@ -288,9 +364,10 @@ def _arrangement(prefix: str, blocks: int, in_process: bool) -> dict[str, Any]:
             motors = session.bench.motors
             for motor in motors.values():
                 motor.enable()
-            figures.update(_condition("quiet", motors, blocks))
+            twin_pid = session.sim.pid if isinstance(session.sim, SimRoom) else None
+            figures.update(_condition("quiet", motors, blocks, twin_pid))
             with _busy(BUSY_PROCESSES):
-                figures.update(_condition("busy", motors, blocks))
+                figures.update(_condition("busy", motors, blocks, twin_pid))
         finally:
             session.bench.make_safe()
             session.bench.wait_bus_quiet()  # the last replies routed, as a run does

@@ -5,15 +5,17 @@ twin answers only commands), so commands stream during prompts, scale reads and 
 Steps only swap the program. Any fault (no reply, a limit, an error code, the foot-force
 ceiling) stops the stream at once and makes every motor safe before the step hears of it.
 
-The loop never blocks on the receive side: a cycle sends every motor its command, then the
-thread sleeps to the next slot; replies queue on the bus meanwhile, and the next cycle reads
-and routes them itself (it takes the bus's receive side over while it runs, so no receive
-thread wakes per frame to contend for the GIL), then collects them (a latched fault is raised
-before anything more is sent; silence as long as ``missed_replies_max`` reply timeouts is a
-motor that stopped answering). So the period is the timer's, not the timer's plus the round
-trip, and while the thread waits for its slot the recorder and the views have the GIL. The
-cycle's commands go to the log in that wait too (``record_later``), once the replies are in, in
-the stretch before the slot that the Pacer would otherwise spin: stamped with their send time.
+The loop never blocks on the receive side, and at its slot it only sends: every motor's
+command was checked and encoded before the slot, so the frames go out on the timer's beat. The
+thread then sleeps; replies queue on the bus meanwhile, and in the stretch before the next slot
+that the Pacer would otherwise spin the thread reads and routes them itself (it takes the bus's
+receive side over while it runs, so no receive thread wakes per frame to contend for the GIL),
+collects them (a latched fault is raised before anything more is sent; silence as long as
+``missed_replies_max`` reply timeouts is a motor that stopped answering), prepares the next
+slot's commands from the program at that slot's time, and logs the cycle's commands
+(``record_later``, stamped with their send time; just after the slot instead when the stretch
+ran out). So the period is the timer's, not the timer's plus the round trip or the encoding,
+and while the thread waits for its slot the recorder and the views have the GIL.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-from benchrig.devices import Ak60Motor, MotorState
+from benchrig.devices import Ak60Motor, MotorState, PreparedCommand
 from benchrig.devices.callbacks import call_quietly
 from benchrig.devices.canbus import CanDispatcher
 from benchrig.devices.timing import Pacer
@@ -41,8 +43,11 @@ MAX_STEP_PERIODS = 3.0
 INTERLOCK_EVERY = 10
 #: Times that differ by less than this are the same instant (sums of floats round).
 _CLOCK_TOLERANCE_S = 1e-9
-#: A reply still to come is waited for until this long before the next slot (then spun).
-REPLY_WAIT_MARGIN_S = 0.0001
+#: A reply still to come is waited for until this long before the next slot: the time left
+#: to prepare the slot's commands (then spun).
+REPLY_WAIT_MARGIN_S = 0.0002
+#: The cycle's commands are logged before the slot only if this long is left (else after it).
+RECORD_BUDGET_S = 0.00005
 #: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
 #: 5 ms, would let a busy recorder or view thread delay a cycle by five periods at 1 kHz).
 SWITCH_INTERVAL_S = 0.0005
@@ -84,6 +89,9 @@ class Streamer:
         self._on_event = on_event
         #: The buses whose receive side this loop reads itself while it runs.
         self._receivers: tuple[CanDispatcher, ...] = ()
+        #: The commands prepared for the next slot, and the serial of the program they are of.
+        self._batch: list[tuple[str, Ak60Motor, PreparedCommand]] = []
+        self._batch_serial = -1
         self._thread = threading.Thread(target=self._run, name="benchrig-streamer", daemon=True)
 
     # -- control from the step thread -------------------------------------------------------------
@@ -168,10 +176,12 @@ class Streamer:
         self.states = {n: m.state for n, m in self.motors.items() if m.state is not None}
         try:
             self._take_receive()
+            self._prepare(time.perf_counter())
             while not self._stop.is_set():
-                self._cycle()
+                self._send_prepared()
+                self._record_sent()  # what the last stretch had no time for (normally nothing)
                 self.cycles += 1
-                pacer.wait(self._poll)
+                pacer.wait(self._between_slots)
         except BaseException as err:
             call_quietly(self._record_sent, what="logging the last commands sent")
             self.fault = (
@@ -212,11 +222,20 @@ class Streamer:
         """Tell the run's log; a failing sink must not stop the stream's own cleanup."""
         call_quietly(self._on_event, level, message, what="the streamer's event callback")
 
+    def _between_slots(self, deadline_s: float) -> None:
+        """The work of a cycle, done in the stretch before the slot at ``deadline_s`` that the
+        Pacer would otherwise spin: the replies read and routed, the next commands checked and
+        encoded, the cycle's commands logged. At the slot only the frames go out."""
+        self._poll(deadline_s)
+        self._prepare(deadline_s)
+        if time.perf_counter() < deadline_s - RECORD_BUDGET_S:
+            self._record_sent()  # else just after the slot: the log can wait, the slot cannot
+
     def _poll(self, deadline_s: float | None = None) -> None:
         """Read and route the frames that came (the replies to this cycle's commands). Before
         the slot at ``deadline_s``: a reply still to come is waited for on the bus until
         ``REPLY_WAIT_MARGIN_S`` before the slot, with the GIL free (the motors' side may need it
-        to answer), so the slot starts with nothing left to route."""
+        to answer), so the next commands are prepared with every reply in."""
         for dispatcher in self._receivers:
             dispatcher.poll()
         if deadline_s is None:
@@ -225,7 +244,6 @@ class Streamer:
             wait_s = deadline_s - REPLY_WAIT_MARGIN_S - time.perf_counter()
             if wait_s <= 0 or waiting.poll(wait_s) == 0:
                 break
-        self._record_sent()
 
     def _record_sent(self) -> None:
         """Log this cycle's commands (sent with ``record_later``: in the stretch before the
@@ -241,27 +259,39 @@ class Streamer:
                 return motor.dispatcher if motor.dispatcher in self._receivers else None
         return None
 
-    def _cycle(self) -> None:
+    def _prepare(self, slot_s: float) -> None:
+        """The commands for the slot at ``slot_s`` (``perf_counter`` time), checked and encoded:
+        the replies so far collected first (a latched fault or a silent motor raises here,
+        before anything more is sent), then the program's setpoints at its time for that slot,
+        and every ``INTERLOCK_EVERY`` cycles the live interlocks."""
         with self._lock:
-            now = time.perf_counter()
-            self._program_clock_s += min(now - self._last_tick, MAX_STEP_PERIODS * self.period_s)
-            self._last_tick = now
-            program, t = self._program, self._program_clock_s
-        self._poll()  # anything that came after the last look (normally nothing)
-        sent_s = time.monotonic()
+            step_s = min(max(slot_s - self._last_tick, 0.0), MAX_STEP_PERIODS * self.period_s)
+            self._program_clock_s += step_s
+            self._last_tick = slot_s
+            program, t, serial = self._program, self._program_clock_s, self._program_serial
+        now_s = time.monotonic()
         for name, motor in self.motors.items():
-            self._collect(name, motor, sent_s)
+            self._collect(name, motor, now_s)
+        batch: list[tuple[str, Ak60Motor, PreparedCommand]] = []
         for name, motor in self.motors.items():
             setpoint = program.setpoint(name, t)
-            ticket = motor.send_command(
-                setpoint.command,
-                kind=setpoint.kind,
-                current_a=setpoint.current_a,
-                record_later=True,
+            prepared = motor.prepare_command(
+                setpoint.command, kind=setpoint.kind, current_a=setpoint.current_a
             )
-            self._unanswered[name].append((ticket, sent_s))
+            batch.append((name, motor, prepared))
+        self._batch, self._batch_serial = batch, serial
         if self.interlock is not None and self.cycles % INTERLOCK_EVERY == 0:
             self.interlock(self.states)
+
+    def _send_prepared(self) -> None:
+        """At the slot: send every motor the command prepared for it (a program set since it
+        was prepared is prepared now, so a step's new program goes out at the next slot)."""
+        if self._batch_serial != self._program_serial:
+            self._prepare(time.perf_counter())
+        sent_s = time.monotonic()
+        for name, motor, prepared in self._batch:
+            ticket = motor.send_prepared(prepared, record_later=True)
+            self._unanswered[name].append((ticket, sent_s))
 
     def _collect(self, name: str, motor: Ak60Motor, now_s: float) -> None:
         """The replies that came since the last cycle: a latched fault is raised at once; a

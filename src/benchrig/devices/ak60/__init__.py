@@ -28,6 +28,7 @@ from benchrig.devices.ak60.motor import (
     MotorCommand,
     MotorLimits,
     MotorState,
+    PreparedCommand,
     SafeState,
     make_safe_together,
 )
@@ -69,6 +70,7 @@ __all__ = [
     "MotorLimits",
     "MotorReply",
     "MotorState",
+    "PreparedCommand",
     "SafeState",
     "V3Error",
     "V3MitCodec",

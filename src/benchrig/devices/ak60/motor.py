@@ -17,7 +17,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NoReturn
+from typing import NamedTuple, NoReturn
 
 import can
 
@@ -114,6 +114,16 @@ class MotorState:
     timestamp: float  # s, the interface's receive time
     received_monotonic_s: float
     seq: int
+
+
+class PreparedCommand(NamedTuple):
+    """One MIT command checked against the limits and encoded, not sent yet: its frame, what
+    kind of command it is (``mit``, ``current``), the command and the current it stands for."""
+
+    frame: can.Message
+    kind: str
+    command: MitCommand
+    current_a: float | None
 
 
 @dataclass(frozen=True)
@@ -218,8 +228,8 @@ class Ak60Motor:
         self._tx_order = threading.Lock()  # one sender at a time: the bus order of _sent
         self._sent_lock = threading.Lock()
         self._sent: deque[can.Message] = deque(maxlen=4)
-        #: Commands sent with ``record_later`` and not logged yet: (frame, kind, cmd, current).
-        self._unrecorded: deque[tuple[can.Message, str, MitCommand, float | None]] = deque()
+        #: Commands sent with ``record_later`` and not logged yet, oldest first.
+        self._unrecorded: deque[PreparedCommand] = deque()
         self._order_known = True  # False after a safe frame went out past a stuck sender
         speed = self.limits.velocity_rad_s
         self._max_speed_rad_s = speed if speed is not None else self.ranges.v_max_rad_s
@@ -405,13 +415,33 @@ class Ak60Motor:
         ``record_later`` the command is logged (with its send time) at the next
         :meth:`record_sent`, or before any command logged at once: a control loop logs in the
         slack before its next slot, not between its slot and its frames."""
+        prepared = self.prepare_command(cmd, kind=kind, current_a=current_a)
+        return self.send_prepared(prepared, record_later=record_later)
+
+    def prepare_command(
+        self, cmd: MitCommand, *, kind: str = "mit", current_a: float | None = None
+    ) -> PreparedCommand:
+        """Check limits and encode one MIT command, for :meth:`send_prepared` to send: a control
+        loop does this in the slack before its slot, so that at the slot only frames go out."""
         self._check_usable()
         self._check_command(cmd, current_a)
+        return PreparedCommand(self.codec.encode_command(self.motor_id, cmd), kind, cmd, current_a)
+
+    def send_prepared(self, prepared: PreparedCommand, *, record_later: bool = False) -> int:
+        """Send a command :meth:`prepare_command` checked and encoded (once: the frame takes its
+        send time); the ticket for :meth:`wait_reply`. A fault latched since is raised, and a
+        motor made safe or closed since refuses it, as :meth:`send_command` would."""
+        self._check_usable()
         ticket = self._seq_now()
-        frame = self.codec.encode_command(self.motor_id, cmd)
-        self._send(frame, kind, cmd, current_a, record=not record_later)
+        self._send(
+            prepared.frame,
+            prepared.kind,
+            prepared.command,
+            prepared.current_a,
+            record=not record_later,
+        )
         if record_later:
-            self._unrecorded.append((frame, kind, cmd, current_a))
+            self._unrecorded.append(prepared)
         return ticket
 
     def record_sent(self) -> None:
@@ -420,10 +450,10 @@ class Ak60Motor:
         unrecorded = self._unrecorded
         while unrecorded:
             try:
-                frame, kind, cmd, current_a = unrecorded.popleft()
+                sent = unrecorded.popleft()
             except IndexError:  # another thread logged the last one meanwhile
                 return
-            self._record_command(frame, kind, cmd, current_a)
+            self._record_command(sent.frame, sent.kind, sent.command, sent.current_a)
 
     def wait_reply(
         self,
