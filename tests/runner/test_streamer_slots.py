@@ -132,3 +132,38 @@ def test_a_fault_latched_after_preparing_stops_the_send(twin_pair):
     with pytest.raises(DeviceError, match="over_temperature"):
         motor.wait_reply(motor.send_command(MitCommand(torque_nm=0.1)))
     _refused_unsent(motor, prepared, "over_temperature")
+
+
+def test_replies_are_routed_before_a_slot_only_while_there_is_time(twin_pair):
+    _, pair = twin_pair
+    motor = pair["A"]
+    streamer = Streamer(pair, RATE_HZ)
+    streamer._take_receive()  # the loop reads the bus itself, as while it runs
+    try:
+        before = motor.replies_received
+        motor.send_command(MitCommand(position_rad=motor.state.position_rad, kp=1.0, kd=0.1))
+        time.sleep(0.05)  # the twin's reply waits on the bus, unread
+        streamer._poll(time.perf_counter())  # no time left before the slot: left for later
+        assert motor.replies_received == before
+        streamer._poll(time.perf_counter() + 0.01)
+        assert motor.replies_received == before + 1
+    finally:
+        streamer._release_receive()
+
+
+def test_a_fault_a_reply_latches_before_the_slot_stops_the_slots_send(twin_pair):
+    bench, pair = twin_pair
+    streamer = Streamer(pair, RATE_HZ)
+    streamer.set_program(_hold(pair, 0.0))
+    streamer._take_receive()
+    try:
+        streamer._prepare(time.perf_counter())  # D's command ready before its fault is known
+        bench.arm_fault("over_temperature=D")
+        pair["D"].send_command(MitCommand(torque_nm=0.1))  # its reply reports the fault
+        time.sleep(0.05)
+        streamer._poll(time.perf_counter() + 0.01)  # routed in the stretch: the fault latches
+        with _sent_commands(pair["D"]) as seen, pytest.raises(DeviceError, match="over_temp"):
+            streamer._send_prepared()
+    finally:
+        streamer._release_receive()
+    assert seen == []

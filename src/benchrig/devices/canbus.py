@@ -426,13 +426,15 @@ class CanDispatcher(can.Listener):
             self._lent = False
             self._receive_cond.notify_all()
 
-    def poll(self, wait_s: float = 0.0) -> int:
-        """Route the frames that came (at most ``POLL_MAX_FRAMES``); how many. With ``wait_s``
-        the first frame is waited for that long (the GIL is free meanwhile). Only for the
-        holder of the receive side. A failing interface is counted as the thread counts it,
-        without its back-off (the loop's missed replies report a dead bus)."""
+    def poll(self, wait_s: float = 0.0, max_frames: int | None = None) -> int:
+        """Route the frames that came (at most ``max_frames``, by default ``POLL_MAX_FRAMES``);
+        how many. With ``wait_s`` the first frame is waited for that long (the GIL is free
+        meanwhile). Only for the holder of the receive side. A failing interface is counted as
+        the thread counts it, without its back-off (the loop's missed replies report a dead
+        bus)."""
         routed = 0
-        while routed < self.POLL_MAX_FRAMES:
+        most = self.POLL_MAX_FRAMES if max_frames is None else max_frames
+        while routed < most:
             try:
                 msg = self.bus.recv(wait_s if routed == 0 and wait_s > 0 else 0.0)
             except Exception as exc:

@@ -7,15 +7,16 @@ ceiling) stops the stream at once and makes every motor safe before the step hea
 
 The loop never blocks on the receive side, and at its slot it only sends: every motor's
 command was checked and encoded before the slot, so the frames go out on the timer's beat. The
-thread then sleeps; replies queue on the bus meanwhile, and in the stretch before the next slot
-that the Pacer would otherwise spin the thread reads and routes them itself (it takes the bus's
-receive side over while it runs, so no receive thread wakes per frame to contend for the GIL),
-collects them (a latched fault is raised before anything more is sent; silence as long as
-``missed_replies_max`` reply timeouts is a motor that stopped answering), prepares the next
-slot's commands from the program at that slot's time, and logs the cycle's commands
-(``record_later``, stamped with their send time; just after the slot instead when the stretch
-ran out). So the period is the timer's, not the timer's plus the round trip or the encoding,
-and while the thread waits for its slot the recorder and the views have the GIL.
+thread then sleeps; replies queue on the bus meanwhile. In the stretch before the next slot that
+the Pacer would otherwise spin, the thread first collects the replies routed so far (a latched
+fault is raised before anything more is sent; silence as long as ``missed_replies_max`` reply
+timeouts is a motor that stopped answering) and prepares the slot's commands from the program at
+that slot's time; then it reads and routes the replies that came, while there is time (it takes
+the bus's receive side over while it runs, so no receive thread wakes per frame to contend for
+the GIL; a fault a reply latches still stops the slot's send); then it logs the cycle's commands
+(``record_later``, stamped with their send time). What the stretch had no time for is done just
+after the slot. So the period is the timer's, not the timer's plus the round trip, the encoding
+or the routing, and while the thread waits for its slot the recorder and the views have the GIL.
 """
 
 from __future__ import annotations
@@ -43,9 +44,9 @@ MAX_STEP_PERIODS = 3.0
 INTERLOCK_EVERY = 10
 #: Times that differ by less than this are the same instant (sums of floats round).
 _CLOCK_TOLERANCE_S = 1e-9
-#: A reply still to come is waited for until this long before the next slot: the time left
-#: to prepare the slot's commands (then spun).
-REPLY_WAIT_MARGIN_S = 0.0002
+#: Frames are routed in the stretch before a slot until this long before it (about the time
+#: one frame takes to route); a reply still to come is waited for until then (then spun).
+ROUTE_MARGIN_S = 0.0001
 #: The cycle's commands are logged before the slot only if this long is left (else after it).
 RECORD_BUDGET_S = 0.00005
 #: While streaming, a thread waiting for the GIL gets it within this long (Python's default,
@@ -179,7 +180,8 @@ class Streamer:
             self._prepare(time.perf_counter())
             while not self._stop.is_set():
                 self._send_prepared()
-                self._record_sent()  # what the last stretch had no time for (normally nothing)
+                self._poll()  # what the last stretch had no time for (normally nothing)
+                self._record_sent()
                 self.cycles += 1
                 pacer.wait(self._between_slots)
         except BaseException as err:
@@ -224,25 +226,31 @@ class Streamer:
 
     def _between_slots(self, deadline_s: float) -> None:
         """The work of a cycle, done in the stretch before the slot at ``deadline_s`` that the
-        Pacer would otherwise spin: the replies read and routed, the next commands checked and
-        encoded, the cycle's commands logged. At the slot only the frames go out."""
-        self._poll(deadline_s)
+        Pacer would otherwise spin: first the slot's commands, checked and encoded from the
+        replies routed so far, then the replies that came since, routed while there is time
+        (a fault one of them latches still stops the slot's send), then the cycle's commands
+        logged. At the slot only the frames go out; what the stretch had no time for is done
+        just after it."""
         self._prepare(deadline_s)
+        self._poll(deadline_s - ROUTE_MARGIN_S)
         if time.perf_counter() < deadline_s - RECORD_BUDGET_S:
             self._record_sent()  # else just after the slot: the log can wait, the slot cannot
 
-    def _poll(self, deadline_s: float | None = None) -> None:
-        """Read and route the frames that came (the replies to this cycle's commands). Before
-        the slot at ``deadline_s``: a reply still to come is waited for on the bus until
-        ``REPLY_WAIT_MARGIN_S`` before the slot, with the GIL free (the motors' side may need it
-        to answer), so the next commands are prepared with every reply in."""
-        for dispatcher in self._receivers:
-            dispatcher.poll()
-        if deadline_s is None:
+    def _poll(self, until_s: float | None = None) -> None:
+        """Read and route the frames that came (the replies to the last commands). With
+        ``until_s`` (``perf_counter`` time), one frame at a time while it is earlier, and a
+        reply still to come is waited for on the bus until then, with the GIL free (the
+        motors' side may need it to answer); the rest waits for the next look."""
+        if until_s is None:
+            for dispatcher in self._receivers:
+                dispatcher.poll()
             return
+        for dispatcher in self._receivers:
+            while time.perf_counter() < until_s and dispatcher.poll(max_frames=1):
+                pass
         while (waiting := self._awaited()) is not None:
-            wait_s = deadline_s - REPLY_WAIT_MARGIN_S - time.perf_counter()
-            if wait_s <= 0 or waiting.poll(wait_s) == 0:
+            wait_s = until_s - time.perf_counter()
+            if wait_s <= 0 or waiting.poll(wait_s, max_frames=1) == 0:
                 break
 
     def _record_sent(self) -> None:
